@@ -1,0 +1,91 @@
+"""MuJoCo side of the haptic interface: load, initialise from q, read q, residuals.
+
+Only the simulator imports this module; controllers use ``kinematics`` and
+``transmission``, which know nothing of MuJoCo.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .joint_map import ARM_JOINTS, MOTOR_JOINTS, joint_values
+from .params import DEFAULT, HapticInterfaceParams
+
+
+def load_model(source: str | Path) -> mujoco.MjModel:
+    """An MJCF file path, or MJCF text."""
+    s = str(source)
+    if s.lstrip().startswith("<"):
+        return mujoco.MjModel.from_xml_string(s)
+    return mujoco.MjModel.from_xml_path(s)
+
+
+def qpos_for(model_or_xml, q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
+    """Full qpos of the model that realises q exactly (the analytic initialiser)."""
+    model = model_or_xml if isinstance(model_or_xml, mujoco.MjModel) else load_model(model_or_xml)
+    qpos = model.qpos0.copy()
+    for name, val in joint_values(q, p).items():
+        jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if jid < 0:
+            raise KeyError(f"joint {name!r} is not in the model")
+        adr = model.jnt_qposadr[jid]
+        qpos[adr : adr + np.size(val)] = val
+    return qpos
+
+
+def set_configuration(model: mujoco.MjModel, data: mujoco.MjData, q, p: HapticInterfaceParams = DEFAULT) -> None:
+    """Set every joint consistently with q, zero velocities, and run mj_forward."""
+    data.qpos[:] = qpos_for(model, q, p)
+    data.qvel[:] = 0.0
+    data.act[:] = 0.0
+    mujoco.mj_forward(model, data)
+
+
+def _qadr(model: mujoco.MjModel, names) -> np.ndarray:
+    return np.array([model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in names])
+
+
+class Indices:
+    """qpos/qvel addresses of the thesis' coordinates in one compiled model."""
+
+    def __init__(self, model: mujoco.MjModel):
+        names_q = list(ARM_JOINTS) + ["theta_m"]
+        self.q = _qadr(model, names_q)
+        self.dq = np.array(
+            [model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in names_q]
+        )
+        self.motor_q = _qadr(model, MOTOR_JOINTS)
+        self.motor_dq = np.array(
+            [model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in MOTOR_JOINTS]
+        )
+        self.ee_site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "ee")
+        self.ee_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "end_effector")
+        self.base_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "median_base")
+        eq_type = model.eq_type
+        self.eq_connect = np.flatnonzero(eq_type == mujoco.mjtEq.mjEQ_CONNECT)
+        self.eq_coupling = np.flatnonzero(eq_type != mujoco.mjtEq.mjEQ_CONNECT)
+
+
+def equality_violation(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, float]:
+    """(max connect gap [m], max gear/belt coupling error [rad]) from data.efc_pos.
+
+    Valid after mj_forward or mj_step (the constraint rows are those of the last
+    computed position).
+    """
+    rows = np.flatnonzero(data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+    if rows.size == 0:
+        return 0.0, 0.0
+    ids = data.efc_id[rows]
+    pos = np.abs(data.efc_pos[rows])
+    is_connect = model.eq_type[ids] == mujoco.mjtEq.mjEQ_CONNECT
+    gap = float(pos[is_connect].max()) if is_connect.any() else 0.0
+    ang = float(pos[~is_connect].max()) if (~is_connect).any() else 0.0
+    return gap, ang
+
+
+def ee_rotation_angle(data: mujoco.MjData, ee_body: int) -> float:
+    """Rotation angle of the end-effector from its initial (identity) orientation [rad]."""
+    qw, *qv = data.xquat[ee_body]
+    return 2.0 * float(np.arctan2(np.linalg.norm(qv), abs(qw)))

@@ -1,0 +1,79 @@
+"""Belt and epicyclic stages between the four motors and q (thesis §3.3).
+
+Motor angles are zero at the reference pose theta_m = theta_m0, theta_1i = theta_10
+(eq. 3.30, 3.35; theta_ing0 = theta_mot0 = 0 as the thesis sets them).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .kinematics import lower_dk
+from .params import DEFAULT, HapticInterfaceParams
+
+
+def beta(theta_m: float, p: HapticInterfaceParams = DEFAULT) -> float:
+    """Rod angle, eq. 3.40."""
+    return float(np.arccos((p.k - p.m * np.sin(theta_m)) / p.n))
+
+
+def beta_dot_gain(theta_m: float, p: HapticInterfaceParams = DEFAULT) -> float:
+    """d beta / d theta_m = m cos theta_m / (n sin beta), eq. 3.42."""
+    return float(p.m * np.cos(theta_m) / (p.n * np.sin(beta(theta_m, p))))
+
+
+def beta_0(p: HapticInterfaceParams = DEFAULT) -> float:
+    return beta(p.theta_m0, p)
+
+
+def theta_v0(p: HapticInterfaceParams = DEFAULT) -> float:
+    """theta_v0 of eq. 5.15: the given value, or beta_0 (params.py says why)."""
+    return beta_0(p) if p.theta_v0 is None else p.theta_v0
+
+
+def theta_ing(q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
+    """Absolute rotation of wheels 4-5 of each chain, eq. 3.38."""
+    q = np.asarray(q, dtype=float)
+    db = beta(q[3], p) - beta_0(p)
+    return (q[:3] - p.theta_10) / p.tau_56 + db * (1 + 1 / p.tau_56)
+
+
+def motor_angles(q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
+    """theta_mot (4,) from q: eq. 3.35 for motors 1-3, eq. 3.30 for motor 4."""
+    q = np.asarray(q, dtype=float)
+    dm = q[3] - p.theta_m0
+    out = np.empty(4)
+    out[:3] = theta_ing(q, p) / p.tau_34 + dm * (1 - 1 / p.tau_34)
+    out[3] = dm / p.tau_12
+    return out
+
+
+def joint_angles(theta_mot, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
+    """q from the motor angles: eq. 3.30, 3.35 and 3.38 solved backwards."""
+    th = np.asarray(theta_mot, dtype=float)
+    theta_m = p.theta_m0 + p.tau_12 * th[3]
+    dm = theta_m - p.theta_m0
+    ing = p.tau_34 * (th[:3] - dm * (1 - 1 / p.tau_34))
+    db = beta(theta_m, p) - beta_0(p)
+    th1 = p.theta_10 + p.tau_56 * (ing - db * (1 + 1 / p.tau_56))
+    return np.concatenate([th1, [theta_m]])
+
+
+def motor_jacobian(q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
+    """d theta_mot / d q (4x4): eq. 3.29, 3.33, 3.37 with 3.42.
+
+    omega_mot = T_v q_dot. Its transpose maps motor torques to the joint torques Q of
+    ch. 5 (virtual work, eq. 5.30-5.37): Q = T_v^T tau_mot.
+    """
+    q = np.asarray(q, dtype=float)
+    bg = beta_dot_gain(q[3], p)
+    T = np.zeros((4, 4))
+    for i in range(3):
+        T[i, i] = 1 / (p.tau_56 * p.tau_34)
+        T[i, 3] = bg * (1 + 1 / p.tau_56) / p.tau_34 + (1 - 1 / p.tau_34)
+    T[3, 3] = 1 / p.tau_12
+    return T
+
+
+def check_assembly(theta_m: float, p: HapticInterfaceParams = DEFAULT) -> None:
+    """Raise KinematicsError when the lower mechanism cannot close at theta_m."""
+    lower_dk(theta_m, p)
