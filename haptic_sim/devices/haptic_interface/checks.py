@@ -54,30 +54,38 @@ def _body(model, name):
     return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name)
 
 
+def _rod_tip(model, data, rod: int) -> np.ndarray:
+    """World position of a parallelogram rod's free end (its connect anchor)."""
+    anchor = model.eq_data[np.flatnonzero(model.eq_obj1id == rod)[0]][:3]
+    return data.xmat[rod].reshape(3, 3) @ anchor + data.xpos[rod]
+
+
 def plant_geometry(model, data, p: HapticInterfaceParams = DEFAULT) -> dict[str, np.ndarray]:
-    """Thesis angles re-measured from MuJoCo's body positions (not from qpos)."""
+    """Thesis quantities re-measured from MuJoCo's forward kinematics of the tree (body
+    positions), not read back from qpos. ``P_chains`` is P as each of the six rods of the
+    Delta reaches it: rod tip minus c i_c_i and the rod's offset along y_i."""
     xpos = data.xpos
     base = xpos[_body(model, "median_base")]
     th2, th3, thm, thn = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    P_chains = []
     for i, phi in enumerate(p.phi):
         Ri = rot_z(phi)
-        # rod i1 starts at B_i + w/2 y_i and ends on the end-effector: direction j_i
+        for j, sgn in ((1, 1.0), (2, -1.0)):
+            tip = _rod_tip(model, data, _body(model, f"rod_{i + 1}{j}"))
+            P_chains.append(tip - Ri @ np.array([p.c, sgn * p.w / 2, 0.0]))
         rod = _body(model, f"rod_{i + 1}1")
-        tip = data.xmat[rod].reshape(3, 3) @ model.eq_data[model.eq_obj1id == rod][0][:3] + xpos[rod]
-        j = Ri.T @ (tip - xpos[rod]) / p.b
+        j = Ri.T @ (_rod_tip(model, data, rod) - xpos[rod]) / p.b
         th3[i] = np.arccos(j[1])  # eq. 3.24 / 4.16: j_y = cos theta_3
         arm = _body(model, f"arm_{i + 1}")
         B = Ri.T @ (xpos[rod] - xpos[arm])
-        th1 = np.arctan2(B[2], B[0])
-        th2[i] = np.arctan2(j[2], j[0]) - th1
+        th2[i] = np.arctan2(j[2], j[0]) - np.arctan2(B[2], B[0])
         crank, rodn = _body(model, f"crank_{i + 1}"), _body(model, f"rod_n_{i + 1}")
         mn = Ri.T @ (xpos[rodn] - xpos[crank])
         thm[i] = np.arctan2(-mn[0], -mn[2])
-        A = base + Ri @ np.array([p.r, 0, 0])
-        na = Ri.T @ (A - xpos[rodn])
+        na = Ri.T @ (base + Ri @ np.array([p.r, 0, 0]) - xpos[rodn])
         thn[i] = np.arctan2(-na[0], -na[2]) - thm[i]
-    return {"P": data.site_xpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "ee")].copy(),
-            "pz_base": base[2], "theta_2": th2, "theta_3": th3, "theta_m": thm, "theta_n": thn}
+    return {"P_chains": np.array(P_chains), "pz_base": base[2], "theta_2": th2, "theta_3": th3,
+            "theta_m": thm, "theta_n": thn}
 
 
 def constraint_jacobian(model, data, q, idx: Indices, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
@@ -109,7 +117,8 @@ def _kinematic_checks(model, data, idx, p) -> list[Check]:
         set_configuration(model, data, q, p)
         g = plant_geometry(model, data, p)
         gap, ang = equality_violation(model, data)
-        worst["P"] = max(worst["P"], np.abs(g["P"] - pose.P).max())
+        worst["P"] = max(worst["P"], np.abs(g["P_chains"] - pose.P).max(),
+                         np.abs(data.site_xpos[idx.ee_site] - pose.P).max())
         worst["base"] = max(worst["base"], abs(g["pz_base"] - pose.lower.pz_base))
         worst["passive"] = max(worst["passive"], np.abs(g["theta_2"] - pose.theta_2).max(),
                                np.abs(g["theta_3"] - pose.theta_3).max())
@@ -131,7 +140,7 @@ def _kinematic_checks(model, data, idx, p) -> list[Check]:
         worst["J_null"] = max(worst["J_null"], np.abs(J - constraint_jacobian(model, data, q, idx, p)).max() / scale)
     n = f"{N_CONFIGS} random q"
     return [
-        Check.at_most("end-effector P: MJCF vs analytic", worst["P"], 1e-9, "m", f"eq. 3.26, {n}"),
+        Check.at_most("end-effector P: MJCF vs analytic", worst["P"], 1e-9, "m", f"eq. 3.26 via all 6 rods, {n}"),
         Check.at_most("median-base height p_z'", worst["base"], 1e-9, "m", f"eq. 3.9, {n}"),
         Check.at_most("Delta passive angles theta_2, theta_3", worst["passive"], 1e-9, "rad", f"eq. 3.24-3.25, {n}"),
         Check.at_most("lower angles theta_m, theta_n (3 chains)", worst["lower"], 1e-9, "rad", f"eq. 3.11, {n}"),

@@ -81,13 +81,14 @@ def lower_ik(pz_base: float, p: HapticInterfaceParams = DEFAULT) -> float:
     if abs(C_) > R:
         raise KinematicsError(f"median-base height p_z' = {pz_base:.6f} m is out of reach")
     psi = np.arctan2(B_, A_)
+    # working branch: between the lower dead point and the crank-rod alignment, with the
+    # rod rising from N to A (the '+' root of eq. 3.9)
+    top = np.pi - np.arcsin(p.k / (p.m + p.n))
     for th in (np.arcsin(C_ / R) - psi, np.pi - np.arcsin(C_ / R) - psi):
         th = (th + np.pi) % (2 * np.pi) - np.pi
-        try:
-            if abs(lower_dk(th, p).pz_base - pz_base) < 1e-9:
-                return float(th)
-        except KinematicsError:
-            continue
+        in_range = p.theta_m_dead_low - 1e-12 <= th <= top + 1e-12
+        if in_range and abs(lower_dk(max(th, p.theta_m_dead_low), p).pz_base - pz_base) < 1e-9:
+            return float(th)
     raise KinematicsError(f"median-base height p_z' = {pz_base:.6f} m is not on the working branch")
 
 

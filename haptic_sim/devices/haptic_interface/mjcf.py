@@ -12,8 +12,6 @@ that the committed file equals what this module writes.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
-from pathlib import Path
-
 import numpy as np
 
 from . import transmission as tr
@@ -27,10 +25,11 @@ from .joint_map import (
     rod_direction_local,
     rot_z,
 )
+from ...paths import MODELS_DIR
 from .kinematics import dk
 from .params import DEFAULT, HapticInterfaceParams
 
-MODEL_DIR = Path(__file__).resolve().parents[3] / "models" / "haptic_interface"
+MODEL_DIR = MODELS_DIR / "haptic_interface"
 
 #: solver and constraint settings; the model README gives the measurements behind them
 TIMESTEP = 5e-4

@@ -1,0 +1,71 @@
+"""``haptic-sim`` command line. Exit codes: 0 ok, 1 a check failed, 2 bad input, 3 diverged."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .paths import DEFAULT_MODEL
+
+EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
+
+
+def _existing_file(path: str, what: str) -> Path:
+    p = Path(path)
+    if not p.is_file():
+        raise SystemExit(_bad_input(f"{what} {path!r} does not exist (give the path of an MJCF/YAML file)"))
+    return p
+
+
+def _bad_input(msg: str) -> int:
+    print(f"haptic-sim: error: {msg}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def cmd_check_model(args) -> int:
+    from .checks import format_table, run_model_checks, to_json
+
+    model = _existing_file(args.model, "model")
+    try:
+        checks = run_model_checks(model)
+    except ValueError as e:
+        return _bad_input(str(e))
+    print(to_json(checks) if args.json else format_table(checks))
+    return EXIT_OK if all(c.passed for c in checks) else EXIT_CHECK_FAILED
+
+
+def cmd_bench(args) -> int:
+    from .bench import bench_physics, format_physics
+
+    model = _existing_file(args.model, "model")
+    res = bench_physics(model, repeats=args.repeats)
+    print(json.dumps(res, indent=2) if args.json else format_physics(res))
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="haptic-sim", description=__doc__)
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    c = sub.add_parser("check-model", help="MJCF vs analytic model checks (validation rung 1)")
+    c.add_argument("model", nargs="?", default=str(DEFAULT_MODEL))
+    c.add_argument("--json", action="store_true", help="machine-readable output")
+    c.set_defaults(func=cmd_check_model)
+
+    b = sub.add_parser("bench", help="benchmarks that print their figures")
+    b.add_argument("what", choices=["physics"], help="physics: us per mj_step at dt, dt/2, dt/4")
+    b.add_argument("--model", default=str(DEFAULT_MODEL))
+    b.add_argument("--repeats", type=int, default=5)
+    b.add_argument("--json", action="store_true")
+    b.set_defaults(func=cmd_bench)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
