@@ -1,0 +1,323 @@
+"""Electrical dynamics of the current-controlled motors (thesis §8.1.7, Fig. 8.18).
+
+Per motor, with current reference i_ref and shaft speed omega:
+
+    PI on the current error      u = Kp e + z,  e = i_ref - i
+                                 z' = Ki e + (sat(u) - u) / T_t      (back-calculation)
+    amplifier (mu_v, tau_v)      tau_v v' = mu_v sat(u) - v,  |mu_v sat(u)| <= v_bus
+    motor R-L + back-EMF         L i' = v - R i - Ke omega           (eq. 8.28-8.29)
+    torque                       tau = Kt i
+
+with i_ref clamped to +-i_peak (current saturation) and sat() the amplifier's voltage
+limit (voltage saturation).  The state (i, v, z) is advanced exactly by a matrix
+exponential over each step dt with i_ref and omega held (ZOH), so it is stable and
+dt-independent for any dt.  Parameters come from :class:`MotorParams`; the Fig. 2.10
+ratings are the thesis' data, the electrical constants are our choices (see the
+catalogue entries below, each value with its reason).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+MU_V = 1.0
+"""Amplifier gain mu_v [V/V] (thesis §8.1.7)."""
+TAU_V = 250e-6
+"""Amplifier time constant tau_v [s] (thesis §8.1.7)."""
+
+
+@dataclass(frozen=True)
+class MotorParams:
+    """One motor: electrical constants (SI) and the catalogue ratings of Fig. 2.10."""
+
+    Kt: float
+    """Torque constant [N·m/A]."""
+    Ke: float
+    """Back-EMF constant [V·s/rad]; equal to Kt in SI units for a loss-free machine."""
+    R: float
+    """Winding resistance [Ohm]."""
+    L: float
+    """Winding inductance [H]."""
+    i_peak: float
+    """Peak current [A], the clamp on i_ref (= C_max / Kt)."""
+    i_cont: float
+    """Continuous (stall) current [A] (= C_stall / Kt), for rating checks."""
+    v_bus: float
+    """Amplifier bus voltage [V], the clamp on the amplifier output."""
+    C_stall: float
+    """Continuous stall torque [N·m] (Fig. 2.10 C_sta)."""
+    C_nom: float
+    """Rated torque [N·m] (Fig. 2.10 C_nom)."""
+    C_max: float
+    """Peak torque [N·m] (Fig. 2.10 C_max)."""
+    speed_max_rpm: float
+    """Rated speed [rpm] (Fig. 2.10 RPM)."""
+    J_rotor: float
+    """Rotor inertia [kg·m²] (Fig. 2.10 J_m)."""
+
+    @property
+    def omega_max(self):
+        """speed_max_rpm in rad/s."""
+        return self.speed_max_rpm * 2.0 * np.pi / 60.0
+
+
+KOLLMORGEN_1214 = MotorParams(
+    Kt=0.060, Ke=0.060, R=0.58, L=0.46e-3,
+    i_peak=1.990 / 0.060, i_cont=0.469 / 0.060, v_bus=48.0,
+    C_stall=0.469, C_nom=0.311, C_max=1.990, speed_max_rpm=6230.0, J_rotor=1.98e-5,
+)
+"""Kollmorgen frameless 1214 (the three Delta motors).  Ratings: Fig. 2.10.  Our choices:
+
+- v_bus = 48 V: a common DC bus for servo amplifiers of small frameless motors.
+- Kt = Ke = 0.060 N·m/A (= V·s/rad): the largest round winding constant whose back-EMF
+  at the rated 6230 rpm (652.4 rad/s), Ke·omega = 39.1 V, plus R·i at rated torque
+  (0.58 Ohm · 0.311/0.060 A = 3.0 V) = 42.1 V fits in 48 V with ~6 V left for L di/dt.
+- i_peak = C_max/Kt = 33.2 A; i_cont = C_stall/Kt = 7.82 A (torque linear in current).
+- R = 0.58 Ohm: from a motor constant Km = Kt/sqrt(R) = 0.079 N·m/sqrt(W), so that the
+  copper loss at continuous stall, (C_stall/Km)² = 35 W, is what a ~0.5 N·m frameless
+  stator built into the structure can shed.
+- L = 0.46 mH: electrical time constant L/R = 0.79 ms, mid-range for a small slotted
+  frameless motor (0.5-2 ms).
+"""
+
+KOLLMORGEN_1514 = MotorParams(
+    Kt=0.100, Ke=0.100, R=0.61, L=0.73e-3,
+    i_peak=2.850 / 0.100, i_cont=0.808 / 0.100, v_bus=48.0,
+    C_stall=0.808, C_nom=0.386, C_max=2.850, speed_max_rpm=3570.0, J_rotor=5.44e-5,
+)
+"""Kollmorgen frameless 1514 (the median-base motor).  Ratings: Fig. 2.10.  Our choices:
+
+- v_bus = 48 V: same amplifier bus as the 1214.
+- Kt = Ke = 0.100 N·m/A: back-EMF at the rated 3570 rpm (373.8 rad/s) is 37.4 V, plus
+  R·i at rated torque (0.61 Ohm · 0.386/0.100 A = 2.4 V) = 39.7 V, inside 48 V.
+- i_peak = C_max/Kt = 28.5 A; i_cont = C_stall/Kt = 8.08 A.
+- R = 0.61 Ohm: motor constant Km = 0.128 N·m/sqrt(W) (larger frame than the 1214),
+  copper loss at continuous stall (C_stall/Km)² = 40 W.
+- L = 0.73 mH: L/R = 1.2 ms, a little longer than the 1214 (larger frame, more turns
+  per unit resistance).
+"""
+
+BANDWIDTH_HZ = 500.0
+"""Default closed-loop current bandwidth [Hz].  The amplifier pole 1/(2 pi tau_v) = 637 Hz
+caps it: with the PI design of :func:`design_pi` the loop is a second-order system with
+2 zeta omega_n = 1/tau_v, so 500 Hz gives zeta = 0.67 (6 % step overshoot), while 1 kHz
+would need zeta = 0.43 (22 %) and 2 kHz zeta = 0.24 (46 %).  500 Hz is two decades above
+the 5 Hz operator motions (§2.2) and as fast as anything the 1 kHz controller can command
+(its Nyquist frequency)."""
+
+SUBSTEP = 25e-6
+"""Time resolution [s] of the saturation logic (tau_v / 10), see :class:`CurrentLoop`."""
+
+
+def design_pi(R, L, bandwidth_hz=BANDWIDTH_HZ, mu_v=MU_V, tau_v=TAU_V):
+    """PI gains (Kp [V/A], Ki [V/(A·s)]) for a closed-loop -3 dB bandwidth bandwidth_hz.
+
+    Ki/Kp = R/L cancels the motor pole, leaving the loop gain mu_v Kp / (L s (1 + tau_v s))
+    and i/i_ref = wn²/(s² + s/tau_v + wn²), wn² = mu_v Kp/(L tau_v).  Its -3 dB frequency
+    w solves 2 wn⁴ = (wn² - w²)² + (w/tau_v)², i.e. wn² = w sqrt(2 w² + 1/tau_v²) - w².
+    """
+    w = 2.0 * np.pi * np.asarray(bandwidth_hz, dtype=float)
+    wn2 = w * np.sqrt(2.0 * w**2 + 1.0 / tau_v**2) - w**2
+    Kp = wn2 * np.asarray(L) * tau_v / mu_v
+    return Kp, Kp * np.asarray(R) / np.asarray(L)
+
+
+class CurrentLoop:
+    """Current loops of n motors, each with its own MotorParams, advanced exactly.
+
+    State per motor x = (i, v, z): current, amplifier output voltage, PI integral term;
+    inputs w = (i_ref, omega, v_sat), held over the step.  The loop is linear in each of
+    two modes, x' = A x + B w, advanced exactly with expm([[A, B], [0, 0]] t) =
+    [[Phi, Gamma], [0, I]] (cached per dt):
+
+    - linear, |mu_v u| <= v_bus: the equations above with sat(u) = u;
+    - saturated, |mu_v u| > v_bus: the amplifier is driven by v_sat = sign(u) v_bus and
+      the integrator is pulled back by (v_sat/mu_v - u)/T_t (back-calculation
+      anti-windup, tracking time T_t, default Kp/Ki = L/R, the PI integral time).
+
+    The vector field is continuous across |mu_v u| = v_bus (the back-calculation term
+    vanishes there), so there is no chattering and a switching instant located to O(h²)
+    costs O(h³) in the state.
+
+    Saturation scheme per step: the linear solution over dt is accepted when |mu_v u| and
+    |v| stay within v_bus at every point of a grid of spacing h = dt/ceil(dt/substep)
+    (extra rows of the same cached matrix: one matmul); then the result is the exact
+    linear solution.  Likewise the saturated solution is accepted for a motor that starts
+    saturated and stays so, same sign, on the whole grid.  The other motors advance in
+    dt/h exact sub-steps; a switch inside a sub-step is located by linear interpolation of
+    |mu_v u| - v_bus and both parts are advanced exactly.  The amplifier output is clipped
+    to the rails, which only removes interpolation residue.
+    """
+
+    def __init__(self, motors, bandwidth_hz=BANDWIDTH_HZ, Kp=None, Ki=None, T_t=None,
+                 mu_v=MU_V, tau_v=TAU_V, substep=SUBSTEP):
+        self.motors = tuple(motors)
+        self.n = n = len(self.motors)
+        p = {f: np.array([getattr(m, f) for m in self.motors], dtype=float)
+             for f in ("Kt", "Ke", "R", "L", "i_peak", "v_bus")}
+        self.Kt, self.Ke, self.R, self.L = p["Kt"], p["Ke"], p["R"], p["L"]
+        self.i_peak, self.v_bus = p["i_peak"], p["v_bus"]
+        Kp_d, Ki_d = design_pi(self.R, self.L, bandwidth_hz, mu_v, tau_v)
+        self.Kp = np.broadcast_to(Kp_d if Kp is None else np.asarray(Kp, float), (n,)).copy()
+        self.Ki = np.broadcast_to(Ki_d if Ki is None else np.asarray(Ki, float), (n,)).copy()
+        with np.errstate(divide="ignore"):  # Ki = 0: no integrator, T_t = inf
+            T_t = self.Kp / self.Ki if T_t is None else np.asarray(T_t, float)
+        self.T_t = np.broadcast_to(T_t, (n,)).copy()
+        self.mu_v, self.tau_v, self.substep = float(mu_v), float(tau_v), float(substep)
+
+        Kp, Ki, T_t, tv = self.Kp, self.Ki, self.T_t, self.tau_v
+        # Rows i, v, z; columns of A: i, v, z; columns of B: i_ref, omega, v_sat.
+        self._A_lin = np.zeros((n, 3, 3))
+        self._A_lin[:, 0, 0], self._A_lin[:, 0, 1] = -self.R / self.L, 1.0 / self.L
+        self._A_lin[:, 1, 0], self._A_lin[:, 1, 1] = -mu_v * Kp / tv, -1.0 / tv
+        self._A_lin[:, 1, 2] = mu_v / tv
+        self._A_lin[:, 2, 0] = -Ki
+        self._B_lin = np.zeros((n, 3, 3))
+        self._B_lin[:, 0, 1] = -self.Ke / self.L
+        self._B_lin[:, 1, 0], self._B_lin[:, 2, 0] = mu_v * Kp / tv, Ki
+        self._A_sat = np.zeros((n, 3, 3))
+        self._A_sat[:, 0] = self._A_lin[:, 0]
+        self._A_sat[:, 1, 1] = -1.0 / tv
+        self._A_sat[:, 2, 0], self._A_sat[:, 2, 2] = Kp / T_t - Ki, -1.0 / T_t
+        self._B_sat = np.zeros((n, 3, 3))
+        self._B_sat[:, 0, 1] = -self.Ke / self.L
+        self._B_sat[:, 1, 2] = 1.0 / tv
+        self._B_sat[:, 2, 0], self._B_sat[:, 2, 2] = Ki - Kp / T_t, 1.0 / (mu_v * T_t)
+        # u = c . [x; w] = Kp (i_ref - i) + z
+        self._c_u = np.zeros((n, 6))
+        self._c_u[:, 0], self._c_u[:, 2], self._c_u[:, 3] = -Kp, 1.0, Kp
+
+        self._w = np.zeros((n, 6))  # [i, v, z, i_ref, omega, v_sat]; v_sat: saturated flows only
+        self._tau = np.zeros(n)
+        self._cache = {}
+
+    @staticmethod
+    def _flow(A, B, t):
+        """(k, 3, 6) matrices [Phi(t), Gamma(t)] of the augmented exponential."""
+        M = np.zeros((A.shape[0], 6, 6))
+        M[:, :3, :3], M[:, :3, 3:] = A, B
+        return expm(M * t)[:, :3, :]
+
+    def _checked_flow(self, A, B, dt, m, checks):
+        """One (n, 3 + c (m + 1), 6) matrix: the flow [Phi, Gamma] over dt, then the c
+        check rows applied to the full 6x6 flow at t = j dt/m, j = 0..m (products of the
+        exact flow over dt/m); also returns that flow over dt/m."""
+        step_h = np.tile(np.eye(6), (self.n, 1, 1))
+        step_h[:, :3] = self._flow(A, B, dt / m)
+        flow_j = np.tile(np.eye(6), (self.n, 1, 1))
+        rows = [self._flow(A, B, dt)]
+        for _ in range(m + 1):
+            rows.append(checks @ flow_j)
+            flow_j = step_h @ flow_j
+        return np.concatenate(rows, axis=1), step_h[:, :3]
+
+    def _propagators(self, dt):
+        P = self._cache.get(dt)
+        if P is None:
+            if not dt > 0.0:
+                raise ValueError("dt must be positive")
+            m = max(1, int(np.ceil(dt / self.substep - 1e-9)))
+            q = (self.mu_v / self.v_bus)[:, None, None] * self._c_u[:, None, :]  # mu_v u / v_bus
+            v = np.zeros((self.n, 1, 6))
+            v[:, 0, 1] = 1.0 / self.v_bus
+            lin, lin_h = self._checked_flow(self._A_lin, self._B_lin, dt, m,
+                                            np.concatenate([q, -q, v, -v], axis=1))
+            sat, sat_h = self._checked_flow(self._A_sat, self._B_sat, dt, m, q)
+            P = (lin, np.empty((self.n, lin.shape[1], 1)), sat, m, lin_h, sat_h)
+            self._cache[dt] = P
+        return P
+
+    def step(self, i_ref, omega, dt):
+        """Advance all motors by dt [s] with i_ref [A] and omega [rad/s] held (ZOH);
+        return the torques Kt i [N·m] at the end of the step.
+
+        The returned array is owned by the loop and overwritten by the next call."""
+        lin, out, sat, m, lin_h, sat_h = self._propagators(dt)
+        w = self._w
+        np.minimum(i_ref, self.i_peak, out=w[:, 3])
+        np.maximum(w[:, 3], -self.i_peak, out=w[:, 3])
+        w[:, 4] = omega
+        np.matmul(lin, w[:, :, None], out=out)
+        if out[:, 3:, 0].max() <= 1.0:  # linear all step long, for every motor: exact
+            w[:, :3] = out[:, :3, 0]
+        else:
+            bad = out[:, 3:, 0].max(axis=1) > 1.0
+            w[~bad, :3] = out[~bad, :3, 0]
+            k = np.flatnonzero(bad)
+            wk = w[k]
+            sat0, _ = self._mode(k, wk)
+            # Saturated all step long (same sign at every grid point): exact too.
+            out_s = np.matmul(sat[k], wk[:, :, None])[:, :, 0]
+            stays = sat0 & ((np.sign(wk[:, 5])[:, None] * out_s[:, 3:]).min(axis=1) > 1.0)
+            wk[stays, :3] = out_s[stays, :3]
+            w[k] = wk
+            if not stays.all():
+                self._substeps(k[~stays], m, dt / m, lin_h, sat_h)
+        np.multiply(self.Kt, w[:, 0], out=self._tau)
+        return self._tau
+
+    def _mode(self, k, w):
+        """For motors k in state w: saturation margin g = |mu_v u| - v_bus, mode g > 0, and
+        the saturated amplifier drive v_sat = sign(u) v_bus written into w."""
+        u = np.einsum("ij,ij->i", self._c_u[k], w)
+        g = np.abs(self.mu_v * u) - self.v_bus[k]
+        w[:, 5] = np.sign(u) * self.v_bus[k]  # read by the saturated flow only
+        return g > 0.0, g
+
+    def _advance(self, k, sat, t, w):
+        """Advance motors k (modes sat, durations t) exactly, computing the exponentials."""
+        A = np.where(sat[:, None, None], self._A_sat[k], self._A_lin[k])
+        B = np.where(sat[:, None, None], self._B_sat[k], self._B_lin[k])
+        w[:, :3] = np.matmul(self._flow(A, B, t[:, None, None]), w[:, :, None])[:, :, 0]
+
+    def _substeps(self, k, m, h, lin_h, sat_h):
+        """Advance motors k by m exact sub-steps of length h.  A mode switch inside a
+        sub-step is located by linear interpolation of the margin g between its ends, and
+        both parts are advanced exactly, so the switching instant is accurate to O(h²)."""
+        wk = self._w[k]
+        for _ in range(m):
+            sat0, g0 = self._mode(k, wk)
+            start = wk.copy()
+            flow = np.where(sat0[:, None, None], sat_h[k], lin_h[k])
+            wk[:, :3] = np.matmul(flow, wk[:, :, None])[:, :, 0]
+            sat1, g1 = self._mode(k, wk)
+            sw = np.flatnonzero(sat0 != sat1)
+            if sw.size:
+                theta = g0[sw] / (g0[sw] - g1[sw])
+                part = start[sw]
+                self._advance(k[sw], sat0[sw], theta * h, part)
+                part[:, 5] = wk[sw, 5]  # drive sign after an entry into saturation
+                self._advance(k[sw], sat1[sw], (1.0 - theta) * h, part)
+                wk[sw] = part
+            np.clip(wk[:, 1], -self.v_bus[k], self.v_bus[k], out=wk[:, 1])  # output stage rails
+        self._w[k] = wk
+
+    @property
+    def current(self):
+        """Motor currents i [A] (copy)."""
+        return self._w[:, 0].copy()
+
+    @property
+    def voltage(self):
+        """Amplifier output voltages v [V] (copy)."""
+        return self._w[:, 1].copy()
+
+    def reset(self, i0=None, omega0=None):
+        """Zero state, or the steady state for a constant i_ref = i0 and speed omega0:
+        i = i0, v = R i0 + Ke omega0, z = v / mu_v."""
+        i0 = np.zeros(self.n) if i0 is None else np.broadcast_to(i0, (self.n,))
+        omega0 = np.zeros(self.n) if omega0 is None else np.broadcast_to(omega0, (self.n,))
+        v0 = self.R * i0 + self.Ke * omega0
+        if np.any(np.abs(i0) > self.i_peak) or np.any(np.abs(v0) > self.v_bus):
+            raise ValueError("no steady state: |i0| > i_peak or |R i0 + Ke omega0| > v_bus")
+        self._w[:] = 0.0
+        self._w[:, 0], self._w[:, 1], self._w[:, 2] = i0, v0, v0 / self.mu_v
+
+    def closed_loop_tf(self, k):
+        """(num, den) of i/i_ref for motor k at omega = 0, without saturation:
+        mu_v (Kp s + Ki) / (s (1 + tau_v s)(R + L s) + mu_v (Kp s + Ki))."""
+        num = self.mu_v * np.array([self.Kp[k], self.Ki[k]])
+        den = np.polymul([self.tau_v, 1.0, 0.0], [self.L[k], self.R[k]])
+        den[2:] += num
+        return num, den

@@ -1,0 +1,119 @@
+"""Discrete-time LTI blocks for a controller sampled at period Tc (thesis §8.1.8).
+
+Every continuous block of the controller is discretised explicitly with
+``scipy.signal.cont2discrete`` (the reference implementation named in DESIGN.md),
+by zero-order hold ("zoh") or by Tustin's bilinear rule s = 2/Tc (z-1)/(z+1)
+("tustin" or "bilinear", eq. 8.32; eq. 8.33 is the resulting second-order filter).
+
+A block is single-input single-output and filters ``n`` independent channels at once:
+the state is an array of shape (n_states, n) and one ``step`` costs three preallocated
+NumPy operations, with no allocation, so it can run at 1 kHz for every joint.
+"""
+
+import numpy as np
+from scipy.linalg import block_diag
+from scipy.signal import cont2discrete, tf2ss
+
+_METHODS = {"zoh": "zoh", "tustin": "bilinear", "bilinear": "bilinear"}
+
+
+def _discretise(A, B, C, D, Tc, method):
+    try:
+        scipy_method = _METHODS[method]
+    except KeyError:
+        raise ValueError(f"method must be one of {sorted(_METHODS)}, got {method!r}") from None
+    Ad, Bd, Cd, Dd, _ = cont2discrete((A, B, C, D), Tc, method=scipy_method)
+    return Ad, Bd, Cd, Dd
+
+
+class DiscreteLTI:
+    """x[k+1] = Ad x[k] + Bd u[k],  y[k] = Cd x[k] + Dd u[k], for ``n`` channels.
+
+    ``Ad, Bd, Cd, Dd`` are the discrete matrices of one SISO system (shapes (ns, ns),
+    (ns, 1), (1, ns), (1, 1)); every channel runs the same system with its own state.
+    Build it with :meth:`from_ss`, :meth:`from_tf`, :meth:`lowpass1` or :meth:`pid`.
+
+    ``step`` returns an array owned by the block and overwritten by the next ``step``
+    (this is what keeps it allocation-free): copy it if you need to keep it.
+    """
+
+    def __init__(self, Ad, Bd, Cd, Dd, Tc, n=1):
+        Ad, Bd, Cd, Dd = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (Ad, Bd, Cd, Dd))
+        ns = Ad.shape[0]
+        if Ad.shape != (ns, ns) or Bd.shape != (ns, 1) or Cd.shape != (1, ns) or Dd.shape != (1, 1):
+            raise ValueError("DiscreteLTI is SISO: need Ad (ns,ns), Bd (ns,1), Cd (1,ns), Dd (1,1)")
+        self.Ad, self.Bd, self.Cd, self.Dd = Ad, Bd, Cd, Dd
+        self.Tc = float(Tc)
+        self.n = int(n)
+        # One matrix for the whole update: [x+; y] = [[Ad, Bd], [Cd, Dd]] @ [x; u].
+        self._M = np.block([[Ad, Bd], [Cd, Dd]])
+        self._z = np.zeros((ns + 1, self.n))  # [x; u], the state lives in its first ns rows
+        self._w = np.zeros((ns + 1, self.n))  # [x+; y]
+        self.x = self._z[:ns]
+        self._y = self._w[ns]
+
+    @property
+    def n_states(self):
+        return self.Ad.shape[0]
+
+    @classmethod
+    def from_ss(cls, A, B, C, D, Tc, n=1, method="zoh"):
+        """Discretise the continuous SISO system x' = A x + B u, y = C x + D u."""
+        return cls(*_discretise(A, B, C, D, Tc, method), Tc, n)
+
+    @classmethod
+    def from_tf(cls, num, den, Tc, n=1, method="zoh"):
+        """Discretise the proper continuous transfer function num(s)/den(s).
+
+        With method "tustin" this is the substitution s = 2/Tc (z-1)/(z+1) (eq. 8.32):
+        for num = k1 k2, den = s^2 + k1 s + k1 k2 (velocity filter, eq. 8.30) it gives
+        eq. 8.33.
+        """
+        return cls.from_ss(*tf2ss(num, den), Tc, n, method)
+
+    @classmethod
+    def lowpass1(cls, tau, Tc, n=1, method="zoh"):
+        """First-order low-pass 1/(1 + tau s), unit DC gain, time constant tau [s]."""
+        return cls.from_tf([1.0], [tau, 1.0], Tc, n, method)
+
+    @classmethod
+    def pid(cls, Kp, Ki, Kd, Tf, Tc, n=1, method="zoh"):
+        """PID Kp + Ki/s + Kd s/(1 + Tf s): eq. 8.3 (K_f + K_i/s + K_d s) with the
+        derivative made proper by a first-order roll-off of time constant Tf [s].
+
+        Built as a parallel realisation, with one state per non-zero I or D term, so
+        that a P, PI or PD controller has no cancelled pole-zero pair.
+        """
+        A, B, C = [np.zeros((0, 0))], [np.zeros((0, 1))], [np.zeros((1, 0))]
+        D = float(Kp)
+        if Ki != 0.0:  # x' = u, y = Ki x
+            A.append([[0.0]])
+            B.append([[1.0]])
+            C.append([[Ki]])
+        if Kd != 0.0:  # Kd s/(1+Tf s) = Kd/Tf (1 - 1/(1+Tf s)): x' = (u - x)/Tf, y = Kd/Tf (u - x)
+            if Tf <= 0.0:
+                raise ValueError("a derivative term needs Tf > 0 to be proper")
+            A.append([[-1.0 / Tf]])
+            B.append([[1.0 / Tf]])
+            C.append([[-Kd / Tf]])
+            D += Kd / Tf
+        return cls.from_ss(block_diag(*A), np.vstack(B), np.hstack(C), [[D]], Tc, n, method)
+
+    def reset(self, u0=None):
+        """Zero state, or (u0 given: scalar or (n,)) the steady state x = (I - Ad)^-1 Bd u0
+        for that constant input, so that the first output is already the DC response."""
+        if u0 is None:
+            self.x[:] = 0.0
+            return
+        I_minus_A = np.eye(self.n_states) - self.Ad
+        if np.linalg.matrix_rank(I_minus_A) < self.n_states:
+            raise ValueError("the block has a pole at z = 1 (an integrator): no steady state")
+        self.x[:] = np.linalg.solve(I_minus_A, self.Bd) * np.broadcast_to(u0, (self.n,))
+
+    def step(self, u):
+        """Advance one period with input u (shape (n,)) and return y[k] (shape (n,))."""
+        z = self._z
+        z[-1] = u
+        np.matmul(self._M, z, out=self._w)
+        z[:-1] = self._w[:-1]
+        return self._y
