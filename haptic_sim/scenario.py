@@ -1,0 +1,486 @@
+"""Scenario files: YAML validated into typed configuration (pydantic v2).
+
+A scenario names the device, the rates, the actuator and sensor models, the operator
+(hand trajectory and contact), the virtual environment, the controller and the logging
+of one co-simulation run.  All quantities are SI (m, rad, N, N·m, s, Hz where the field
+name says so).  Every model forbids unknown keys.  Points in space are in the fixed
+frame O (thesis §2.3, z up); P0 is the end-effector position at t = 0 (the keyframe),
+known only once the device model is loaded, hence the ``build(P0)`` methods.
+
+    scenario = load_scenario("scenarios/x.yaml", ["environment.K=300"])
+    x_ref = scenario.operator.trajectory.build(P0)
+    environment = scenario.environment.build(P0)
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import typing
+from pathlib import Path
+from typing import Annotated, Iterable, Literal, Union
+
+import numpy as np
+import yaml
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+
+from haptic_sim import environments, trajectories
+
+
+class ScenarioError(Exception):
+    """An invalid scenario: unreadable file, bad YAML, bad override or failed validation."""
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _non_zero(v: tuple[float, float, float]) -> tuple[float, float, float]:
+    if not any(v):
+        raise ValueError("must be a non-zero 3-vector")
+    return v
+
+
+def _axis_letter(v):
+    if not isinstance(v, str):
+        return v
+    if v not in ("x", "y", "z"):
+        raise ValueError('must be "x", "y", "z" or a 3-vector')
+    return tuple(float(v == c) for c in "xyz")
+
+
+Vec3 = tuple[float, float, float]
+Direction = Annotated[Vec3, AfterValidator(_non_zero)]
+Axis = Annotated[Direction, BeforeValidator(_axis_letter, json_schema_input_type=Union[Literal["x", "y", "z"], Vec3])]
+
+
+# ----------------------------------------------------------------------------- device
+class DeviceOverrides(_Model):
+    """Changes to the loaded MJCF model; None keeps the model's own value."""
+
+    frictionloss: float | None = Field(None, ge=0, description="dry friction torque of every passive pin joint, N·m")
+    damping: float | None = Field(None, ge=0, description="viscous damping of every passive pin joint, N·m·s/rad")
+    payload_mass_kg: float = Field(0.0, ge=0, description="point mass added at the end-effector, kg")
+
+
+class Device(_Model):
+    model: str = Field("models/haptic_interface/scene.xml", description="MJCF scene, relative to the repository root")
+    keyframe: str = Field("home", description="MJCF keyframe giving the initial state (and so P0)")
+    overrides: DeviceOverrides = Field(default_factory=DeviceOverrides)
+
+
+# ----------------------------------------------------------------------------- rates
+class Rates(_Model):
+    """Multirate timing (thesis §8.1.8): controller period Tc, physics step dt."""
+
+    Tc: float = Field(1e-3, gt=0, description="controller sample period, s")
+    dt: float = Field(2e-4, gt=0, description="physics step, s; Tc must be an integer multiple of it")
+    da_delay: bool = Field(False, description="extra Tc/2 D/A conversion delay on the outputs")
+    compute_delay: bool = Field(False, description="one-sample (Tc) computation delay on the outputs")
+
+    @model_validator(mode="after")
+    def _tc_multiple_of_dt(self):
+        n = round(self.Tc / self.dt)
+        if n < 1 or abs(self.Tc - n * self.dt) > 1e-9 * self.Tc:
+            raise ValueError(f"rates.Tc = {self.Tc!r} s must be an integer multiple of "
+                             f"rates.dt = {self.dt!r} s (within 1e-9 relative)")
+        return self
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per controller period, Tc / dt."""
+        return round(self.Tc / self.dt)
+
+
+# ----------------------------------------------------------------------------- actuators
+class MotorOverrides(_Model):
+    """Overrides of one motor type's data (haptic_sim.actuators.MotorParams); None keeps it."""
+
+    Kt: float | None = Field(None, gt=0, description="torque constant, N·m/A (= back-EMF constant Ke in SI)")
+    R: float | None = Field(None, gt=0, description="winding resistance, ohm")
+    L: float | None = Field(None, gt=0, description="winding inductance, H")
+    v_bus: float | None = Field(None, gt=0, description="amplifier bus voltage (output clamp), V")
+    i_peak: float | None = Field(None, gt=0, description="peak current (reference clamp), A")
+    current_bandwidth_hz: float | None = Field(None, gt=0, description="closed-loop current bandwidth, Hz")
+
+
+class Actuators(_Model):
+    """Current-controlled motors (thesis §8.1.7, eq. 8.28-8.29, Fig. 8.18)."""
+
+    enabled: bool = Field(True, description="simulate the current loops and motor electrics; "
+                                            "False: the commanded torque is applied ideally")
+    kollmorgen_1214: MotorOverrides = Field(default_factory=MotorOverrides,
+                                            description="the three Delta motors (motors 1-3)")
+    kollmorgen_1514: MotorOverrides = Field(default_factory=MotorOverrides,
+                                            description="the median-base motor (motor 4)")
+
+
+# ----------------------------------------------------------------------------- sensors
+class ForceSensor(_Model):
+    noise_std_N: float = Field(0.0, ge=0, description="white-noise standard deviation per axis, N")
+    bias_N: Vec3 = Field((0.0, 0.0, 0.0), description="constant offset, N")
+    bandwidth_hz: float | None = Field(None, gt=0, description="sensor bandwidth, Hz; null = ideal")
+
+
+class Sensors(_Model):
+    resolver_bits: int = Field(16, ge=8, le=24, description="resolver resolution per motor revolution, bits")
+    force: ForceSensor = Field(default_factory=ForceSensor)
+
+
+# ----------------------------------------------------------------------------- operator
+class _Trajectory(_Model):
+    """Fields shared by the hand trajectories: where the trajectory starts and how the
+    hand gets there from P0 (the 3-4-5 positioning segment of §4.7, Table 4.1)."""
+
+    start_offset: Vec3 = Field((0.0, 0.0, 0.0), description="trajectory start point minus P0, m")
+    approach_duration: float | None = Field(
+        None, ge=0, description="3-4-5 approach from P0 to the start point, s; null: none (start_offset "
+                                "must be zero); 0: deliberate step to the start point at t = 0")
+
+    @model_validator(mode="after")
+    def _continuous_start(self):
+        if self.approach_duration is None and any(self.start_offset):
+            raise ValueError("start_offset is non-zero: set approach_duration > 0 for a 3-4-5 approach "
+                             "from P0, or 0 for a deliberate step at t = 0")
+        return self
+
+    def build(self, P0) -> trajectories.Trajectory:
+        """The hand reference x_ref(t), starting at P0 at t = 0."""
+        P0 = np.asarray(P0, dtype=float).reshape(3)
+        trajectory = self._build(P0 + np.asarray(self.start_offset))
+        if self.approach_duration:
+            return trajectories.ApproachThen(P0, trajectory, self.approach_duration)
+        return trajectory
+
+    def _build(self, start: np.ndarray) -> trajectories.Trajectory:
+        raise NotImplementedError
+
+
+class ApproachSpec(_Model):
+    """3-4-5 move from P0 to P0 + target_offset in ``duration`` s, then hold (Table 4.1)."""
+
+    type: Literal["approach"]
+    target_offset: Vec3 = Field(description="end point minus P0, m")
+    duration: float = Field(gt=0, description="s")
+
+    def build(self, P0) -> trajectories.Trajectory:
+        P0 = np.asarray(P0, dtype=float).reshape(3)
+        return trajectories.Polynomial345(P0, P0 + np.asarray(self.target_offset), self.duration)
+
+
+class Traj1Spec(_Trajectory):
+    """§8.3 trajectory 1: 1 Hz, 0.1 m sine along z."""
+
+    type: Literal["traj1"]
+
+    def _build(self, start):
+        return trajectories.trajectory_1(start)
+
+
+class Traj2Spec(_Trajectory):
+    """§8.3 trajectory 2: 5 Hz, 0.01 m sine along z (§8.3's 5 Hz, not §4.7's 10 Hz)."""
+
+    type: Literal["traj2"]
+
+    def _build(self, start):
+        return trajectories.trajectory_2(start)
+
+
+class Traj3Spec(_Trajectory):
+    """§8.3 trajectory 3: cycloidal rise along z, then hold.  The defaults are §8.3's;
+    §8.3.3 also runs it at a mean speed of 0.05 m/s (rise_time = 1 s)."""
+
+    type: Literal["traj3"]
+    displacement: float = Field(0.05, description="rise along +z (negative: down), m")
+    rise_time: float = Field(0.5, gt=0, description="s")
+
+    def _build(self, start):
+        return trajectories.CycloidalRise(start, self.displacement, self.rise_time)
+
+
+class Traj4Spec(_Trajectory):
+    """§8.3 trajectory 4: spiral about z with radius growing per turn."""
+
+    type: Literal["traj4"]
+    turns_per_second: float = Field(2.0, gt=0, description="1/s")
+    radius_per_turn: float = Field(0.05, ge=0, description="radius growth per turn, m")
+    pitch: float = Field(0.03, description="rise along +z per turn, m")
+    turns: float | None = Field(2.0, gt=0, description="turns before holding (§4.7: 2); null: never stop")
+
+    def _build(self, start):
+        return trajectories.Spiral(start, self.turns_per_second, self.radius_per_turn, self.pitch, self.turns)
+
+
+class SineSpec(_Trajectory):
+    """x = start + u A [sin(2 pi f t + phase) - sin(phase)] along axis u."""
+
+    type: Literal["sine"]
+    amplitude: float = Field(description="m")
+    frequency: float = Field(gt=0, description="Hz")
+    phase: float = Field(0.0, description="rad; pi/2 starts at the +axis peak at rest")
+    axis: Axis = Field((0.0, 0.0, 1.0), description='direction: "x", "y", "z" or a 3-vector')
+
+    def _build(self, start):
+        return trajectories.Sine(start, self.amplitude, self.frequency, self.phase, self.axis)
+
+
+class HoldSpec(_Trajectory):
+    """The hand rests at the start point."""
+
+    type: Literal["hold"]
+
+    def _build(self, start):
+        return trajectories.Hold(start)
+
+
+class WaypointsSpec(_Trajectory):
+    """Rest-to-rest 3-4-5 segments from the start point through ``points`` in turn."""
+
+    type: Literal["waypoints"]
+    points: list[Vec3] = Field(min_length=1, description="waypoints minus the start point, m")
+    durations: list[Annotated[float, Field(gt=0)]] = Field(description="one per segment (per point), s")
+
+    @model_validator(mode="after")
+    def _one_duration_per_point(self):
+        if len(self.durations) != len(self.points):
+            raise ValueError(f"durations has {len(self.durations)} entries, points has {len(self.points)}: "
+                             "need one duration per point (the first segment starts at the start point)")
+        return self
+
+    def _build(self, start):
+        return trajectories.Waypoints([start, *(start + np.asarray(self.points))], self.durations)
+
+
+TrajectorySpec = Annotated[
+    Union[ApproachSpec, Traj1Spec, Traj2Spec, Traj3Spec, Traj4Spec, SineSpec, HoldSpec, WaypointsSpec],
+    Field(discriminator="type")]
+
+
+class Operator(_Model):
+    """Operator hand and its contact with the knob (thesis §8.1.5, Fig. 8.14, eq. 8.6).
+
+    K_T, R_T are not given in the thesis.  The thesis assumes a firm grasp with the
+    tissue compression transient over; a firmly grasping hand-arm has an endpoint
+    stiffness of order 10^3 N/m (the force sensor and structure are far stiffer and
+    in series), so K_T = 2000 N/m; it equals the 2 N/mm virtual obstacle stiffness of
+    §8.3.3.  R_T = 20 N·s/m gives a contact damping ratio R_T / (2 sqrt(K_T M_eq))
+    of about 0.2 for a moving mass M_eq of about 1 kg.
+    """
+
+    K_T: float = Field(2000.0, gt=0, description="hand-knob contact stiffness, N/m")
+    R_T: float = Field(20.0, ge=0, description="hand-knob contact damping, N·s/m")
+    trajectory: TrajectorySpec
+
+
+# ----------------------------------------------------------------------------- environment
+class SpringSpec(_Model):
+    """Z_d = K/s: F_d = -K (x - anchor)."""
+
+    type: Literal["spring"]
+    K: float = Field(ge=0, description="N/m")
+    anchor: Vec3 | None = Field(None, description="spring rest point in frame O, m; null: P0")
+
+    def build(self, P0) -> environments.Spring:
+        return environments.Spring(self.K, P0 if self.anchor is None else self.anchor)
+
+
+class DamperSpec(_Model):
+    """Z_d = B: F_d = -B v."""
+
+    type: Literal["damper"]
+    B: float = Field(ge=0, description="N·s/m")
+
+    def build(self, P0) -> environments.Damper:
+        return environments.Damper(self.B)
+
+
+class ObstacleSpec(_Model):
+    """Plane obstacle of §8.3.3: F_d rises at ``stiffness`` to F_max over F_max/stiffness
+    before the surface through ``point`` and stays at F_max beyond it, along ``normal``."""
+
+    type: Literal["obstacle"]
+    point: Vec3 = Field(description="a point of the obstacle surface in frame O, m")
+    normal: Direction = Field(description="outward normal (towards free space)")
+    F_max: float = Field(40.0, gt=0, description="N (design specification)")
+    stiffness: float = Field(2000.0, gt=0, description="N/m (thesis: 2 N/mm)")
+
+    def build(self, P0) -> environments.Obstacle:
+        return environments.Obstacle(self.point, self.normal, self.F_max, self.stiffness)
+
+
+class NoEnvironmentSpec(_Model):
+    """Z_d = 0, F_d = 0: transparency (§8.3.4)."""
+
+    type: Literal["none"]
+
+    def build(self, P0) -> environments.NoEnvironment:
+        return environments.NoEnvironment()
+
+
+EnvironmentSpec = Annotated[Union[SpringSpec, DamperSpec, ObstacleSpec, NoEnvironmentSpec], Field(discriminator="type")]
+
+
+# ----------------------------------------------------------------------------- controller
+class ImpedanceBaseline(_Model):
+    """Impedance PID on the force error with feedforward and internal-motion control
+    (thesis §8.1, Fig. 8.15, eq. 8.7-8.10; §8.1.6).  Further controller types become
+    sibling models with their own ``type`` literal, joined in a discriminated union.
+
+    PID(s) = Kp + Ki/s + Kd s / (Tf s + 1) acts on F_d - F_operatore (N in, N out).
+    The thesis gives no gains: the defaults are a neutral starting point (unit
+    proportional action, eq. 8.7) to be tuned per scenario.  theta_m_Kp makes a 10 deg
+    median-base error cost about the 0.386 N·m nominal torque of motor 4 (§4.7.2).
+    """
+
+    type: Literal["impedance_baseline"] = "impedance_baseline"
+    Kp: float = Field(1.0, ge=0, description="proportional gain on the force error, 1")
+    Ki: float = Field(0.0, ge=0, description="integral gain, 1/s")
+    Kd: float = Field(0.0, ge=0, description="derivative gain, s")
+    Tf: float = Field(1e-3, gt=0, description="derivative filter time constant, s")
+    discretisation: Literal["zoh", "tustin"] = Field("tustin", description="discretisation of the continuous blocks")
+    feedforward: bool = Field(True, description="inverse-dynamics feedforward")
+    gravity_compensation: bool = Field(True, description="gravity compensation")
+    theta_m_ref: float = Field(math.radians(77.5), ge=math.radians(25.0), le=math.radians(130.0),
+                               description="median-base crank angle reference, rad "
+                                           "(mean of the 25-130 deg working range)")
+    theta_m_Kp: float = Field(2.0, ge=0, description="internal-motion stiffness, N·m/rad")
+    theta_m_Kd: float = Field(0.05, ge=0, description="internal-motion damping, N·m·s/rad")
+
+
+# ----------------------------------------------------------------------------- top level
+class Logging(_Model):
+    rrd: bool = Field(True, description="write a rerun .rrd recording")
+    decimation: int = Field(1, ge=1, description="log every n-th controller sample")
+
+
+class Scenario(_Model):
+    """One co-simulation run."""
+
+    name: str = Field(min_length=1)
+    description: str = ""
+    duration: float = Field(gt=0, description="simulated time, s")
+    seed: int = Field(0, ge=0, description="seed of every random generator (sensor noise)")
+    device: Device = Field(default_factory=Device)
+    rates: Rates = Field(default_factory=Rates)
+    actuators: Actuators = Field(default_factory=Actuators)
+    sensors: Sensors = Field(default_factory=Sensors)
+    operator: Operator
+    environment: EnvironmentSpec
+    controller: ImpedanceBaseline = Field(default_factory=ImpedanceBaseline)
+    logging: Logging = Field(default_factory=Logging)
+
+    def resolved_dict(self) -> dict:
+        """The full configuration, defaults filled in, as plain JSON-able data."""
+        return self.model_dump(mode="json")
+
+
+# ----------------------------------------------------------------------------- functions
+def scenario_json_schema() -> dict:
+    """JSON Schema (draft 2020-12) of a scenario file."""
+    return {"$schema": "https://json-schema.org/draft/2020-12/schema", **Scenario.model_json_schema()}
+
+
+def apply_overrides(data: dict, overrides: Iterable[str]) -> dict:
+    """Deep copy of ``data`` with each "dotted.path=value" set; the value is parsed as YAML.
+
+    Missing sections are created; list entries are addressed by index ("a.b.0=1").
+    Whether a path names a real field is checked when the result is validated.
+    """
+    out = copy.deepcopy(data)
+    for item in overrides:
+        path, sep, text = item.partition("=")
+        keys = path.strip().split(".")
+        if not sep or not all(keys):
+            raise ScenarioError(f"override {item!r}: expected 'dotted.path=value'")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise ScenarioError(f"override {item!r}: value is not valid YAML: {exc}") from None
+        node = out
+        for depth, key in enumerate(keys):
+            here = ".".join(keys[:depth + 1])
+            last = depth == len(keys) - 1
+            if isinstance(node, dict):
+                if last:
+                    node[key] = value
+                else:
+                    node = node.setdefault(key, {})
+            elif isinstance(node, list) and key.isdigit() and int(key) < len(node):
+                if last:
+                    node[int(key)] = value
+                else:
+                    node = node[int(key)]
+            else:
+                raise ScenarioError(f"override {item!r}: unknown path '{here}' "
+                                    f"('{'.'.join(keys[:depth])}' holds {node!r})")
+    return out
+
+
+def validate_scenario(data, source: str = "<data>") -> Scenario:
+    """Validate plain data into a Scenario; failures raise ScenarioError."""
+    try:
+        return Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError(_describe_errors(exc, source)) from None
+
+
+def load_scenario(path, overrides: Iterable[str] = ()) -> Scenario:
+    """Read a YAML scenario file, apply "dotted.path=value" overrides, validate."""
+    path = Path(path)
+    try:
+        with path.open() as stream:
+            data = yaml.safe_load(stream)
+    except OSError as exc:
+        raise ScenarioError(f"cannot read scenario file '{path}': {exc.strerror or exc}") from None
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"scenario file '{path}' is not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ScenarioError(f"scenario file '{path}': the top level must be a mapping of sections")
+    overrides = list(overrides)
+    source = f"'{path}'" + (f" with overrides {overrides}" if overrides else "")
+    return validate_scenario(apply_overrides(data, overrides), source)
+
+
+def _describe_errors(exc: ValidationError, source: str) -> str:
+    lines = [f"invalid scenario {source}: {exc.error_count()} error(s)"]
+    for error in exc.errors(include_url=False):
+        loc = error["loc"]
+        path, owner = _field_path(loc)
+        got = repr(error["input"])
+        got = got if len(got) <= 80 else got[:77] + "..."
+        if error["type"] == "extra_forbidden":
+            allowed = f"; allowed: {', '.join(owner.model_fields)}" if owner else ""
+            what = f"unknown field (got {got}){allowed}"
+        elif error["type"] == "missing":
+            what = "required entry is missing" if isinstance(loc[-1], int) else "required field is missing"
+        elif error["type"] == "union_tag_not_found" and owner is not None:
+            tags = [typing.get_args(m.model_fields["type"].annotation)[0]
+                    for m in typing.get_args(owner.model_fields[loc[-1]].annotation)]
+            what = f"missing 'type', must be one of {tags} (got {got})"
+        else:
+            msg = error["msg"].removeprefix("Value error, ").replace("Input should be", "must be")
+            what = f"{msg} (got {got})"
+        lines.append(f"  - {path or '<top level>'}: {what}")
+    return "\n".join(lines)
+
+
+def _field_path(loc) -> tuple[str, type[BaseModel] | None]:
+    """Dotted field path of a pydantic error location, without the discriminated-union
+    tags pydantic inserts, and the model owning the last field (None if not a model)."""
+    parts, model, owner, i = [], Scenario, None, 0
+    while i < len(loc):
+        key = loc[i]
+        i += 1
+        parts.append(str(key))
+        owner = model
+        field = model.model_fields.get(key) if model is not None and isinstance(key, str) else None
+        model = None
+        if field is None:
+            continue
+        if field.discriminator is not None and i < len(loc):
+            model = next((m for m in typing.get_args(field.annotation)
+                          if typing.get_args(m.model_fields["type"].annotation) == (loc[i],)), None)
+            i += model is not None
+        elif isinstance(field.annotation, type) and issubclass(field.annotation, BaseModel):
+            model = field.annotation
+    return ".".join(parts), owner

@@ -1,0 +1,259 @@
+"""Operator hand reference trajectories x_ref(t) (m) and their velocities (m/s).
+
+The operator's hand is the moving constraint of the operator-interface contact model
+(thesis §8.1.5, Fig. 8.14, eq. 8.6): the hand follows ``x_ref(t)`` and drags the
+end-effector through the contact stiffness K_T and damping R_T.
+
+Every trajectory is built around the point where it starts, so that x_ref(0) is that
+point (no jump at t = 0); for t < 0 it rests there with zero velocity.  Velocities are
+the analytic time derivatives of the positions.  ``position(t)`` and ``velocity(t)``
+accept a float (returning shape (3,)) or a 1-D array of N times (returning (N, 3)).
+
+Thesis sources: Table 4.1 (3-4-5 positioning segment) and the four sample trajectories
+of §8.3 "Traiettorie campione" (Fig. 8.25-8.29), which differ from those of §4.7:
+trajectory 2 is 5 Hz in §8.3 (10 Hz in §4.7) and the spiral of §8.3 has a growing
+radius (constant 0.05 m radius and 0.05 m pitch in §4.7).  The §8.3 values are used.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+Z_AXIS = (0.0, 0.0, 1.0)
+
+
+def poly345(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Normalised 3-4-5 law G(x) = 10x^3 - 15x^4 + 6x^5 and its derivative F = dG/dx.
+
+    It meets the six conditions of Table 4.1: G(0) = 0, G(1) = 1 (the table prints
+    G(1) = 0, a typo: the segment must end at the trajectory's start point),
+    F(0) = F(1) = 0, f(0) = f(1) = 0.  ``tau`` is clipped to [0, 1].
+    """
+    x = np.clip(tau, 0.0, 1.0)
+    return x**3 * (10.0 - 15.0 * x + 6.0 * x**2), 30.0 * x**2 * (1.0 - x) ** 2
+
+
+def _unit(axis) -> np.ndarray:
+    u = np.asarray(axis, dtype=float).reshape(3)
+    norm = np.linalg.norm(u)
+    if norm == 0.0:
+        raise ValueError("axis must be a non-zero 3-vector")
+    return u / norm
+
+
+class Trajectory(ABC):
+    """Base class: subclasses define ``_position``/``_velocity`` for 1-D arrays t >= 0."""
+
+    def position(self, t):
+        """x_ref(t) in m: shape (3,) for a scalar t, (N, 3) for N times."""
+        return self._evaluate(self._position, t, zero_before_start=False)
+
+    def velocity(self, t):
+        """dx_ref/dt in m/s: shape (3,) for a scalar t, (N, 3) for N times."""
+        return self._evaluate(self._velocity, t, zero_before_start=True)
+
+    @staticmethod
+    def _evaluate(f, t, *, zero_before_start: bool) -> np.ndarray:
+        times = np.asarray(t, dtype=float)
+        if times.ndim > 1:
+            raise ValueError("t must be a scalar or a 1-D array of times")
+        flat = np.atleast_1d(times)
+        out = np.array(f(np.maximum(flat, 0.0)), dtype=float)
+        if zero_before_start:
+            out[flat < 0.0] = 0.0
+        return out[0] if times.ndim == 0 else out
+
+    @abstractmethod
+    def _position(self, t: np.ndarray) -> np.ndarray: ...
+
+    @abstractmethod
+    def _velocity(self, t: np.ndarray) -> np.ndarray: ...
+
+
+class Hold(Trajectory):
+    """The hand rests at ``point`` (§4.7 trajectory 3: 'mantenimento della posizione')."""
+
+    def __init__(self, point):
+        self.point = np.asarray(point, dtype=float).reshape(3)
+
+    def _position(self, t):
+        return np.broadcast_to(self.point, (t.size, 3))
+
+    def _velocity(self, t):
+        return np.zeros((t.size, 3))
+
+
+class Waypoints(Trajectory):
+    """Rest-to-rest 3-4-5 segments (Table 4.1 law per segment) through ``points``.
+
+    ``points`` (M >= 2, 3) are visited in order, ``durations`` (M - 1 values, s) are
+    the segment times.  Velocity and acceleration are zero at every waypoint; after
+    the last segment the hand holds the last point.
+    """
+
+    def __init__(self, points, durations):
+        self.points = np.asarray(points, dtype=float).reshape(-1, 3)
+        self.durations = np.asarray(durations, dtype=float).reshape(-1)
+        if len(self.points) < 2 or len(self.durations) != len(self.points) - 1:
+            raise ValueError("need >= 2 points and one duration per segment (len(points) - 1)")
+        if np.any(self.durations <= 0.0):
+            raise ValueError("segment durations must be > 0")
+        self._t0 = np.concatenate(([0.0], np.cumsum(self.durations)))
+
+    def _segment(self, t):
+        i = np.clip(np.searchsorted(self._t0, t, side="right") - 1, 0, len(self.durations) - 1)
+        return i, self.points[i + 1] - self.points[i], self.durations[i]
+
+    def _position(self, t):
+        i, delta, T = self._segment(t)
+        s, _ = poly345((t - self._t0[i]) / T)
+        return self.points[i] + delta * s[:, None]
+
+    def _velocity(self, t):
+        i, delta, T = self._segment(t)
+        _, ds = poly345((t - self._t0[i]) / T)
+        return delta * (ds / T)[:, None]
+
+
+class Polynomial345(Waypoints):
+    """Initial positioning segment of §4.7 (Table 4.1): ``start`` to ``end`` in ``duration`` s.
+
+    x(t) = start + (end - start) G(t/T), with zero velocity and acceleration at both
+    ends; ``end`` is held afterwards.
+    """
+
+    def __init__(self, start, end, duration: float):
+        super().__init__([start, end], [duration])
+
+
+class Sine(Trajectory):
+    """Sinusoidal oscillation along ``axis`` starting at ``start``.
+
+    x(t) = start + u A [sin(2 pi f t + phi) - sin(phi)],  u = axis / |axis|,
+    so x(0) = start for any phase; the oscillation is centred on start - u A sin(phi).
+    Phase 0 starts at the centre moving along +u (velocity A 2 pi f); phase pi/2 starts
+    at the +u peak at rest.
+    """
+
+    def __init__(self, start, amplitude: float, frequency: float, phase: float = 0.0, axis=Z_AXIS):
+        self.start = np.asarray(start, dtype=float).reshape(3)
+        self.amplitude = float(amplitude)
+        self.omega = 2.0 * np.pi * float(frequency)
+        self.phase = float(phase)
+        self.axis = _unit(axis)
+
+    def _position(self, t):
+        s = np.sin(self.omega * t + self.phase) - np.sin(self.phase)
+        return self.start + self.axis * (self.amplitude * s)[:, None]
+
+    def _velocity(self, t):
+        ds = self.omega * np.cos(self.omega * t + self.phase)
+        return self.axis * (self.amplitude * ds)[:, None]
+
+
+class CycloidalRise(Trajectory):
+    """Cycloidal rise of ``displacement`` m along ``axis`` in ``rise_time`` s, then hold.
+
+    §8.3 trajectory 3 (Fig. 8.27): s(t) = h [t/T - sin(2 pi t/T) / (2 pi)] for t <= T,
+    s = h afterwards; velocity (h/T)(1 - cos(2 pi t/T)) is zero at both ends, mean h/T.
+    """
+
+    def __init__(self, start, displacement: float, rise_time: float, axis=Z_AXIS):
+        if rise_time <= 0.0:
+            raise ValueError("rise_time must be > 0")
+        self.start = np.asarray(start, dtype=float).reshape(3)
+        self.h = float(displacement)
+        self.T = float(rise_time)
+        self.axis = _unit(axis)
+
+    def _position(self, t):
+        tau = np.minimum(t / self.T, 1.0)
+        s = self.h * (tau - np.sin(2.0 * np.pi * tau) / (2.0 * np.pi))
+        return self.start + self.axis * s[:, None]
+
+    def _velocity(self, t):
+        tau = np.minimum(t / self.T, 1.0)
+        ds = self.h / self.T * (1.0 - np.cos(2.0 * np.pi * tau))
+        return self.axis * ds[:, None]
+
+
+class Spiral(Trajectory):
+    """Spiral about +z with radius growing with the rotation angle (§8.3 trajectory 4).
+
+    theta = 2 pi n t (n turns/s, counter-clockwise seen from +z), radius
+    r = a theta / (2 pi) (a m per turn, "raggio 0.05 theta/(2 pi)"), axial rise
+    z = p theta / (2 pi) (p m per turn, "passo lungo z 0.03 m"):
+        x(t) = start + [r cos(theta), r sin(theta), p theta / (2 pi)].
+    It starts on its axis at ``start``; the start velocity is [a n, 0, p n] (the 0.1 m/s
+    "velocità di percorrenza" of §4.7 with the default a = 0.05, n = 2).
+    If ``turns`` is given, the hand stops and holds after that many turns.
+    """
+
+    def __init__(self, start, turns_per_second: float = 2.0, radius_per_turn: float = 0.05,
+                 pitch: float = 0.03, turns: float | None = None):
+        self.start = np.asarray(start, dtype=float).reshape(3)
+        self.n = float(turns_per_second)
+        self.a = float(radius_per_turn)
+        self.p = float(pitch)
+        self.t_end = np.inf if turns is None else float(turns) / self.n
+
+    def _position(self, t):
+        t = np.minimum(t, self.t_end)
+        turns = self.n * t
+        theta = 2.0 * np.pi * turns
+        r = self.a * turns
+        return self.start + np.stack([r * np.cos(theta), r * np.sin(theta), self.p * turns], axis=1)
+
+    def _velocity(self, t):
+        moving = t < self.t_end
+        t = np.minimum(t, self.t_end)
+        theta = 2.0 * np.pi * self.n * t
+        r = self.a * self.n * t
+        dr, dtheta = self.a * self.n, 2.0 * np.pi * self.n
+        v = np.stack([dr * np.cos(theta) - r * dtheta * np.sin(theta),
+                      dr * np.sin(theta) + r * dtheta * np.cos(theta),
+                      np.full_like(t, self.p * self.n)], axis=1)
+        return v * moving[:, None]
+
+
+class ApproachThen(Trajectory):
+    """3-4-5 approach from ``P0`` to ``trajectory.position(0)`` in ``duration`` s, then the
+    trajectory with its time origin shifted to ``duration`` (§4.7: every sample
+    trajectory starts with the initial positioning segment of Table 4.1)."""
+
+    def __init__(self, P0, trajectory: Trajectory, duration: float):
+        self.approach = Polynomial345(P0, trajectory.position(0.0), duration)
+        self.trajectory = trajectory
+        self.duration = float(duration)
+
+    def _position(self, t):
+        after = (t >= self.duration)[:, None]
+        return np.where(after, self.trajectory.position(t - self.duration), self.approach.position(t))
+
+    def _velocity(self, t):
+        after = (t >= self.duration)[:, None]
+        return np.where(after, self.trajectory.velocity(t - self.duration), self.approach.velocity(t))
+
+
+def trajectory_1(start) -> Sine:
+    """§8.3 trajectory 1 (Fig. 8.25): 1 Hz, 0.1 m amplitude sine along z."""
+    return Sine(start, amplitude=0.1, frequency=1.0)
+
+
+def trajectory_2(start) -> Sine:
+    """§8.3 trajectory 2 (Fig. 8.26): 5 Hz, 0.01 m sine along z, "the highest frequency a
+    human operator can produce".  §4.7 lists 10 Hz; the controller chapter's 5 Hz is used."""
+    return Sine(start, amplitude=0.01, frequency=5.0)
+
+
+def trajectory_3(start) -> CycloidalRise:
+    """§8.3 trajectory 3 (Fig. 8.27): cycloidal 0.05 m rise along +z in 0.5 s, then hold."""
+    return CycloidalRise(start, displacement=0.05, rise_time=0.5)
+
+
+def trajectory_4(start) -> Spiral:
+    """§8.3 trajectory 4 (Fig. 8.28-8.29): spiral about z, 2 turns/s, radius 0.05 m and
+    rise 0.03 m per turn, two turns (the "numero di periodi: 2" of §4.7), then hold."""
+    return Spiral(start, turns_per_second=2.0, radius_per_turn=0.05, pitch=0.03, turns=2.0)
