@@ -31,7 +31,7 @@ def test_contract_names():
     for a in ("motor_1", "motor_2", "motor_3", "motor_4"):
         assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a) >= 0, a
     assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "ee") >= 0
-    assert {m.key(k).name for k in range(m.nkey)} == {"home", "low_ict"}
+    assert {m.key(k).name for k in range(m.nkey)} == {"home", "low_ict", "work"}
     home = m.key("home")
     jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "theta_m")
     assert home.qpos[m.jnt_qposadr[jid]] == pytest.approx(np.radians(35), abs=1e-15)

@@ -17,6 +17,7 @@ Sign conventions (used consistently by the MJCF generator):
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,23 +50,19 @@ def lower_dk(theta_m: float, p: HapticInterfaceParams = DEFAULT) -> LowerState:
     With s = (l - r) - m sin theta_m the horizontal gap between N and A, Gamma_4 gives
     p_z' = d - m cos theta_m + sqrt(n^2 - s^2) (the '+' root of eq. 3.9).
     """
-    s = p.k - p.m * np.sin(theta_m)
+    theta_m = float(theta_m)
+    s = p.k - p.m * math.sin(theta_m)
     if abs(s) > p.n:
         raise KinematicsError(
             f"theta_m = {np.degrees(theta_m):.3f} deg: the rod cannot close (|l-r-m sin theta_m| > n);"
             f" the lower dead point is {np.degrees(p.theta_m_dead_low):.2f} deg"
         )
-    h = np.sqrt(p.n**2 - s**2)
-    pz = p.d - p.m * np.cos(theta_m) + h
+    h = math.sqrt(p.n**2 - s**2)
+    cm = p.m * math.cos(theta_m)
     # theta_m + theta_n: n sin = s, n cos = -h (eq. 3.10), continuous in (pi/2, 3pi/2)
-    phi_rod = np.pi - np.arcsin(s / p.n)
-    return LowerState(
-        theta_m=float(theta_m),
-        theta_n=float(phi_rod - theta_m),
-        beta=float(phi_rod - np.pi / 2),
-        pz_base=float(pz),
-        N=(float(p.l - p.m * np.sin(theta_m)), float(p.d - p.m * np.cos(theta_m))),
-    )
+    phi_rod = math.pi - math.asin(s / p.n)
+    return LowerState(theta_m, phi_rod - theta_m, phi_rod - math.pi / 2, p.d - cm + h,
+                      (p.l - p.m * math.sin(theta_m), p.d - cm))
 
 
 def lower_ik(pz_base: float, p: HapticInterfaceParams = DEFAULT) -> float:
@@ -93,17 +90,51 @@ def lower_ik(pz_base: float, p: HapticInterfaceParams = DEFAULT) -> float:
 
 
 # --------------------------------------------------------------------------- Delta
+_FRAMES: dict[int, tuple] = {}
+
+
+def _frame(p: HapticInterfaceParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """cos phi_i, sin phi_i and e_i = r_i - c_i (eq. 3.13, 3.16), computed once per params
+    object (keyed by identity: hashing the dataclass would cost more than the maths)."""
+    hit = _FRAMES.get(id(p))
+    if hit is None or hit[0] is not p:
+        cphi, sphi = np.cos(np.asarray(p.phi)), np.sin(np.asarray(p.phi))
+        e = (p.r - p.c) * np.stack([cphi, sphi, np.zeros(3)], axis=1)
+        hit = _FRAMES[id(p)] = (p, cphi, sphi, e)
+    return hit[1], hit[2], hit[3]
+
+
+def inv3(A: np.ndarray) -> np.ndarray:
+    """Inverse of a 3x3 matrix by cofactors (what App. B writes as J_cx / det J_x);
+    several times faster than numpy.linalg for one small matrix."""
+    (a, b, c), (d, e, f), (g, h, i) = A.tolist()
+    co = (e * i - f * h, c * h - b * i, b * f - c * e,
+          f * g - d * i, a * i - c * g, c * d - a * f,
+          d * h - e * g, b * g - a * h, a * e - b * d)
+    det = a * co[0] + b * co[3] + c * co[6]
+    if det == 0.0:
+        raise KinematicsError("singular 3x3 matrix")
+    return np.array(co).reshape(3, 3) / det
+
+
 def _arm(theta_1: np.ndarray, p: HapticInterfaceParams) -> np.ndarray:
     """a_i = a i_a_i (eq. 3.14), rows i = 1..3."""
-    phi = np.asarray(p.phi)
-    return p.a * np.stack(
-        [np.cos(phi) * np.cos(theta_1), np.sin(phi) * np.cos(theta_1), np.sin(theta_1)], axis=1
-    )
+    cphi, sphi, _ = _frame(p)
+    ct = p.a * np.cos(theta_1)
+    out = np.empty((3, 3))
+    out[:, 0] = cphi * ct
+    out[:, 1] = sphi * ct
+    out[:, 2] = p.a * np.sin(theta_1)
+    return out
 
 
 def _e(p: HapticInterfaceParams) -> np.ndarray:
     """e_i = r_i - c_i (eq. 3.16), rows i = 1..3."""
-    return np.stack([(p.r - p.c) * _unit_r(f) for f in p.phi])
+    return _frame(p)[2]
+
+
+def _cross(u, v):
+    return (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
 
 
 def delta_dk(theta_1, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
@@ -112,28 +143,39 @@ def delta_dk(theta_1, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
     P lies on the three spheres |p - (e_i + a_i)| = b (3.17); their intersection is
     computed by trilateration (the same planes 3.18 and line 3.20, written without the
     divisions by m_2 that the closed form 3.20 needs) and the '+' root of 3.22 (P above
-    the arms) is taken.
+    the arms) is taken. Scalar arithmetic: this runs in the controller at 1 kHz.
     """
     th = np.asarray(theta_1, dtype=float)
-    S = _e(p) + _arm(th, p)  # sphere centres
+    cphi, sphi, _ = _frame(p)
+    ec, a = p.r - p.c, p.a
+    S = []  # sphere centres e_i + a_i
+    for cf, sf, t in zip(cphi.tolist(), sphi.tolist(), th.tolist()):
+        rho = ec + a * math.cos(t)
+        S.append((rho * cf, rho * sf, a * math.sin(t)))
+    s1, s2, s3 = S
     # planes: 2 (S_i - S_3) . x = |S_i|^2 - |S_3|^2   (3.18)
-    A = 2 * (S[:2] - S[2])
-    rhs = np.sum(S[:2] ** 2, axis=1) - np.sum(S[2] ** 2)
-    u = np.cross(A[0], A[1])  # direction of the line (3.20)
-    uu = u @ u
+    n3 = s3[0] ** 2 + s3[1] ** 2 + s3[2] ** 2
+    A0 = (2 * (s1[0] - s3[0]), 2 * (s1[1] - s3[1]), 2 * (s1[2] - s3[2]))
+    A1 = (2 * (s2[0] - s3[0]), 2 * (s2[1] - s3[1]), 2 * (s2[2] - s3[2]))
+    r0 = s1[0] ** 2 + s1[1] ** 2 + s1[2] ** 2 - n3
+    r1 = s2[0] ** 2 + s2[1] ** 2 + s2[2] ** 2 - n3
+    u = _cross(A0, A1)  # direction of the line (3.20)
+    uu = u[0] ** 2 + u[1] ** 2 + u[2] ** 2
     if uu < 1e-18:
         raise KinematicsError("direct-kinematics singularity: the sphere centres are aligned")
-    # a point on the line: x0 = (rhs0 (A1 x u) + rhs1 (u x A0)) / |u|^2
-    x0 = (rhs[0] * np.cross(A[1], u) + rhs[1] * np.cross(u, A[0])) / uu
+    c1, c2 = _cross(A1, u), _cross(u, A0)
+    x0 = [(r0 * c1[k] + r1 * c2[k]) / uu for k in range(3)]
     # |x0 + t u - S_3|^2 = b^2    (3.21)
-    w = x0 - S[2]
-    qa, qb, qc = uu, 2 * (u @ w), w @ w - p.b**2
-    disc = qb * qb - 4 * qa * qc
+    w = [x0[k] - s3[k] for k in range(3)]
+    qb = 2 * (u[0] * w[0] + u[1] * w[1] + u[2] * w[2])
+    qc = w[0] ** 2 + w[1] ** 2 + w[2] ** 2 - p.b**2
+    disc = qb * qb - 4 * uu * qc
     if disc < 0:
         raise KinematicsError(f"arm angles {np.degrees(th)} deg: the three spheres do not meet")
-    sq = np.sqrt(disc)
-    cands = [x0 + (-qb + sq) / (2 * qa) * u, x0 + (-qb - sq) / (2 * qa) * u]
-    return max(cands, key=lambda x: x[2])  # '+' solution of 3.22: P above
+    sq = math.sqrt(disc)
+    # '+' solution of 3.22: the root with P above
+    t = (-qb + sq) / (2 * uu) if u[2] >= 0 else (-qb - sq) / (2 * uu)
+    return np.array([x0[0] + t * u[0], x0[1] + t * u[1], x0[2] + t * u[2]])
 
 
 def passive_angles(theta_1, p_rel, p: HapticInterfaceParams = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
@@ -170,16 +212,30 @@ def delta_ik(p_rel, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- whole
-@dataclass(frozen=True)
 class Pose:
-    """Every quantity of the direct kinematics at one q (eq. 3.1-3.26)."""
+    """Every quantity of the direct kinematics at one q (eq. 3.1-3.26); the passive
+    angles of the Delta are computed on first use."""
 
-    q: np.ndarray
-    lower: LowerState
-    p_rel: np.ndarray  #: P - O'
-    P: np.ndarray  #: end-effector point, eq. 3.26
-    theta_2: np.ndarray
-    theta_3: np.ndarray
+    __slots__ = ("q", "lower", "p_rel", "P", "_passive")
+
+    def __init__(self, q: np.ndarray, lower: LowerState, p_rel: np.ndarray, P: np.ndarray, p: HapticInterfaceParams):
+        self.q, self.lower, self.p_rel, self.P = q, lower, p_rel, P
+        self._passive = (None, p)
+
+    def _angles(self):
+        val, p = self._passive
+        if val is None:
+            val = passive_angles(self.q[:3], self.p_rel, p)
+            self._passive = (val, p)
+        return val
+
+    @property
+    def theta_2(self) -> np.ndarray:
+        return self._angles()[0]
+
+    @property
+    def theta_3(self) -> np.ndarray:
+        return self._angles()[1]
 
 
 def dk(q, p: HapticInterfaceParams = DEFAULT) -> Pose:
@@ -187,9 +243,9 @@ def dk(q, p: HapticInterfaceParams = DEFAULT) -> Pose:
     q = np.asarray(q, dtype=float)
     lo = lower_dk(q[3], p)
     p_rel = delta_dk(q[:3], p)
-    th2, th3 = passive_angles(q[:3], p_rel, p)
-    P = p_rel + np.array([0.0, 0.0, lo.pz_base])
-    return Pose(q=q, lower=lo, p_rel=p_rel, P=P, theta_2=th2, theta_3=th3)
+    P = p_rel.copy()
+    P[2] += lo.pz_base
+    return Pose(q, lo, p_rel, P, p)
 
 
 def forward(q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
@@ -207,10 +263,13 @@ def ik(P, theta_m: float, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
 # --------------------------------------------------------------------------- Jacobians
 def _arm_tangent(theta_1: np.ndarray, p: HapticInterfaceParams) -> np.ndarray:
     """d a_i / d theta_1i."""
-    phi = np.asarray(p.phi)
-    return p.a * np.stack(
-        [-np.cos(phi) * np.sin(theta_1), -np.sin(phi) * np.sin(theta_1), np.cos(theta_1)], axis=1
-    )
+    cphi, sphi, _ = _frame(p)
+    st = -p.a * np.sin(theta_1)
+    out = np.empty((3, 3))
+    out[:, 0] = cphi * st
+    out[:, 1] = sphi * st
+    out[:, 2] = p.a * np.cos(theta_1)
+    return out
 
 
 def delta_jacobian_parts(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
@@ -220,10 +279,10 @@ def delta_jacobian_parts(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> tupl
     which equals a sin theta_2i sin theta_3i of eq. 4.17.
     """
     th = pose.q[:3]
-    C = pose.p_rel + p.c * np.stack([_unit_r(f) for f in p.phi])
-    B = p.r * np.stack([_unit_r(f) for f in p.phi]) + _arm(th, p)
-    jx = (C - B) / p.b
-    jq = np.einsum("ij,ij->i", jx, _arm_tangent(th, p))
+    _, _, e = _frame(p)
+    # C_i - B_i = p + c_i - r_i - a_i = p - e_i - a_i   (eq. 3.16)
+    jx = (pose.p_rel - e - _arm(th, p)) / p.b
+    jq = np.sum(jx * _arm_tangent(th, p), axis=1)
     return jx, np.diag(jq)
 
 
@@ -234,13 +293,28 @@ def lower_jacobian_parts(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> tupl
 
 
 def jacobian(q, p: HapticInterfaceParams = DEFAULT, pose: Pose | None = None) -> np.ndarray:
-    """J = [J_delta  J_base] (eq. 4.18, 4.26, 4.28): dP/dt = J dq/dt."""
+    """J = [J_delta  J_base] (eq. 4.18, 4.26, 4.28): dP/dt = J dq/dt.
+
+    Row i of J_x is j_i = (p - e_i - a_i)/b and J_q,ii = j_i . da_i/dtheta_1i (see
+    :func:`delta_jacobian_parts`); written in scalars because the controller calls it
+    at 1 kHz.
+    """
     pose = pose or dk(q, p)
-    jx, jq = delta_jacobian_parts(pose, p)
-    Jx_b, Jq_b = lower_jacobian_parts(pose, p)
+    cphi, sphi, _ = _frame(p)
+    px, py, pz = pose.p_rel.tolist()
+    a, b, ec = p.a, p.b, p.r - p.c
+    rows, jq = [], []
+    for i, th in enumerate(pose.q[:3].tolist()):
+        cf, sf = float(cphi[i]), float(sphi[i])
+        ct, st = math.cos(th), math.sin(th)
+        jx = ((px - (ec + a * ct) * cf) / b, (py - (ec + a * ct) * sf) / b, (pz - a * st) / b)
+        rows.append(jx)
+        jq.append(a * (-(jx[0] * cf + jx[1] * sf) * st + jx[2] * ct))
+    inv = inv3(np.array(rows))
     J = np.zeros((3, 4))
-    J[:, :3] = np.linalg.solve(jx, jq)
-    J[2, 3] = Jq_b / Jx_b
+    J[:, :3] = inv * np.array(jq)  # J_x^-1 J_q with J_q diagonal (eq. 4.18)
+    lo = pose.lower
+    J[2, 3] = -p.m * math.sin(lo.theta_n) / math.cos(lo.theta_m + lo.theta_n)  # eq. 4.25
     return J
 
 

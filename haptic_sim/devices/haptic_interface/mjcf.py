@@ -26,7 +26,7 @@ from .joint_map import (
     rot_z,
 )
 from ...paths import MODELS_DIR
-from .kinematics import dk
+from .kinematics import dk, ik
 from .params import DEFAULT, HapticInterfaceParams
 
 MODEL_DIR = MODELS_DIR / "haptic_interface"
@@ -257,12 +257,13 @@ def build(p: HapticInterfaceParams = DEFAULT) -> ET.ElementTree:
     for k in range(4):
         _sub(act, "motor", name=MOTOR_JOINTS[k], joint=MOTOR_JOINTS[k], gear="1",
              ctrlrange=f([-p.C_max[k], p.C_max[k]]))
-    sens = _sub(root, "sensor")
-    _sub(sens, "force", name="ee_force", site="force_sensor")
-    for k in range(4):
-        _sub(sens, "jointpos", name=f"resolver_{k + 1}", joint=MOTOR_JOINTS[k])
-    _sub(sens, "framepos", name="ee_pos", objtype="site", objname="ee")
     return ET.ElementTree(root)
+
+
+def work_q(p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
+    """Start pose of the scenarios: P = [0, 0, 0.511] m (the point of §4.8) with theta_m at
+    77.5 deg, the middle of the working range 25-130 deg (§4.6)."""
+    return ik([0.0, 0.0, 0.511], np.radians(77.5), p)
 
 
 def add_keyframes(tree: ET.ElementTree, keyframes: dict[str, np.ndarray]) -> None:
@@ -288,6 +289,7 @@ def generate(p: HapticInterfaceParams = DEFAULT) -> str:
     keys = {
         "home": qpos_for(to_string(build(p)), home_q(p), p),
         "low_ict": qpos_for(to_string(build(p)), np.array([1.18, 1.18, 1.18, 0.509]), p),
+        "work": qpos_for(to_string(build(p)), work_q(p), p),
     }
     add_keyframes(tree, keys)
     return to_string(tree)

@@ -63,9 +63,16 @@ class Indices:
         self.ee_site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "ee")
         self.ee_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "end_effector")
         self.base_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "median_base")
-        eq_type = model.eq_type
-        self.eq_connect = np.flatnonzero(eq_type == mujoco.mjtEq.mjEQ_CONNECT)
-        self.eq_coupling = np.flatnonzero(eq_type != mujoco.mjtEq.mjEQ_CONNECT)
+        # MuJoCo puts equality rows first, in definition order: the generator defines the
+        # connect closures (3 rows each) before the gear couplings (1 row each)
+        n_connect = int(np.sum(model.eq_type == mujoco.mjtEq.mjEQ_CONNECT))
+        assert np.all(model.eq_type[:n_connect] == mujoco.mjtEq.mjEQ_CONNECT)
+        self.n_connect_rows = 3 * n_connect
+
+    def connect_gap(self, data: mujoco.MjData) -> float:
+        """Largest closure gap [m] of the last computed position (fast path of
+        :func:`equality_violation` for the loop)."""
+        return float(np.abs(data.efc_pos[: self.n_connect_rows]).max())
 
 
 def equality_violation(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, float]:

@@ -5,6 +5,8 @@ Motor angles are zero at the reference pose theta_m = theta_m0, theta_1i = theta
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .kinematics import lower_dk
@@ -13,12 +15,12 @@ from .params import DEFAULT, HapticInterfaceParams
 
 def beta(theta_m: float, p: HapticInterfaceParams = DEFAULT) -> float:
     """Rod angle, eq. 3.40."""
-    return float(np.arccos((p.k - p.m * np.sin(theta_m)) / p.n))
+    return math.acos((p.k - p.m * math.sin(theta_m)) / p.n)
 
 
 def beta_dot_gain(theta_m: float, p: HapticInterfaceParams = DEFAULT) -> float:
     """d beta / d theta_m = m cos theta_m / (n sin beta), eq. 3.42."""
-    return float(p.m * np.cos(theta_m) / (p.n * np.sin(beta(theta_m, p))))
+    return p.m * math.cos(theta_m) / (p.n * math.sin(beta(theta_m, p)))
 
 
 def beta_0(p: HapticInterfaceParams = DEFAULT) -> float:
@@ -49,13 +51,13 @@ def motor_angles(q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
 
 def joint_angles(theta_mot, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
     """q from the motor angles: eq. 3.30, 3.35 and 3.38 solved backwards."""
-    th = np.asarray(theta_mot, dtype=float)
-    theta_m = p.theta_m0 + p.tau_12 * th[3]
-    dm = theta_m - p.theta_m0
-    ing = p.tau_34 * (th[:3] - dm * (1 - 1 / p.tau_34))
-    db = beta(theta_m, p) - beta_0(p)
-    th1 = p.theta_10 + p.tau_56 * (ing - db * (1 + 1 / p.tau_56))
-    return np.concatenate([th1, [theta_m]])
+    t1, t2, t3, t4 = (float(x) for x in theta_mot)
+    dm = p.tau_12 * t4
+    theta_m = p.theta_m0 + dm
+    off = dm * (1 - 1 / p.tau_34)
+    db = (beta(theta_m, p) - beta_0(p)) * (1 + 1 / p.tau_56)
+    k34, k56 = p.tau_34, p.tau_56
+    return np.array([p.theta_10 + k56 * (k34 * (t - off) - db) for t in (t1, t2, t3)] + [theta_m])
 
 
 def motor_jacobian(q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
@@ -72,6 +74,16 @@ def motor_jacobian(q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
         T[i, 3] = bg * (1 + 1 / p.tau_56) / p.tau_34 + (1 - 1 / p.tau_34)
     T[3, 3] = 1 / p.tau_12
     return T
+
+
+def motor_torques(Q, q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
+    """Motor torques that produce the joint torques Q: T_v^T tau = Q (virtual work,
+    eq. 5.30-5.37), solved in closed form since only theta_m couples the motors."""
+    t_ii = 1 / (p.tau_56 * p.tau_34)
+    t_i3 = beta_dot_gain(float(q[3]), p) * (1 + 1 / p.tau_56) / p.tau_34 + (1 - 1 / p.tau_34)
+    q1, q2, q3, q4 = (float(x) for x in Q)
+    a, b, c = q1 / t_ii, q2 / t_ii, q3 / t_ii
+    return np.array([a, b, c, (q4 - t_i3 * (a + b + c)) * p.tau_12])
 
 
 def check_assembly(theta_m: float, p: HapticInterfaceParams = DEFAULT) -> None:
