@@ -1,0 +1,222 @@
+"""A run as a Rerun recording (``.rrd``): the mechanism in 3D and every logged signal.
+
+Entity tree (all in the MuJoCo world frame, z up, metres, time line ``sim_time`` in s):
+
+- ``/mechanism/<body>``: one entity per MuJoCo body; its geoms are static primitives in
+  the body frame (from the compiled model), its pose an animated ``Transform3D``.
+  The world body holds only the fixed frame (planes are skipped) and is not animated.
+- ``/world/hand/x_ref`` (point) and ``/world/hand/trail`` (static line of the whole
+  reference path); ``/world/end_effector/P`` (point).
+- ``/world/forces/operator`` (F_op) and ``/world/forces/desired`` (F_d): arrows at the
+  end effector P, :data:`FORCE_SCALE_M_PER_N` metres per newton.
+- ``/signals/...``: one scalar time series per column but ``t_s``, see
+  :func:`signal_path`; the series name is the column name, so the legend carries the unit.
+
+Everything time-varying is sent with ``send_columns`` (about 0.15 us per sample, against
+35 us per ``rr.log`` call, DESIGN.md "Performance notes").
+"""
+from __future__ import annotations
+
+import re
+import uuid
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import rerun as rr
+
+from .runlog import RunLog
+
+TIMELINE = "sim_time"
+"""Name of the Rerun time line; values are the ``t_s`` column, in seconds."""
+FORCE_SCALE_M_PER_N = 0.005
+"""Length of the force arrows: 5 mm per newton (10 N -> 5 cm)."""
+
+_AXES = ("x", "y", "z")
+_UNITS = ("_rad_s", "_rad", "_Nm", "_N", "_m", "_A", "_V", "_us", "_s")
+"""Unit suffixes of the column names, longest first where one ends another."""
+_FAMILIES = {
+    "x_ref": "hand/reference",
+    "P": "end_effector/position",
+    "P_est": "end_effector/estimate",
+    "F_op": "force/operator",
+    "F_m": "force/measured",
+    "F_d": "force/desired",
+    "F_err": "force/error",
+    "tau_m": "motor/torque",
+    "tau_cmd": "motor/torque_cmd",
+    "i_ref": "motor/current_ref",
+    "i": "motor/current",
+    "v": "motor/voltage",
+    "omega_mot": "motor/speed",
+}
+"""Per-axis / per-motor column families (name without unit and index) -> path."""
+_SINGLES = {
+    "ict": "ict",
+    "eq_gap": "constraint/eq_gap",
+    "controller_step": "timing/controller_step",
+}
+"""Single columns (name without unit) -> path."""
+_INDEXED = re.compile(r"^(?P<family>.+?)_(?P<k>[xyz]|\d+)$")
+
+
+def signal_path(column: str) -> str:
+    """Entity path of a scalar column, e.g. ``F_m_x_N`` -> ``/signals/force/measured/x``.
+
+    ``theta_<j>_rad`` -> ``/signals/joint/theta_<j>``; unknown ``tau_<f>_<k>_Nm``
+    families -> ``/signals/motor/tau_<f>/<k>``; other indexed families ->
+    ``/signals/<family>/<k>``; anything else -> ``/signals/<column>``.
+    """
+    stem = next((column[: -len(u)] for u in _UNITS if column.endswith(u)), column)
+    if stem in _SINGLES:
+        return f"/signals/{_SINGLES[stem]}"
+    if stem.startswith("theta_"):
+        return f"/signals/joint/{stem}"
+    m = _INDEXED.match(stem)
+    if m is None:
+        return f"/signals/{column}"
+    family, k = m["family"], m["k"]
+    if family in _FAMILIES:
+        return f"/signals/{_FAMILIES[family]}/{k}"
+    if family.startswith("tau_"):
+        return f"/signals/motor/{family}/{k}"
+    return f"/signals/{family}/{k}"
+
+
+def body_path(model: mujoco.MjModel, body_id: int) -> str:
+    """``/mechanism/<body name>`` (``body_<id>`` for an unnamed body)."""
+    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body_id) or f"body_{body_id}"
+    return f"/mechanism/{rr.escape_entity_path_part(name)}"
+
+
+def _xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
+    """MuJoCo (w, x, y, z) quaternions -> Rerun (x, y, z, w)."""
+    return np.asarray(quat_wxyz)[..., [1, 2, 3, 0]]
+
+
+def _z_axis(quat_wxyz: np.ndarray) -> np.ndarray:
+    """Local z axis, in the parent frame, of unit MuJoCo quaternions (n, 4) -> (n, 3)."""
+    w, x, y, z = np.asarray(quat_wxyz).T
+    return np.column_stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+
+def _geom_archetypes(model: mujoco.MjModel, body_id: int) -> list:
+    """The body's geoms as Rerun primitives in the body frame, one batch per shape."""
+    shapes: dict[int, list[int]] = {}
+    for g in range(model.body_geomadr[body_id], model.body_geomadr[body_id] + model.body_geomnum[body_id]):
+        shapes.setdefault(int(model.geom_type[g]), []).append(g)
+    out = []
+    for gtype, ids in shapes.items():
+        size, pos, quat = model.geom_size[ids], model.geom_pos[ids], _xyzw(model.geom_quat[ids])
+        colors = np.round(np.clip(model.geom_rgba[ids], 0.0, 1.0) * 255).astype(np.uint8)
+        if gtype == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            # MuJoCo: centred, half-length size[1] along z; Rerun: from origin to +length along z.
+            base = pos - _z_axis(model.geom_quat[ids]) * size[:, 1:2]
+            out.append(rr.Capsules3D(lengths=2 * size[:, 1], radii=size[:, 0], translations=base,
+                                     quaternions=quat, colors=colors, fill_mode="solid"))
+        elif gtype == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            out.append(rr.Cylinders3D(lengths=2 * size[:, 1], radii=size[:, 0], centers=pos,
+                                      quaternions=quat, colors=colors, fill_mode="solid"))
+        elif gtype == mujoco.mjtGeom.mjGEOM_SPHERE:
+            out.append(rr.Ellipsoids3D(half_sizes=np.repeat(size[:, :1], 3, axis=1), centers=pos,
+                                       quaternions=quat, colors=colors, fill_mode="solid"))
+        elif gtype == mujoco.mjtGeom.mjGEOM_BOX:
+            out.append(rr.Boxes3D(half_sizes=size, centers=pos, quaternions=quat, colors=colors,
+                                  fill_mode="solid"))
+        # planes (the floor) and meshes/heightfields are not drawn
+    return out
+
+
+def _vec3(log: RunLog, prefix: str, suffix: str) -> np.ndarray | None:
+    """Columns ``<prefix>_x<suffix>``, ``_y``, ``_z`` as an (n, 3) array, or None if any is missing."""
+    names = [f"{prefix}_{a}{suffix}" for a in _AXES]
+    if not all(c in log.index for c in names):
+        return None
+    return np.column_stack([log.column(c) for c in names])
+
+
+def _send_mechanism(rec: rr.RecordingStream, model: mujoco.MjModel, log: RunLog,
+                    sim_time: rr.TimeColumn) -> None:
+    """Static geoms of every body, then the poses of every moving body, one call per body."""
+    for b in range(model.nbody):
+        path = body_path(model, b)
+        for arch in _geom_archetypes(model, b):
+            rec.log(path, arch, static=True)
+        if b > 0:
+            rec.send_columns(path, indexes=[sim_time], columns=rr.Transform3D.columns(
+                translation=log.body_xpos[: log.n, b], quaternion=_xyzw(log.body_xquat[: log.n, b])))
+
+
+def _send_world(rec: rr.RecordingStream, log: RunLog, sim_time: rr.TimeColumn) -> None:
+    """Hand reference (point and trail), end-effector point and force arrows, where logged."""
+    x_ref, p = _vec3(log, "x_ref", "_m"), _vec3(log, "P", "_m")
+    if x_ref is not None:
+        rec.send_columns("/world/hand/x_ref", indexes=[sim_time], columns=rr.Points3D.columns(positions=x_ref))
+        rec.log("/world/hand/x_ref", rr.Points3D.from_fields(radii=0.004, colors=(40, 120, 255)), static=True)
+        rec.log("/world/hand/trail", rr.LineStrips3D([x_ref], radii=0.0008, colors=(40, 120, 255)), static=True)
+    if p is None:
+        return
+    rec.send_columns("/world/end_effector/P", indexes=[sim_time], columns=rr.Points3D.columns(positions=p))
+    rec.log("/world/end_effector/P", rr.Points3D.from_fields(radii=0.004, colors=(230, 60, 60)), static=True)
+    for name, prefix, color in (("operator", "F_op", (255, 150, 0)), ("desired", "F_d", (0, 200, 120))):
+        f = _vec3(log, prefix, "_N")
+        if f is not None:
+            path = f"/world/forces/{name}"
+            rec.send_columns(path, indexes=[sim_time], columns=rr.Arrows3D.columns(
+                origins=p, vectors=f * FORCE_SCALE_M_PER_N))
+            rec.log(path, rr.Arrows3D.from_fields(colors=color, radii=0.0015), static=True)
+
+
+def _send_signals(rec: rr.RecordingStream, log: RunLog, sim_time: rr.TimeColumn) -> None:
+    """Every column but t_s as a scalar series named after the column (unit included)."""
+    for k, column in enumerate(log.columns):
+        if column == "t_s":
+            continue
+        path = signal_path(column)
+        rec.log(path, rr.SeriesLines(names=column), static=True)
+        rec.send_columns(path, indexes=[sim_time], columns=rr.Scalars.columns(scalars=log.data[: log.n, k]))
+
+
+def write_rrd(path, model: mujoco.MjModel, log: RunLog, application_id: str = "haptic-sim",
+              spawn: bool = False, recording_name: str | None = None) -> Path:
+    """Write ``log`` (recorded on ``model``) to the Rerun file ``path``; return the path.
+
+    The file is complete when this returns: written under a temporary name, flushed and
+    closed, then renamed. Each call has its own ``RecordingStream`` with a fresh recording
+    id, never the global one, so several runs in one process do not mix. ``spawn=True``
+    then spawns a viewer and streams the finished file to it (same recording id), so a
+    viewer that fails to start cannot spoil the file.
+    """
+    if log.n_bodies != model.nbody:
+        raise ValueError(f"log has {log.n_bodies} bodies, the model {model.nbody}: not its log")
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    recording_id = str(uuid.uuid4())
+    rec = rr.RecordingStream(application_id, recording_id=recording_id)
+    rec.save(tmp)
+    try:
+        if recording_name:
+            rec.send_recording_name(recording_name)
+        rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        sim_time = rr.TimeColumn(TIMELINE, duration=log.column("t_s"))
+        _send_mechanism(rec, model, log, sim_time)
+        _send_world(rec, log, sim_time)
+        _send_signals(rec, log, sim_time)
+        rec.flush()
+    finally:
+        rec.disconnect()
+    tmp.replace(path)
+    if spawn:
+        _show(path, application_id, recording_id)
+    return path
+
+
+def _show(path: Path, application_id: str, recording_id: str) -> None:
+    """Spawn a Rerun viewer and stream the recording file ``path`` to it."""
+    viewer = rr.RecordingStream(application_id, recording_id=recording_id, send_properties=False)
+    viewer.spawn()
+    try:
+        viewer.log_file_from_path(path)
+        viewer.flush()
+    finally:
+        viewer.disconnect()

@@ -1,0 +1,100 @@
+"""A static PNG summary of a run: forces, force error, motor torques against their ratings,
+theta_m and the ICT.
+
+Drawn on a bare ``matplotlib.figure.Figure`` with the Agg canvas, never through pyplot, so
+no global figure is left open and the process backend is untouched. Missing columns are
+skipped (their panel stays empty).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from .actuators import KOLLMORGEN_1214, KOLLMORGEN_1514
+from .runlog import RunLog
+
+DEFAULT_RATINGS = {
+    "C_nom": [KOLLMORGEN_1214.C_nom] * 3 + [KOLLMORGEN_1514.C_nom],
+    "C_max": [KOLLMORGEN_1214.C_max] * 3 + [KOLLMORGEN_1514.C_max],
+}
+"""Motor torque ratings [N·m] of Fig. 2.10: 1214 for motors 1-3, 1514 for motor 4."""
+
+_AXES = ("x", "y", "z")
+
+
+def _series(ax, log: RunLog, column: str, label: str, scale: float = 1.0, **style) -> np.ndarray | None:
+    """Plot ``column`` against t_s if the log has it; return the plotted values."""
+    if column not in log.index:
+        return None
+    y = log.column(column) * scale
+    ax.plot(log.column("t_s"), y, label=label, lw=1.0, **style)
+    return y
+
+
+def _finish(ax, title: str, ylabel: str) -> None:
+    ax.set_title(title, fontsize=10)
+    ax.set_ylabel(ylabel)
+    ax.set_xlabel("t [s]")
+    ax.grid(True, alpha=0.3)
+    if ax.lines:
+        ax.legend(fontsize=8, loc="upper right")
+
+
+def _forces(fig, grid, log: RunLog) -> None:
+    for j, a in enumerate(_AXES):
+        ax = fig.add_subplot(grid[0, 4 * j: 4 * j + 4])
+        _series(ax, log, f"F_d_{a}_N", f"F_d,{a} desired", color="C0")
+        _series(ax, log, f"F_m_{a}_N", f"F_m,{a} measured", color="C1", alpha=0.8)
+        _finish(ax, f"force {a}", "F [N]")
+        ax = fig.add_subplot(grid[1, 4 * j: 4 * j + 4])
+        col = f"F_err_{a}_N"
+        if col in log.index:
+            peak = np.nanmax(np.abs(log.column(col))) if log.n else 0.0
+            _series(ax, log, col, f"F_err,{a} (max |·| = {peak:.3g} N)", color="C3")
+        _finish(ax, f"force error {a} = F_d - F_m", "F_err [N]")
+
+
+def _torques(fig, grid, log: RunLog, ratings: dict) -> None:
+    for k in range(4):
+        ax = fig.add_subplot(grid[2, 3 * k: 3 * k + 3])
+        _series(ax, log, f"tau_m_{k + 1}_Nm", f"tau_m,{k + 1}", color="C2")
+        for key, style in (("C_nom", "--"), ("C_max", ":")):
+            c = ratings[key][k]
+            ax.axhline(c, color="k", ls=style, lw=0.8, label=f"±{key} = {c:g} N·m")
+            ax.axhline(-c, color="k", ls=style, lw=0.8)
+        _finish(ax, f"motor {k + 1} torque", "tau [N·m]")
+
+
+def _posture(fig, grid, log: RunLog) -> None:
+    ax = fig.add_subplot(grid[3, 0:6])
+    _series(ax, log, "theta_m_rad", "theta_m", scale=180.0 / np.pi, color="C4")
+    _finish(ax, "median-base angle theta_m", "theta_m [deg]")
+    ax = fig.add_subplot(grid[3, 6:12])
+    _series(ax, log, "ict", "ICT", color="C5")
+    _finish(ax, "inverse condition number of J", "ICT [-]")
+
+
+def write_report(path, log: RunLog, ratings: dict | None = None, title: str = "") -> Path:
+    """Write the PNG summary of ``log`` to ``path`` (atomically); return the path.
+
+    ``ratings`` = {"C_nom": [4 values], "C_max": [4 values]} in N·m, drawn as dashed
+    (nominal) and dotted (peak) lines at ± on the motor-torque panels; default
+    :data:`DEFAULT_RATINGS`.
+    """
+    ratings = DEFAULT_RATINGS if ratings is None else ratings
+    fig = Figure(figsize=(16, 13), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    grid = fig.add_gridspec(4, 12)
+    _forces(fig, grid, log)
+    _torques(fig, grid, log, ratings)
+    _posture(fig, grid, log)
+    if title:
+        fig.suptitle(title)
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    fig.savefig(tmp, format="png")
+    tmp.replace(path)
+    return path

@@ -1,0 +1,56 @@
+"""The static PNG report of a run."""
+import struct
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+
+from haptic_sim.report import DEFAULT_RATINGS, write_report
+from haptic_sim.runlog import RunLog
+
+COLUMNS = (["t_s"] + [f"F_{p}_{a}_N" for p in ("d", "m", "err") for a in "xyz"]
+           + [f"tau_m_{k}_Nm" for k in range(1, 5)] + ["theta_m_rad", "ict"])
+
+
+def synthetic_log(n=2000, columns=COLUMNS):
+    """Sinusoids at 1 kHz; F_err = F_d - F_m; torques up to 1.5 N·m; theta_m around 35°."""
+    log = RunLog(list(columns), n, n_bodies=0)
+    t = np.arange(n) * 1e-3
+    sig = {"t_s": t, "theta_m_rad": np.radians(35 + 10 * np.sin(t)), "ict": 0.4 + 0.1 * np.cos(3 * t)}
+    for j, a in enumerate("xyz"):
+        sig[f"F_d_{a}_N"] = 5 * np.sin(2 * np.pi * (j + 1) * t)
+        sig[f"F_m_{a}_N"] = sig[f"F_d_{a}_N"] + 0.2 * np.sin(40 * t + j)
+        sig[f"F_err_{a}_N"] = sig[f"F_d_{a}_N"] - sig[f"F_m_{a}_N"]
+    for k in range(1, 5):
+        sig[f"tau_m_{k}_Nm"] = 1.5 * np.sin(2 * np.pi * k * t)
+    for i in range(n):
+        log.append(np.array([sig[c][i] for c in columns]), np.zeros((0, 3)), np.zeros((0, 4)))
+    return log
+
+
+def png_size(path):
+    """(width, height) in pixels of a PNG file; asserts the signature and the IHDR chunk."""
+    head = path.read_bytes()[:24]
+    assert head[:8] == b"\x89PNG\r\n\x1a\n"
+    assert head[12:16] == b"IHDR"
+    return struct.unpack(">II", head[16:24])
+
+
+@pytest.mark.parametrize("ratings", [None, {"C_nom": [0.3] * 4, "C_max": [2.0] * 4}])
+def test_report_is_a_png(tmp_path, ratings):
+    plt.close("all")
+    path = write_report(tmp_path / "report.png", synthetic_log(), ratings=ratings, title="synthetic run")
+    assert path.stat().st_size > 50_000
+    w, h = png_size(path)
+    assert (w, h) == (1600, 1300)
+    assert not path.with_name(path.name + ".tmp").exists()
+    assert plt.get_fignums() == []
+
+
+def test_report_with_missing_columns(tmp_path):
+    path = write_report(tmp_path / "few.png", synthetic_log(200, ["t_s", "F_m_x_N", "ict"]))
+    assert png_size(path) == (1600, 1300)
+
+
+def test_default_ratings_are_fig_2_10():
+    assert DEFAULT_RATINGS == {"C_nom": [0.311, 0.311, 0.311, 0.386], "C_max": [1.99, 1.99, 1.99, 2.85]}
