@@ -44,6 +44,30 @@ def cmd_bench(args) -> int:
     return EXIT_OK
 
 
+def cmd_run(args) -> int:
+    from .run import run_scenario
+    from .scenario import ScenarioError, load_scenario
+
+    try:
+        scn = load_scenario(_existing_file(args.scenario, "scenario"), args.set or ())
+        out = Path(args.out) if args.out else Path("out") / scn.name
+        m = run_scenario(scn, out, rrd=not args.no_rrd, spawn=args.spawn)
+    except ScenarioError as e:
+        return _bad_input(str(e))
+    fe = m["force_error_max_N"]
+    print(f"{scn.name}: {m['status']}{(' (' + m['reason'] + ')') if m['reason'] else ''}; "
+          f"sim {m['sim_time_s']:.3f} s in {m['wall_time_s']:.2f} s (x{m['realtime_factor']:.1f}); "
+          f"max |F_d - F_m| = {fe['norm']:.3f} N; outputs in {out}/")
+    return EXIT_OK if m["status"] == "ok" else EXIT_DIVERGED
+
+
+def cmd_schema(args) -> int:
+    from .scenario import scenario_json_schema
+
+    print(json.dumps(scenario_json_schema(), indent=2))
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="haptic-sim", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -52,6 +76,17 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("model", nargs="?", default=str(DEFAULT_MODEL))
     c.add_argument("--json", action="store_true", help="machine-readable output")
     c.set_defaults(func=cmd_check_model)
+
+    r = sub.add_parser("run", help="run a scenario file")
+    r.add_argument("scenario")
+    r.add_argument("--out", help="output folder (default: out/<scenario name>)")
+    r.add_argument("--set", action="append", metavar="PATH=VALUE", help="override a field, e.g. controller.Kp=5")
+    r.add_argument("--spawn", action="store_true", help="also stream the recording to a live rerun viewer")
+    r.add_argument("--no-rrd", action="store_true", help="do not write run.rrd")
+    r.set_defaults(func=cmd_run)
+
+    s = sub.add_parser("schema", help="print the JSON Schema of scenario files")
+    s.set_defaults(func=cmd_schema)
 
     b = sub.add_parser("bench", help="benchmarks that print their figures")
     b.add_argument("what", choices=["physics"], help="physics: us per mj_step at dt, dt/2, dt/4")

@@ -65,7 +65,8 @@ class DeviceOverrides(_Model):
 
 class Device(_Model):
     model: str = Field("models/haptic_interface/scene.xml", description="MJCF scene, relative to the repository root")
-    keyframe: str = Field("home", description="MJCF keyframe giving the initial state (and so P0)")
+    keyframe: str = Field("work", description="MJCF keyframe giving the initial state (and so P0); 'work' is "
+                          "P = [0, 0, 0.511] m with theta_m = 77.5 deg")
     overrides: DeviceOverrides = Field(default_factory=DeviceOverrides)
 
 
@@ -74,7 +75,8 @@ class Rates(_Model):
     """Multirate timing (thesis §8.1.8): controller period Tc, physics step dt."""
 
     Tc: float = Field(1e-3, gt=0, description="controller sample period, s")
-    dt: float = Field(2e-4, gt=0, description="physics step, s; Tc must be an integer multiple of it")
+    dt: float = Field(5e-4, gt=0, description="physics step, s; Tc must be an integer multiple of it "
+                      "(default: the model's timestep, see models/haptic_interface/README.md)")
     da_delay: bool = Field(False, description="extra Tc/2 D/A conversion delay on the outputs")
     compute_delay: bool = Field(False, description="one-sample (Tc) computation delay on the outputs")
 
@@ -84,6 +86,9 @@ class Rates(_Model):
         if n < 1 or abs(self.Tc - n * self.dt) > 1e-9 * self.Tc:
             raise ValueError(f"rates.Tc = {self.Tc!r} s must be an integer multiple of "
                              f"rates.dt = {self.dt!r} s (within 1e-9 relative)")
+        if self.da_delay and round(self.Tc / self.dt) % 2:
+            raise ValueError(f"da_delay needs Tc/2 to be a multiple of dt: Tc = {self.Tc!r} s is "
+                             f"{round(self.Tc / self.dt)} steps of dt = {self.dt!r} s; use an even number")
         return self
 
     @property
@@ -136,6 +141,9 @@ class _Trajectory(_Model):
     approach_duration: float | None = Field(
         None, ge=0, description="3-4-5 approach from P0 to the start point, s; null: none (start_offset "
                                 "must be zero); 0: deliberate step to the start point at t = 0")
+    ramp_duration: float | None = Field(
+        None, gt=0, description="acceleration segment of §4.7: a cubic law brings the hand from rest to "
+                                "the trajectory's cruise speed in this time, s; null: start at full speed")
 
     @model_validator(mode="after")
     def _continuous_start(self):
@@ -148,6 +156,8 @@ class _Trajectory(_Model):
         """The hand reference x_ref(t), starting at P0 at t = 0."""
         P0 = np.asarray(P0, dtype=float).reshape(3)
         trajectory = self._build(P0 + np.asarray(self.start_offset))
+        if self.ramp_duration:
+            trajectory = trajectories.RampIn(trajectory, self.ramp_duration)
         if self.approach_duration:
             return trajectories.ApproachThen(P0, trajectory, self.approach_duration)
         return trajectory
@@ -327,27 +337,39 @@ class ImpedanceBaseline(_Model):
     sibling models with their own ``type`` literal, joined in a discriminated union.
 
     PID(s) = Kp + Ki/s + Kd s / (Tf s + 1) acts on F_d - F_operatore (N in, N out).
-    The thesis gives no gains: the defaults are a neutral starting point (unit
-    proportional action, eq. 8.7) to be tuned per scenario.  theta_m_Kp makes a 10 deg
-    median-base error cost about the 0.386 N·m nominal torque of motor 4 (§4.7.2).
+    The thesis gives no gains. Defaults, measured on the shipped spring/trajectory-1
+    scenario: Kp = 3 and Ki = 100 1/s divide the device's own impedance felt by the
+    operator by (1 + PID) (eq. 8.7, 8.10) and remove the static error; the theta_m PD
+    (60 N·m/rad, 4 N·m·s/rad) holds the median base at about 3 Hz, zeta ~0.7, on the
+    ~0.16 kg·m² reflected at theta_m (rotors through the gear ratios dominate).
     """
 
     type: Literal["impedance_baseline"] = "impedance_baseline"
-    Kp: float = Field(1.0, ge=0, description="proportional gain on the force error, 1")
-    Ki: float = Field(0.0, ge=0, description="integral gain, 1/s")
+    Kp: float = Field(3.0, ge=0, description="proportional gain on the force error, 1")
+    Ki: float = Field(100.0, ge=0, description="integral gain, 1/s")
     Kd: float = Field(0.0, ge=0, description="derivative gain, s")
     Tf: float = Field(1e-3, gt=0, description="derivative filter time constant, s")
     discretisation: Literal["zoh", "tustin"] = Field("tustin", description="discretisation of the continuous blocks")
-    feedforward: bool = Field(True, description="inverse-dynamics feedforward")
+    feedforward: bool = Field(True, description="feedforward of F_d in eq. 8.3")
     gravity_compensation: bool = Field(True, description="gravity compensation")
     theta_m_ref: float = Field(math.radians(77.5), ge=math.radians(25.0), le=math.radians(130.0),
                                description="median-base crank angle reference, rad "
                                            "(mean of the 25-130 deg working range)")
-    theta_m_Kp: float = Field(2.0, ge=0, description="internal-motion stiffness, N·m/rad")
-    theta_m_Kd: float = Field(0.05, ge=0, description="internal-motion damping, N·m·s/rad")
+    theta_m_Kp: float = Field(60.0, ge=0, description="internal-motion stiffness at theta_m, N·m/rad (about "
+                              "3 Hz on the ~0.16 kg·m² reflected at theta_m)")
+    theta_m_Kd: float = Field(4.0, ge=0, description="internal-motion damping at theta_m, N·m·s/rad (zeta ~0.7)")
+    velocity_filter_hz: float = Field(100.0, gt=0, description="bandwidth of the filtered derivative that "
+                                      "estimates dq/dt from the resolvers, Hz")
 
 
 # ----------------------------------------------------------------------------- top level
+class Divergence(_Model):
+    """When a run is stopped and reported as diverged."""
+
+    max_constraint_violation_m: float = Field(1e-3, gt=0, description="closure gap that counts as an "
+                                              "exploding constraint violation, m (normal runs stay near 1e-5)")
+
+
 class Logging(_Model):
     rrd: bool = Field(True, description="write a rerun .rrd recording")
     decimation: int = Field(1, ge=1, description="log every n-th controller sample")
@@ -368,6 +390,7 @@ class Scenario(_Model):
     environment: EnvironmentSpec
     controller: ImpedanceBaseline = Field(default_factory=ImpedanceBaseline)
     logging: Logging = Field(default_factory=Logging)
+    divergence: Divergence = Field(default_factory=Divergence)
 
     def resolved_dict(self) -> dict:
         """The full configuration, defaults filled in, as plain JSON-able data."""

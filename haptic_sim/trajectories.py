@@ -237,6 +237,34 @@ class ApproachThen(Trajectory):
         return np.where(after, self.trajectory.velocity(t - self.duration), self.approach.velocity(t))
 
 
+class RampIn(Trajectory):
+    """The "acceleration segment" of §4.7: after the positioning segment the hand is at
+    rest, and a third-degree law brings it to the trajectory's cruise speed. Written as a
+    time warp x(t) = trajectory(s(t)) with ds/dt = 3 tau^2 - 2 tau^3, tau = t/T (so ds/dt
+    and its derivative are 0 at t = 0 and ds/dt = 1 from t = T on, where s = T/2)."""
+
+    def __init__(self, trajectory: Trajectory, duration: float):
+        if duration <= 0:
+            raise ValueError("ramp duration must be > 0")
+        self.trajectory = trajectory
+        self.duration = float(duration)
+
+    def _warp(self, t):
+        T = self.duration
+        tau = np.clip(t / T, 0.0, 1.0)
+        s = np.where(t < T, T * (tau**3 - tau**4 / 2), t - T / 2)
+        sd = np.where(t < T, 3 * tau**2 - 2 * tau**3, 1.0)
+        return s, sd
+
+    def _position(self, t):
+        s, _ = self._warp(t)
+        return self.trajectory.position(s)
+
+    def _velocity(self, t):
+        s, sd = self._warp(t)
+        return self.trajectory.velocity(s) * sd[:, None]
+
+
 def trajectory_1(start) -> Sine:
     """§8.3 trajectory 1 (Fig. 8.25): 1 Hz, 0.1 m amplitude sine along z."""
     return Sine(start, amplitude=0.1, frequency=1.0)

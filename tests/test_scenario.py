@@ -23,7 +23,7 @@ device:
   overrides: {frictionloss: 0.002, damping: 0.0005, payload_mass_kg: 0.05}
 rates:
   Tc: 1.0e-3
-  dt: 2.0e-4
+  dt: 2.5e-4
   da_delay: true
   compute_delay: false
 actuators:
@@ -88,7 +88,7 @@ def error_of(data) -> str:
 
 def test_full_scenario_loads_and_builds(full_file):
     sc = load_scenario(full_file)
-    assert sc.rates.substeps == 5 and sc.rates.da_delay
+    assert sc.rates.substeps == 4 and sc.rates.da_delay
     assert sc.device.overrides.payload_mass_kg == 0.05
     assert sc.actuators.kollmorgen_1514.Kt == 0.1 and sc.actuators.kollmorgen_1214.Kt is None
     x_ref = sc.operator.trajectory.build(P0)
@@ -102,9 +102,9 @@ def test_full_scenario_loads_and_builds(full_file):
 
 def test_defaults():
     sc = validate_scenario(MINIMAL)
-    assert sc.rates.Tc == 1e-3 and sc.rates.dt == 2e-4 and sc.rates.substeps == 5
+    assert sc.rates.Tc == 1e-3 and sc.rates.dt == 5e-4 and sc.rates.substeps == 2
     assert sc.controller.theta_m_ref == pytest.approx(math.radians(77.5)), "mean of the 25-130 deg range"
-    assert sc.device.model == "models/haptic_interface/scene.xml" and sc.device.keyframe == "home"
+    assert sc.device.model == "models/haptic_interface/scene.xml" and sc.device.keyframe == "work"
     assert sc.device.overrides.frictionloss is None and sc.sensors.resolver_bits == 16
     assert sc.logging.rrd and sc.logging.decimation == 1 and sc.operator.K_T == 2000.0
 
@@ -239,7 +239,7 @@ def test_json_schema_has_the_sections(full_file):
     json.dumps(schema)
     assert schema["type"] == "object" and schema["additionalProperties"] is False
     assert set(schema["properties"]) == {"name", "description", "duration", "seed", "device", "rates", "actuators",
-                                         "sensors", "operator", "environment", "controller", "logging"}
+                                         "sensors", "operator", "environment", "controller", "logging", "divergence"}
     assert set(schema["required"]) == {"name", "duration", "operator", "environment"}
     jsonschema = pytest.importorskip("jsonschema")
     jsonschema.Draft202012Validator.check_schema(schema)
@@ -253,4 +253,4 @@ def test_resolved_dict_round_trip(full_file):
         assert json.loads(json.dumps(resolved)) == resolved, "plain JSON-able data"
         assert Scenario.model_validate(resolved).resolved_dict() == resolved
         assert validate_scenario(resolved) == sc
-    assert validate_scenario(MINIMAL).resolved_dict()["controller"]["Ki"] == 0.0, "defaults filled in"
+    assert validate_scenario(MINIMAL).resolved_dict()["controller"]["Ki"] == 100.0, "defaults filled in"

@@ -170,3 +170,24 @@ def test_approach_then_trajectory():
     t = np.linspace(Ta, 3.0, 50)
     np.testing.assert_allclose(composite.position(t), traj.position(t - Ta), err_msg="then the trajectory, shifted")
     np.testing.assert_allclose(composite.velocity(t), traj.velocity(t - Ta))
+
+
+def test_ramp_in_starts_at_rest_and_reaches_cruise_speed():
+    """§4.7 acceleration segment: ds/dt = 3 tau^2 - 2 tau^3, so the hand starts at rest with
+    zero acceleration and follows the trajectory at full speed, delayed by T/2, after T."""
+    from haptic_sim.trajectories import RampIn, trajectory_1
+
+    P0 = np.array([0.0, 0.0, 0.5])
+    base = trajectory_1(P0)
+    ramp = RampIn(base, 0.2)
+    np.testing.assert_allclose(ramp.position(0.0), P0, atol=1e-15)
+    np.testing.assert_allclose(ramp.velocity(0.0), 0.0, atol=1e-15)
+    h = 1e-6
+    acc0 = (ramp.velocity(h) - ramp.velocity(0.0)) / h
+    assert np.abs(acc0).max() < 1e-3, "zero initial acceleration"
+    for t in (0.3, 0.77, 1.5):
+        np.testing.assert_allclose(ramp.position(t), base.position(t - 0.1), atol=1e-12)
+        np.testing.assert_allclose(ramp.velocity(t), base.velocity(t - 0.1), atol=1e-12)
+    ts = np.linspace(0.01, 0.19, 7)
+    fd = (ramp.position(ts + 1e-6) - ramp.position(ts - 1e-6)) / 2e-6
+    np.testing.assert_allclose(ramp.velocity(ts), fd, atol=1e-6)

@@ -1,0 +1,262 @@
+"""The multirate co-simulation loop (DESIGN.md "Architecture"; thesis §8.1.7-8.1.8, §8.2).
+
+Per physics step dt: the operator's hand pulls the knob through K_T, R_T (§8.1.5), the
+current loops turn the held current references into motor torques (§8.1.7), MuJoCo
+steps. Every Tc = n dt: the sensors sample the plant (resolvers, force sensor), the
+controller computes new current references, which are held (ZOH) from the same instant,
+or Tc/2 later (D/A delay) or one sample later (computation delay). The controller never
+sees MuJoCo's state, only the readings.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from controllers.base import Reading
+from controllers.impedance_baseline import ImpedanceBaseline
+
+from . import actuators as act
+from .devices.haptic_interface import plant as hi_plant
+from .devices.haptic_interface.params import DEFAULT as HI_PARAMS
+from .paths import REPO_ROOT
+from .metrics import ict_series
+from .runlog import RunLog
+from .scenario import Scenario, ScenarioError
+from .sensors import ForceSensor, Resolver
+
+AXES = ("x", "y", "z")
+MOTORS = (1, 2, 3, 4)
+
+
+@dataclass
+class Plant:
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    idx: hi_plant.Indices
+    knob: int
+    ee_qadr: int
+    ee_dadr: int
+
+
+def build_plant(scn: Scenario) -> Plant:
+    """The MuJoCo model of the scenario, overrides applied, at its keyframe."""
+    path = REPO_ROOT / scn.device.model
+    if not path.is_file():
+        raise ScenarioError(f"device.model: {scn.device.model!r} does not exist (a path relative to the "
+                            f"repository root, e.g. models/haptic_interface/scene.xml)")
+    model = mujoco.MjModel.from_xml_path(str(path))
+    model.opt.timestep = scn.rates.dt
+    ov = scn.device.overrides
+    pins = [j for j in range(model.njnt) if model.joint(j).name.startswith("pin_")]
+    for j in pins:
+        dof = model.jnt_dofadr[j]
+        if ov.frictionloss is not None:
+            model.dof_frictionloss[dof] = ov.frictionloss
+        if ov.damping is not None:
+            model.dof_damping[dof] = ov.damping
+    ee_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "end_effector")
+    if ov.payload_mass_kg:
+        model.body_mass[ee_body] += ov.payload_mass_kg
+    data = mujoco.MjData(model)
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, scn.device.keyframe)
+    if key < 0:
+        names = [model.key(k).name for k in range(model.nkey)]
+        raise ScenarioError(f"device.keyframe: {scn.device.keyframe!r} is not a keyframe of {scn.device.model}; "
+                            f"allowed: {', '.join(names)}")
+    mujoco.mj_resetDataKeyframe(model, data, key)
+    mujoco.mj_forward(model, data)
+    jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "ee_free")
+    return Plant(model, data, hi_plant.Indices(model), mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "knob"),
+                 int(model.jnt_qposadr[jid]), int(model.jnt_dofadr[jid]))
+
+
+def motor_params(scn: Scenario) -> list[act.MotorParams]:
+    """Motors 1-3 are Kollmorgen 1214, motor 4 a 1514 (§2.2), with the scenario's overrides."""
+    from dataclasses import replace
+
+    out = []
+    for base, ov in ((act.KOLLMORGEN_1214, scn.actuators.kollmorgen_1214), (act.KOLLMORGEN_1514, scn.actuators.kollmorgen_1514)):
+        kw = {k: v for k, v in (("Kt", ov.Kt), ("R", ov.R), ("L", ov.L), ("v_bus", ov.v_bus), ("i_peak", ov.i_peak))
+              if v is not None}
+        if "Kt" in kw:
+            kw["Ke"] = kw["Kt"]
+        out.append(replace(base, **kw))
+    return [out[0], out[0], out[0], out[1]]
+
+
+class IdealActuators:
+    """actuators.enabled = false: torque = Kt i_ref at once (no electrical dynamics)."""
+
+    def __init__(self, motors):
+        self.Kt = np.array([m.Kt for m in motors])
+        self.i_peak = np.array([m.i_peak for m in motors])
+        self.current = np.zeros(4)
+        self.voltage = np.zeros(4)
+
+    def step(self, i_ref, omega, dt):
+        self.current = np.clip(i_ref, -self.i_peak, self.i_peak)
+        return self.Kt * self.current
+
+
+def build_actuators(scn: Scenario, motors):
+    if not scn.actuators.enabled:
+        return IdealActuators(motors)
+    bw = [scn.actuators.kollmorgen_1214.current_bandwidth_hz] * 3 + [scn.actuators.kollmorgen_1514.current_bandwidth_hz]
+    bw = [act.BANDWIDTH_HZ if b is None else b for b in bw]
+    return act.CurrentLoop(motors, bandwidth_hz=np.array(bw))
+
+
+def build_controller(scn: Scenario, environment, motors):
+    c = scn.controller
+    return ImpedanceBaseline(
+        environment, Kt=[m.Kt for m in motors], Tc=scn.rates.Tc, Kp=c.Kp, Ki=c.Ki, Kd=c.Kd, Tf=c.Tf,
+        discretisation=c.discretisation, feedforward=c.feedforward, gravity_compensation=c.gravity_compensation,
+        theta_m_ref=c.theta_m_ref, theta_m_Kp=c.theta_m_Kp, theta_m_Kd=c.theta_m_Kd,
+        velocity_filter_hz=c.velocity_filter_hz, i_max=[m.i_peak for m in motors], params=HI_PARAMS)
+
+
+PLANT_COLUMNS = (
+    "t_s",
+    *(f"x_ref_{a}_m" for a in AXES), *(f"P_{a}_m" for a in AXES),
+    *(f"F_op_{a}_N" for a in AXES), *(f"F_m_{a}_N" for a in AXES), *(f"F_err_{a}_N" for a in AXES),
+    *(f"tau_m_{k}_Nm" for k in MOTORS), *(f"i_ref_{k}_A" for k in MOTORS), *(f"i_{k}_A" for k in MOTORS),
+    *(f"v_{k}_V" for k in MOTORS), *(f"omega_mot_{k}_rad_s" for k in MOTORS),
+    "theta_11_rad", "theta_12_rad", "theta_13_rad", "theta_m_rad", "eq_gap_m", "controller_step_us", "ict",
+)
+
+
+def _view(arr: np.ndarray, index: np.ndarray):
+    """A cheap reader of arr[index]: a slice view when the indices are contiguous."""
+    index = np.asarray(index)
+    if index.size and np.all(np.diff(index) == 1):
+        v = arr[index[0] : index[-1] + 1]
+        return lambda: v
+    return lambda: arr[index]
+
+
+@dataclass
+class RunResult:
+    status: str  #: "ok" or "diverged"
+    reason: str
+    log: RunLog
+    model: mujoco.MjModel
+    wall_time_s: float
+    sim_time_s: float
+    motors: list = field(default_factory=list)
+
+
+def simulate(scn: Scenario, progress=None) -> RunResult:
+    """Run the scenario; stops early (status "diverged") on NaN/Inf, an exploding constraint
+    violation or a MuJoCo solver warning, keeping what was logged until then."""
+    pl = build_plant(scn)
+    m, d, idx = pl.model, pl.data, pl.idx
+    Tc, dt, n_sub = scn.rates.Tc, scn.rates.dt, scn.rates.substeps
+    n_samples = int(round(scn.duration / Tc))
+    P0 = d.qpos[pl.ee_qadr : pl.ee_qadr + 3].copy()
+    hand = scn.operator.trajectory.build(P0)
+    env = scn.environment.build(P0)
+    motors = motor_params(scn)
+    actuators = build_actuators(scn, motors)
+    ctrl_range = m.actuator_ctrlrange[:, 1].copy()
+    resolver = Resolver(bits=scn.sensors.resolver_bits, n=4)
+    fs = scn.sensors.force
+    force_sensor = ForceSensor(3, noise_std=fs.noise_std_N, bias=np.asarray(fs.bias_N), bandwidth_hz=fs.bandwidth_hz,
+                               Tc=Tc, seed=scn.seed)
+    controller = build_controller(scn, env, motors)
+    K_T, R_T = scn.operator.K_T, scn.operator.R_T
+
+    # the hand on the physics grid, evaluated once (vectorised)
+    t_phys = np.arange(n_samples * n_sub + 1) * dt
+    x_ref, v_ref = hand.position(t_phys), hand.velocity(t_phys)
+
+    # output timing: which physics step a new output becomes active at
+    delay_steps = (n_sub // 2 if scn.rates.da_delay else 0) + (n_sub if scn.rates.compute_delay else 0)
+    columns = list(PLANT_COLUMNS) + list(controller.signal_names)
+    decim = scn.logging.decimation
+    log = RunLog(columns, n_samples // decim + 1, m.nbody, [m.body(b).name for b in range(m.nbody)])
+    row = np.zeros(len(columns))
+    n_plant = len(PLANT_COLUMNS)
+
+    # views into MuJoCo's buffers (qpos, qvel, ctrl, xfrc_applied keep their memory)
+    P_now = d.qpos[pl.ee_qadr : pl.ee_qadr + 3]
+    V_now = d.qvel[pl.ee_dadr : pl.ee_dadr + 3]
+    F_knob = d.xfrc_applied[pl.knob, :3]
+    ctrl = d.ctrl
+    mq, mdq = _view(d.qpos, idx.motor_q), _view(d.qvel, idx.motor_dq)
+    qv = _view(d.qpos, idx.q)
+    bad = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                            mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_CNSTRFULL)]
+    warn0 = [d.warning[i].number for i in bad]
+
+    def contact_force(k):
+        return K_T * (x_ref[k] - P_now) + R_T * (v_ref[k] - V_now)
+
+    def read(k, t):
+        theta = resolver.read(mq()).copy()
+        # the sensor measures what the knob applies on the hand: -F_op (§8.1.5)
+        force = force_sensor.read(-contact_force(k)).copy()
+        return Reading(t, theta, force)
+
+    reading = read(0, 0.0)
+    force_sensor.reset(reading.force - np.asarray(fs.bias_N))
+    reading = read(0, 0.0)
+    controller.reset(reading)
+    if hasattr(actuators, "reset"):
+        actuators.reset()
+    i_hold = np.zeros(4)
+    pending: list[tuple[int, np.ndarray]] = []
+    status, reason = "ok", ""
+    gap_bound = scn.divergence.max_constraint_violation_m
+    t_wall = time.perf_counter()
+    k_phys = 0
+    for k in range(n_samples + 1):
+        t = k * Tc
+        # ---- sample and control (at t = k Tc) --------------------------------------
+        if k > 0:
+            reading = read(k_phys, t)
+        t0 = time.perf_counter()
+        i_new = np.array(controller.step(reading), dtype=float)
+        step_us = (time.perf_counter() - t0) * 1e6
+        pending.append((k_phys + delay_steps, i_new))
+        # ---- divergence ------------------------------------------------------------
+        gap = idx.connect_gap(d)
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+            status, reason = "diverged", f"non-finite state at t = {t:.4f} s"
+        elif gap > gap_bound:
+            status, reason = "diverged", f"constraint violation {gap:.3e} m > {gap_bound:g} m at t = {t:.4f} s"
+        else:
+            for i, n0 in zip(bad, warn0):
+                if d.warning[i].number > n0:
+                    status, reason = "diverged", f"MuJoCo warning {mujoco.mjtWarning(i).name} at t = {t:.4f} s"
+        # ---- log ---------------------------------------------------------------------
+        if k % decim == 0 or status != "ok":
+            row[0] = t
+            row[1:4], row[4:7] = x_ref[k_phys], P_now
+            row[7:10], row[10:13] = contact_force(k_phys), reading.force
+            sig = controller.signals()
+            row[13:16] = sig[0:3] - reading.force
+            row[16:20] = ctrl
+            row[20:24], row[24:28], row[28:32] = i_hold, actuators.current, actuators.voltage
+            row[32:36] = mdq()
+            row[36:40] = qv()
+            row[40], row[41] = gap, step_us
+            row[n_plant:] = sig
+            log.append(row, d.xpos, d.xquat)
+        if status != "ok" or k == n_samples:
+            break
+        # ---- physics substeps ----------------------------------------------------------
+        for _ in range(n_sub):
+            while pending and pending[0][0] <= k_phys:
+                i_hold = pending.pop(0)[1]
+            F_knob[:] = contact_force(k_phys)
+            ctrl[:] = np.clip(actuators.step(i_hold, mdq(), dt), -ctrl_range, ctrl_range)
+            mujoco.mj_step(m, d)
+            k_phys += 1
+        if progress is not None:
+            progress(k + 1, n_samples)
+    wall = time.perf_counter() - t_wall
+    log.data[: log.n, log.index["ict"]] = ict_series(log)
+    return RunResult(status, reason, log, m, wall, log.column("t_s")[-1] if log.n else 0.0, motors)

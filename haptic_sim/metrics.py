@@ -1,0 +1,70 @@
+"""Headline figures of a run (metrics.json), computed from its log."""
+from __future__ import annotations
+
+import numpy as np
+
+from .devices.haptic_interface import kinematics as K
+
+AXES = ("x", "y", "z")
+
+
+def _axes_and_norm(log, prefix: str, fn) -> dict:
+    cols = np.stack([log.column(f"{prefix}_{a}_N") for a in AXES], axis=1)
+    out = {a: fn(cols[:, i]) for i, a in enumerate(AXES)}
+    out["norm"] = fn(np.linalg.norm(cols, axis=1))
+    return out
+
+
+def _max_abs(x):
+    return float(np.max(np.abs(x))) if x.size else float("nan")
+
+
+def _rms(x):
+    return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
+
+
+def ict_series(log) -> np.ndarray:
+    """ICT (eq. 4.34) along the plant's logged q."""
+    Q = np.stack([log.column(c) for c in ("theta_11_rad", "theta_12_rad", "theta_13_rad", "theta_m_rad")], axis=1)
+    out = np.full(len(Q), np.nan)
+    for k, q in enumerate(Q):
+        try:
+            out[k] = K.ict(K.jacobian(q))
+        except K.KinematicsError:
+            pass
+    return out
+
+
+def compute(result, scenario) -> dict:
+    log = result.log
+    tau = np.stack([log.column(f"tau_m_{k}_Nm") for k in range(1, 5)], axis=1)
+    omega = np.stack([log.column(f"omega_mot_{k}_rad_s") for k in range(1, 5)], axis=1)
+    ict = log.column("ict")
+    step = log.column("controller_step_us")[1:]  # the first call includes warm-up
+    motors = result.motors
+    return {
+        "scenario": scenario.name,
+        "status": result.status,
+        "reason": result.reason,
+        "sim_time_s": float(result.sim_time_s),
+        "wall_time_s": float(result.wall_time_s),
+        "realtime_factor": float(result.sim_time_s / result.wall_time_s) if result.wall_time_s > 0 else None,
+        "force_error_max_N": _axes_and_norm(log, "F_err", _max_abs),
+        "force_error_rms_N": _axes_and_norm(log, "F_err", _rms),
+        "force_measured_max_N": _axes_and_norm(log, "F_m", _max_abs),
+        "force_desired_max_N": _axes_and_norm(log, "F_d", _max_abs),
+        "motor_torque_rms_Nm": [_rms(tau[:, k]) for k in range(4)],
+        "motor_torque_max_Nm": [_max_abs(tau[:, k]) for k in range(4)],
+        "motor_torque_nominal_Nm": [m.C_nom for m in motors],
+        "motor_torque_peak_Nm": [m.C_max for m in motors],
+        "motor_speed_max_rpm": [_max_abs(omega[:, k]) * 60 / (2 * np.pi) for k in range(4)],
+        "motor_speed_rated_rpm": [m.speed_max_rpm for m in motors],
+        "ict_min": float(np.nanmin(ict)) if np.isfinite(ict).any() else None,
+        "ict_mean": float(np.nanmean(ict)) if np.isfinite(ict).any() else None,
+        "theta_m_range_deg": [float(np.degrees(np.min(log.column("theta_m_rad")))),
+                              float(np.degrees(np.max(log.column("theta_m_rad"))))],
+        "constraint_violation_max_m": _max_abs(log.column("eq_gap_m")),
+        "controller_step_us": {"p50": float(np.percentile(step, 50)) if step.size else None,
+                               "p99": float(np.percentile(step, 99)) if step.size else None},
+        "samples": int(log.n),
+    }

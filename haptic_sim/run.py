@@ -1,0 +1,69 @@
+"""``haptic-sim run``: one scenario in, metrics.json + timeseries.parquet + run.rrd +
+report.png out."""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from . import metrics as metrics_mod
+from .cosim import simulate
+from .scenario import Scenario
+
+
+def _progress_bar(total_hint: int):
+    """A tqdm bar on a terminal, shown only when the run takes more than 2 s."""
+    if not sys.stderr.isatty():
+        return None, None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total_hint, unit="ms", delay=2.0, mininterval=0.5, leave=False, desc="simulating")
+    last = [0]
+
+    def update(k, n):
+        if k - last[0] >= 100 or k == n:
+            bar.update(k - last[0])
+            last[0] = k
+
+    return bar, update
+
+
+def write_json_atomic(path: Path, data) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2, allow_nan=False, default=float) + "\n")
+    tmp.replace(path)
+
+
+def run_scenario(scn: Scenario, out_dir: Path, rrd: bool = True, spawn: bool = False) -> dict:
+    """Simulate and write every artefact; returns the metrics (status "ok" or "diverged")."""
+    from .recording import write_rrd
+    from .report import write_report
+
+    n = int(round(scn.duration / scn.rates.Tc))
+    bar, update = _progress_bar(n)
+    try:
+        result = simulate(scn, progress=update)
+    finally:
+        if bar is not None:
+            bar.close()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    m = metrics_mod.compute(result, scn)
+    m["outputs"] = ["metrics.json", "timeseries.parquet", "report.png"] + (["run.rrd"] if rrd and scn.logging.rrd else [])
+    result.log.write_parquet(out_dir / "timeseries.parquet")
+    write_report(out_dir / "report.png", result.log, title=f"{scn.name} — {result.status}")
+    if rrd and scn.logging.rrd:
+        write_rrd(out_dir / "run.rrd", result.model, result.log, recording_name=scn.name, spawn=spawn)
+    write_json_atomic(out_dir / "scenario.resolved.json", scn.resolved_dict())
+    write_json_atomic(out_dir / "metrics.json", _finite(m))
+    return m
+
+
+def _finite(x):
+    """NaN/Inf have no JSON spelling: they become null."""
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_finite(v) for v in x]
+    if isinstance(x, float) and not (x == x and abs(x) != float("inf")):
+        return None
+    return x

@@ -1,0 +1,52 @@
+"""What a run records, at the controller rate: the in-memory log and its parquet form.
+
+Column names carry their SI unit as a suffix (``F_d_x_N``, ``tau_m_1_Nm``, ``t_s``), so
+``timeseries.parquet`` is self-describing. Body poses are kept separately, at the same
+samples, for the 3D animation of the recording.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class RunLog:
+    """Preallocated sample buffers, filled row by row by the co-simulation loop."""
+
+    columns: list[str]
+    n_max: int
+    n_bodies: int
+    body_names: list[str] = field(default_factory=list)
+    n: int = 0
+
+    def __post_init__(self):
+        self.index = {c: k for k, c in enumerate(self.columns)}
+        self.data = np.full((self.n_max, len(self.columns)), np.nan)
+        self.body_xpos = np.zeros((self.n_max, self.n_bodies, 3))
+        self.body_xquat = np.zeros((self.n_max, self.n_bodies, 4))
+
+    def append(self, row: np.ndarray, xpos: np.ndarray, xquat: np.ndarray) -> None:
+        k = self.n
+        self.data[k] = row
+        self.body_xpos[k] = xpos
+        self.body_xquat[k] = xquat
+        self.n = k + 1
+
+    def column(self, name: str) -> np.ndarray:
+        return self.data[: self.n, self.index[name]]
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        return {c: self.data[: self.n, k] for k, c in enumerate(self.columns)}
+
+    def write_parquet(self, path: Path) -> None:
+        """Atomic: written to a temporary name, then renamed."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.table(self.as_dict())
+        tmp = Path(path).with_suffix(".parquet.tmp")
+        pq.write_table(table, tmp)
+        tmp.replace(path)
