@@ -17,6 +17,7 @@ import numpy as np
 
 from controllers.base import Reading
 from controllers.impedance_baseline import ImpedanceBaseline
+from controllers.passive import Passive
 
 from . import actuators as act
 from .devices.haptic_interface import plant as hi_plant
@@ -60,6 +61,8 @@ def build_plant(scn: Scenario) -> Plant:
     ee_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "end_effector")
     if ov.payload_mass_kg:
         model.body_mass[ee_body] += ov.payload_mass_kg
+    if not ov.gravity:
+        model.opt.gravity[:] = 0.0
     data = mujoco.MjData(model)
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, scn.device.keyframe)
     if key < 0:
@@ -111,6 +114,8 @@ def build_actuators(scn: Scenario, motors):
 
 def build_controller(scn: Scenario, environment, motors):
     c = scn.controller
+    if c.type == "passive":
+        return Passive(scn.rates.Tc)
     return ImpedanceBaseline(
         environment, Kt=[m.Kt for m in motors], Tc=scn.rates.Tc, Kp=c.Kp, Ki=c.Ki, Kd=c.Kd, Tf=c.Tf,
         discretisation=c.discretisation, feedforward=c.feedforward, gravity_compensation=c.gravity_compensation,
@@ -214,14 +219,7 @@ def simulate(scn: Scenario, progress=None) -> RunResult:
     k_phys = 0
     for k in range(n_samples + 1):
         t = k * Tc
-        # ---- sample and control (at t = k Tc) --------------------------------------
-        if k > 0:
-            reading = read(k_phys, t)
-        t0 = time.perf_counter()
-        i_new = np.array(controller.step(reading), dtype=float)
-        step_us = (time.perf_counter() - t0) * 1e6
-        pending.append((k_phys + delay_steps, i_new))
-        # ---- divergence ------------------------------------------------------------
+        # ---- divergence of the plant ------------------------------------------------
         gap = idx.connect_gap(d)
         if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
             status, reason = "diverged", f"non-finite state at t = {t:.4f} s"
@@ -231,13 +229,26 @@ def simulate(scn: Scenario, progress=None) -> RunResult:
             for i, n0 in zip(bad, warn0):
                 if d.warning[i].number > n0:
                     status, reason = "diverged", f"MuJoCo warning {mujoco.mjtWarning(i).name} at t = {t:.4f} s"
+        # ---- sample and control (at t = k Tc) --------------------------------------
+        step_us = float("nan")
+        if status == "ok":
+            if k > 0:
+                reading = read(k_phys, t)
+            t0 = time.perf_counter()
+            try:
+                i_new = np.array(controller.step(reading), dtype=float)
+            except (ArithmeticError, ValueError) as exc:  # e.g. its kinematics leave the workspace
+                status, reason = "diverged", f"controller failed at t = {t:.4f} s: {exc}"
+                i_new = i_hold
+            step_us = (time.perf_counter() - t0) * 1e6
+            pending.append((k_phys + delay_steps, i_new))
         # ---- log ---------------------------------------------------------------------
         if k % decim == 0 or status != "ok":
             row[0] = t
             row[1:4], row[4:7] = x_ref[k_phys], P_now
             row[7:10], row[10:13] = contact_force(k_phys), reading.force
             sig = controller.signals()
-            row[13:16] = sig[0:3] - reading.force
+            row[13:16] = (sig[0:3] if sig.size else 0.0) - reading.force
             row[16:20] = ctrl
             row[20:24], row[24:28], row[28:32] = i_hold, actuators.current, actuators.voltage
             row[32:36] = mdq()

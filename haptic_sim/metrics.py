@@ -8,7 +8,9 @@ from .devices.haptic_interface import kinematics as K
 AXES = ("x", "y", "z")
 
 
-def _axes_and_norm(log, prefix: str, fn) -> dict:
+def _axes_and_norm(log, prefix: str, fn) -> dict | None:
+    if f"{prefix}_x_N" not in log.index:
+        return None
     cols = np.stack([log.column(f"{prefix}_{a}_N") for a in AXES], axis=1)
     out = {a: fn(cols[:, i]) for i, a in enumerate(AXES)}
     out["norm"] = fn(np.linalg.norm(cols, axis=1))
@@ -41,6 +43,7 @@ def compute(result, scenario) -> dict:
     omega = np.stack([log.column(f"omega_mot_{k}_rad_s") for k in range(1, 5)], axis=1)
     ict = log.column("ict")
     step = log.column("controller_step_us")[1:]  # the first call includes warm-up
+    step = step[np.isfinite(step)]
     motors = result.motors
     return {
         "scenario": scenario.name,

@@ -61,6 +61,8 @@ class DeviceOverrides(_Model):
     frictionloss: float | None = Field(None, ge=0, description="dry friction torque of every passive pin joint, N·m")
     damping: float | None = Field(None, ge=0, description="viscous damping of every passive pin joint, N·m·s/rad")
     payload_mass_kg: float = Field(0.0, ge=0, description="point mass added at the end-effector, kg")
+    gravity: bool = Field(True, description="false: no gravity in the plant (e.g. to check eq. 8.6 on the bare "
+                          "inertia)")
 
 
 class Device(_Model):
@@ -370,6 +372,15 @@ class Divergence(_Model):
                                               "exploding constraint violation, m (normal runs stay near 1e-5)")
 
 
+class Passive(_Model):
+    """Controller off: zero current references (the uncontrolled device of eq. 8.6)."""
+
+    type: Literal["passive"]
+
+
+ControllerSpec = Annotated[Union[ImpedanceBaseline, Passive], Field(discriminator="type")]
+
+
 class Logging(_Model):
     rrd: bool = Field(True, description="write a rerun .rrd recording")
     decimation: int = Field(1, ge=1, description="log every n-th controller sample")
@@ -388,7 +399,7 @@ class Scenario(_Model):
     sensors: Sensors = Field(default_factory=Sensors)
     operator: Operator
     environment: EnvironmentSpec
-    controller: ImpedanceBaseline = Field(default_factory=ImpedanceBaseline)
+    controller: ControllerSpec = Field(default_factory=ImpedanceBaseline)
     logging: Logging = Field(default_factory=Logging)
     divergence: Divergence = Field(default_factory=Divergence)
 

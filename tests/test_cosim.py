@@ -1,0 +1,177 @@
+"""The co-simulation loop (issue: multirate loop, contact, sampling, ZOH, divergence)."""
+import json
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+import yaml
+
+from haptic_sim import cosim
+from haptic_sim.actuators import CurrentLoop
+from haptic_sim.paths import REPO_ROOT
+from haptic_sim.scenario import validate_scenario
+
+BASE = {"name": "t", "duration": 0.3, "operator": {"trajectory": {"type": "hold"}}, "environment": {"type": "none"}}
+
+
+def scenario(**changes):
+    data = json.loads(json.dumps(BASE))
+    for path, value in changes.items():
+        node = data
+        keys = path.split("__")
+        for k in keys[:-1]:
+            node = node.setdefault(k, {})
+        node[keys[-1]] = value
+    return validate_scenario(data)
+
+
+def test_operator_contact_matches_eq_8_6():
+    """Controller off, no gravity, no pin friction: the end-effector follows the hand through
+    K_T, R_T as X/X_ref = (R_T s + K_T)/(M_eq s^2 + R_T s + K_T) (eq. 8.6). M_eq along x is
+    measured on the plant itself (force / acceleration with every constraint active); the
+    steady sine response must match |8.6| and its phase to 2 % / 0.03 rad (the mechanism is
+    not exactly one mass: J changes over the 1 mm motion, the soft constraints leak)."""
+    f, A = 4.0, 1e-3
+    scn = scenario(duration=2.0, controller={"type": "passive"},
+                   device={"overrides": {"gravity": False, "frictionloss": 0.0, "damping": 0.0}},
+                   operator={"K_T": 2000.0, "R_T": 20.0, "trajectory": {"type": "sine", "amplitude": A,
+                                                                        "frequency": f, "axis": "x"}})
+    pl = cosim.build_plant(scn)
+    m, d = pl.model, pl.data
+    d.xfrc_applied[pl.knob, :3] = [1.0, 0.0, 0.0]
+    mujoco.mj_forward(m, d)
+    M_eq = 1.0 / d.qacc[pl.ee_dadr]
+    res = cosim.simulate(scn)
+    t, x = res.log.column("t_s"), res.log.column("P_x_m") - res.log.column("P_x_m")[0]
+    w = 2 * np.pi * f
+    keep = t > 1.0  # the free transient (zeta ~0.2) has decayed by e^-7
+    basis = np.stack([np.sin(w * t[keep]), np.cos(w * t[keep])], axis=1)
+    (a, b), *_ = np.linalg.lstsq(basis, x[keep] - x[keep].mean(), rcond=None)
+    H = (1j * w * 20.0 + 2000.0) / (-M_eq * w**2 + 1j * w * 20.0 + 2000.0)
+    assert np.hypot(a, b) / A == pytest.approx(abs(H), rel=0.02)
+    assert np.arctan2(b, a) == pytest.approx(np.angle(H), abs=0.03)
+
+
+class _Probe:
+    """A controller that records what it was given and returns a ramp of currents."""
+
+    signal_names = ()
+
+    def __init__(self, plant_data):
+        self.d, self.t, self.d_time, self.k = plant_data, [], [], 0
+
+    def reset(self, reading):
+        pass
+
+    def step(self, reading):
+        self.t.append(reading.t)
+        self.d_time.append(self.d.time)
+        self.k += 1
+        return np.full(4, 0.01 * self.k)
+
+    def signals(self):
+        return np.zeros(0)
+
+
+@pytest.mark.parametrize("da,comp,shift", [(False, False, 0), (True, False, 1), (False, True, 2), (True, True, 3)])
+def test_sampling_instants_and_zero_order_hold(monkeypatch, da, comp, shift):
+    """Readings at exactly t = k Tc (the plant clock agrees to round-off); each output is held
+    over whole periods and starts at the sample (ZOH), Tc/2 later (D/A delay) or Tc later
+    (computation delay) — here Tc = 4 dt, so 0, 2, 4 or 6 physics steps late."""
+    scn = scenario(duration=0.02, rates={"Tc": 1e-3, "dt": 2.5e-4, "da_delay": da, "compute_delay": comp})
+    probes, seen = [], []
+    real_build_plant = cosim.build_plant
+
+    def build_plant(s):
+        pl = real_build_plant(s)
+        probes.append(_Probe(pl.data))
+        return pl
+
+    monkeypatch.setattr(cosim, "build_plant", build_plant)
+    monkeypatch.setattr(cosim, "build_controller", lambda *a: probes[-1])
+    real_step = CurrentLoop.step
+    monkeypatch.setattr(CurrentLoop, "step", lambda self, i, w, dt: (seen.append(i.copy()), real_step(self, i, w, dt))[1])
+    cosim.simulate(scn)
+    probe = probes[-1]
+    k = np.arange(len(probe.t))
+    assert np.array_equal(probe.t, k * 1e-3)
+    np.testing.assert_allclose(probe.d_time, k * 1e-3, atol=1e-12)
+    seen = np.array(seen)[:, 0]
+    expected = np.array([0.01 * (max(j - shift * 2, 0) // 4 + 1) if j >= shift * 2 else 0.0 for j in range(len(seen))])
+    np.testing.assert_allclose(seen, expected, atol=1e-15)
+
+
+def test_same_scenario_and_seed_give_identical_numbers():
+    data = dict(BASE, duration=0.5, seed=3, operator={"trajectory": {"type": "traj2", "ramp_duration": 0.1}},
+                environment={"type": "spring", "K": 500.0},
+                sensors={"force": {"noise_std_N": 0.05, "bandwidth_hz": 300.0}})
+    runs = [cosim.simulate(validate_scenario(data)) for _ in range(2)]
+    cols = [c for c in runs[0].log.columns if c != "controller_step_us"]
+    for c in cols:
+        assert np.array_equal(runs[0].log.column(c), runs[1].log.column(c)), c
+    other = cosim.simulate(validate_scenario(dict(data, seed=4)))
+    assert not np.array_equal(other.log.column("F_m_z_N"), runs[0].log.column("F_m_z_N"))
+
+
+def test_controller_holds_the_device_against_gravity():
+    """Baseline controller, hand holding still: the end-effector stays within 0.1 mm and the
+    force the operator feels stays below 0.05 N (gravity compensation, eq. 5.19-5.21)."""
+    res = cosim.simulate(scenario(duration=1.0))
+    drift = np.abs(res.log.column("P_z_m") - res.log.column("P_z_m")[0]).max()
+    assert res.status == "ok" and drift < 1e-4
+    assert np.abs(res.log.column("F_m_z_N")).max() < 0.05
+
+
+def _cli(args, cwd):
+    return subprocess.run([sys.executable, "-m", "haptic_sim.cli", *args], capture_output=True, text=True, cwd=cwd)
+
+
+@pytest.mark.parametrize("change,field", [
+    ({"operator": {"trajectory": {"type": "hold"}, "stifness": 3}}, "operator.stifness"),
+    ({"duration": "long"}, "duration"),
+    ({"rates": {"Tc": 1e-3, "dt": 3e-4}}, "rates"),
+    ({"environment": {"type": "spring", "K": -5.0}}, "environment.K"),
+])
+def test_bad_scenarios_exit_2_naming_the_field(tmp_path, change, field):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({**BASE, **change}))
+    out = tmp_path / "out"
+    res = _cli(["run", str(bad), "--out", str(out)], REPO_ROOT)
+    assert res.returncode == 2, res.stderr
+    assert field in res.stderr
+    assert not out.exists(), "no output presented as a result"
+
+
+def test_forced_divergence_exits_3_and_keeps_the_log(tmp_path):
+    """An explicit contact spring of 1e8 N/m at dt = 0.5 ms is numerically unstable
+    (omega dt >> 2): the run must stop, say why, and keep what it logged."""
+    sc = tmp_path / "div.yaml"
+    sc.write_text(yaml.safe_dump({**BASE, "operator": {"K_T": 1e8, "trajectory": {"type": "traj2"}}}))
+    out = tmp_path / "out"
+    res = _cli(["run", str(sc), "--out", str(out), "--no-rrd"], REPO_ROOT)
+    assert res.returncode == 3, res.stdout + res.stderr
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["status"] == "diverged" and m["reason"]
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(out / "timeseries.parquet")
+    assert table.num_rows == m["samples"] >= 2
+    assert (out / "report.png").stat().st_size > 0
+
+
+def test_run_writes_the_four_outputs(tmp_path):
+    out = tmp_path / "out"
+    res = _cli(["run", "scenarios/default.yaml", "--out", str(out), "--set", "duration=0.3"], REPO_ROOT)
+    assert res.returncode == 0, res.stderr
+    for f in ("metrics.json", "timeseries.parquet", "run.rrd", "report.png"):
+        assert (out / f).stat().st_size > 0, f
+    m = json.loads((out / "metrics.json").read_text())
+    for key in ("status", "reason", "sim_time_s", "wall_time_s", "realtime_factor", "force_error_max_N",
+                "force_error_rms_N", "motor_torque_rms_Nm", "motor_torque_max_Nm", "motor_speed_max_rpm", "ict_min",
+                "ict_mean", "constraint_violation_max_m", "controller_step_us"):
+        assert key in m, key
+    assert m["status"] == "ok" and m["sim_time_s"] == pytest.approx(0.3)
+    schema = _cli(["schema"], REPO_ROOT)
+    assert schema.returncode == 0 and "environment" in json.loads(schema.stdout)["properties"]
