@@ -40,6 +40,7 @@ class ImpedanceBaseline:
         self.env = environment
         self.Kt = np.asarray(Kt, dtype=float)
         self.i_max = None if i_max is None else np.asarray(i_max, dtype=float)
+        self._i_min = None if i_max is None else -self.i_max
         self.p = params
         self.ff = 1.0 if feedforward else 0.0
         self.gravity = gravity_compensation
@@ -56,27 +57,39 @@ class ImpedanceBaseline:
         self.deriv.reset(q)
 
     def step(self, reading: Reading) -> np.ndarray:
+        """One sample. The small linear algebra is done on floats: at this size NumPy's
+        per-call overhead costs more than the arithmetic (the loop runs at 1 kHz)."""
         p = self.p
         q = tr.joint_angles(reading.theta_mot, p)
-        qd = self.deriv.step(q)
+        qd = self.deriv.step(q).tolist()
         pose = K.dk(q, p)
-        J = K.jacobian(q, p, pose)
-        P_est, v_est = pose.P, J @ qd
-        F_d = self.env.desired_force(P_est, v_est)
-        u = self.pid.step(F_d - reading.force) + self.ff * F_d
-        Q = J.T @ u
+        J = K.jacobian_rows(pose, p)
+        v = np.array([r[0] * qd[0] + r[1] * qd[1] + r[2] * qd[2] + r[3] * qd[3] for r in J])
+        F_d = self.env.desired_force(pose.P, v)
+        u = (self.pid.step(F_d - reading.force) + self.ff * F_d).tolist()
+        Q = [J[0][c] * u[0] + J[1][c] * u[1] + J[2][c] * u[2] for c in range(4)]  # J^T u (eq. 8.3)
+        ql = q.tolist()
         if self.gravity:
-            Q = Q + statics.gravity_torques(q, p, pose, J)
-        # theta_m PD through N = I - J^T (J J^T)^-1 J: only its last column is needed
-        q4 = self.Km * (self.theta_m_ref - q[3]) - self.Dm * qd[3]
-        Q = Q - J.T @ (K.inv3(J @ J.T)[:, 2] * (J[2, 3] * q4))  # J[:, 3] = (0, 0, J_base)
+            Q = [a + b for a, b in zip(Q, statics.gravity_torques_floats(ql, J[2], p))]
+        # theta_m PD through N = I - J^T (J J^T)^-1 J. Only N's last column is needed and
+        # J[:, 3] = (0, 0, J_base): N e_4 = e_4 - J^T (J J^T)^-1 e_3 J_base
+        q4 = self.Km * (self.theta_m_ref - ql[3]) - self.Dm * qd[3]
+        (a0, a1, a2, _), (b0, b1, b2, _), (c0, c1, c2, c3) = J
+        aa, ab, ac = a0 * a0 + a1 * a1 + a2 * a2, a0 * b0 + a1 * b1 + a2 * b2, a0 * c0 + a1 * c1 + a2 * c2
+        bb, bc, cc = b0 * b0 + b1 * b1 + b2 * b2, b0 * c0 + b1 * c1 + b2 * c2, c0 * c0 + c1 * c1 + c2 * c2 + c3 * c3
+        inv = K.inv3_floats(((aa, ab, ac), (ab, bb, bc), (ac, bc, cc)))  # (J J^T)^-1
+        jb = c3 * q4
+        w = (inv[2] * jb, inv[5] * jb, inv[8] * jb)
+        Q = [Q[c] - (J[0][c] * w[0] + J[1][c] * w[1] + J[2][c] * w[2]) for c in range(4)]
         Q[3] += q4
-        tau = tr.motor_torques(Q, q, p)
-        i_ref = tau / self.Kt
+        i_ref = tr.motor_torques(Q, ql, p)
+        i_ref /= self.Kt
         if self.i_max is not None:
-            i_ref = np.clip(i_ref, -self.i_max, self.i_max)
+            np.clip(i_ref, self._i_min, self.i_max, out=i_ref)
         s = self._sig
-        s[0:3], s[3:6], s[6:10] = F_d, P_est, i_ref * self.Kt
+        s[0:3] = F_d
+        s[3:6] = pose.P
+        np.multiply(i_ref, self.Kt, out=s[6:10])
         return i_ref
 
     def signals(self) -> np.ndarray:

@@ -47,3 +47,70 @@ def format_physics(res: dict) -> str:
     for r in res["rows"]:
         lines.append(f"{r['dt_s']:>10.3g}  {r['us_per_step']:>10.1f}  {r['realtime_factor']:>10.1f}")
     return "\n".join(lines)
+
+
+def bench_scenario(scenario_path: str | Path, repeats: int = 3) -> dict:
+    """Realtime factor of a scenario's co-simulation (no recording written), the bare
+    ``mj_step`` cost at the same dt over the same simulated time, their ratio, and the
+    controller step time. Median over ``repeats`` runs."""
+    import numpy as np
+
+    from .cosim import build_plant, simulate
+    from .scenario import load_scenario
+
+    scn = load_scenario(scenario_path)
+    walls, p50, p99 = [], [], []
+    for _ in range(repeats):
+        res = simulate(scn)
+        walls.append(res.wall_time_s)
+        step = res.log.column("controller_step_us")[1:]
+        p50.append(float(np.percentile(step, 50)))
+        p99.append(float(np.percentile(step, 99)))
+    pl = build_plant(scn)
+    n = int(round(scn.duration / scn.rates.dt))
+    bare = []
+    for _ in range(repeats):
+        mujoco.mj_resetDataKeyframe(pl.model, pl.data, 0)
+        t0 = time.perf_counter()
+        mujoco.mj_step(pl.model, pl.data, n)
+        bare.append(time.perf_counter() - t0)
+    wall, bare_s = statistics.median(walls), statistics.median(bare)
+    return {
+        "scenario": str(scenario_path), "sim_time_s": scn.duration, "dt_s": scn.rates.dt, "Tc_s": scn.rates.Tc,
+        "wall_time_s": wall, "realtime_factor": scn.duration / wall,
+        "bare_mj_step_s": bare_s, "bare_realtime_factor": scn.duration / bare_s,
+        "loop_over_bare_physics": wall / bare_s,
+        "controller_step_us": {"p50": statistics.median(p50), "p99": statistics.median(p99)},
+        "repeats": repeats,
+    }
+
+
+def profile_scenario(scenario_path: str | Path, top: int = 15) -> str:
+    """Where the time of one run goes (cProfile, internal time)."""
+    import cProfile
+    import io
+    import pstats
+
+    from .cosim import simulate
+    from .scenario import load_scenario
+
+    scn = load_scenario(scenario_path)
+    prof = cProfile.Profile()
+    prof.enable()
+    simulate(scn)
+    prof.disable()
+    buf = io.StringIO()
+    pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(top)
+    return buf.getvalue()
+
+
+def format_scenario(res: dict) -> str:
+    c = res["controller_step_us"]
+    return "\n".join([
+        f"{res['scenario']}: {res['sim_time_s']:g} s simulated, dt = {res['dt_s']:g} s, Tc = {res['Tc_s']:g} s "
+        f"(median of {res['repeats']})",
+        f"  co-simulation      {res['wall_time_s']:.3f} s   realtime x{res['realtime_factor']:.2f}",
+        f"  bare mj_step       {res['bare_mj_step_s']:.3f} s   realtime x{res['bare_realtime_factor']:.2f}",
+        f"  loop / bare        {res['loop_over_bare_physics']:.2f}",
+        f"  controller step    p50 {c['p50']:.1f} us   p99 {c['p99']:.1f} us",
+    ])

@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from .paths import DEFAULT_MODEL
+from .paths import DEFAULT_MODEL, SCENARIOS_DIR
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
 
@@ -36,11 +36,17 @@ def cmd_check_model(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from .bench import bench_physics, format_physics
+    from . import bench
 
-    model = _existing_file(args.model, "model")
-    res = bench_physics(model, repeats=args.repeats)
-    print(json.dumps(res, indent=2) if args.json else format_physics(res))
+    if args.what == "physics":
+        res = bench.bench_physics(_existing_file(args.model, "model"), repeats=args.repeats)
+        print(json.dumps(res, indent=2) if args.json else bench.format_physics(res))
+        return EXIT_OK
+    scenario = _existing_file(args.scenario, "scenario")
+    res = bench.bench_scenario(scenario, repeats=args.repeats)
+    print(json.dumps(res, indent=2) if args.json else bench.format_scenario(res))
+    if args.profile:
+        print(bench.profile_scenario(scenario))
     return EXIT_OK
 
 
@@ -89,9 +95,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_schema)
 
     b = sub.add_parser("bench", help="benchmarks that print their figures")
-    b.add_argument("what", choices=["physics"], help="physics: us per mj_step at dt, dt/2, dt/4")
+    b.add_argument("what", nargs="?", choices=["scenario", "physics"], default="scenario",
+                   help="scenario (default): realtime factor of the co-simulation vs bare mj_step; "
+                        "physics: us per mj_step at dt, dt/2, dt/4")
     b.add_argument("--model", default=str(DEFAULT_MODEL))
-    b.add_argument("--repeats", type=int, default=5)
+    b.add_argument("--scenario", default=str(SCENARIOS_DIR / "default.yaml"))
+    b.add_argument("--repeats", type=int, default=3)
+    b.add_argument("--profile", action="store_true", help="also print where the time goes (cProfile)")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)
     return ap

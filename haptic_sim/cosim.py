@@ -9,6 +9,8 @@ sees MuJoCo's state, only the readings.
 """
 from __future__ import annotations
 
+import gc
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -30,6 +32,9 @@ from .sensors import ForceSensor, Resolver
 
 AXES = ("x", "y", "z")
 MOTORS = (1, 2, 3, 4)
+#: MuJoCo's warning counters cost about 1 us each to read: they are checked every 10
+#: samples (a warning is reported within 10 ms of simulated time)
+WARNING_CHECK_EVERY = 10
 
 
 @dataclass
@@ -155,7 +160,20 @@ class RunResult:
 
 def simulate(scn: Scenario, progress=None) -> RunResult:
     """Run the scenario; stops early (status "diverged") on NaN/Inf, an exploding constraint
-    violation or a MuJoCo solver warning, keeping what was logged until then."""
+    violation or a MuJoCo solver warning, keeping what was logged until then.
+
+    Python's garbage collector is paused during the run, as in a real-time loop: its
+    pauses would otherwise land inside the 1 kHz cycle (the loop allocates little)."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _simulate(scn, progress)
+    finally:
+        if enabled:
+            gc.enable()
+
+
+def _simulate(scn: Scenario, progress) -> RunResult:
     pl = build_plant(scn)
     m, d, idx = pl.model, pl.data, pl.idx
     Tc, dt, n_sub = scn.rates.Tc, scn.rates.dt, scn.rates.substeps
@@ -165,7 +183,6 @@ def simulate(scn: Scenario, progress=None) -> RunResult:
     env = scn.environment.build(P0)
     motors = motor_params(scn)
     actuators = build_actuators(scn, motors)
-    ctrl_range = m.actuator_ctrlrange[:, 1].copy()
     resolver = Resolver(bits=scn.sensors.resolver_bits, n=4)
     fs = scn.sensors.force
     force_sensor = ForceSensor(3, noise_std=fs.noise_std_N, bias=np.asarray(fs.bias_N), bandwidth_hz=fs.bandwidth_hz,
@@ -196,12 +213,16 @@ def simulate(scn: Scenario, progress=None) -> RunResult:
                             mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_CNSTRFULL)]
     warn0 = [d.warning[i].number for i in bad]
 
-    def contact_force(k):
-        return K_T * (x_ref[k] - P_now) + R_T * (v_ref[k] - V_now)
+    # F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5), with the hand's part precomputed
+    F_hand = K_T * x_ref + R_T * v_ref
+
+    def contact_force(k, out=None):
+        return np.subtract(F_hand[k], K_T * P_now + R_T * V_now, out=out)
 
     def read(k, t):
+        # the force sensor measures what the knob applies on the hand: -F_op (§8.1.5);
+        # the sensors' output buffers are reused, so the reading keeps copies
         theta = resolver.read(mq()).copy()
-        # the sensor measures what the knob applies on the hand: -F_op (§8.1.5)
         force = force_sensor.read(-contact_force(k)).copy()
         return Reading(t, theta, force)
 
@@ -221,11 +242,11 @@ def simulate(scn: Scenario, progress=None) -> RunResult:
         t = k * Tc
         # ---- divergence of the plant ------------------------------------------------
         gap = idx.connect_gap(d)
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+        if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):  # NaN or Inf anywhere
             status, reason = "diverged", f"non-finite state at t = {t:.4f} s"
         elif gap > gap_bound:
             status, reason = "diverged", f"constraint violation {gap:.3e} m > {gap_bound:g} m at t = {t:.4f} s"
-        else:
+        elif k % WARNING_CHECK_EVERY == 0 or k == n_samples:
             for i, n0 in zip(bad, warn0):
                 if d.warning[i].number > n0:
                     status, reason = "diverged", f"MuJoCo warning {mujoco.mjtWarning(i).name} at t = {t:.4f} s"
@@ -241,7 +262,10 @@ def simulate(scn: Scenario, progress=None) -> RunResult:
                 status, reason = "diverged", f"controller failed at t = {t:.4f} s: {exc}"
                 i_new = i_hold
             step_us = (time.perf_counter() - t0) * 1e6
-            pending.append((k_phys + delay_steps, i_new))
+            if delay_steps:
+                pending.append((k_phys + delay_steps, i_new))
+            else:
+                i_hold = i_new
         # ---- log ---------------------------------------------------------------------
         if k % decim == 0 or status != "ok":
             row[0] = t
@@ -249,7 +273,7 @@ def simulate(scn: Scenario, progress=None) -> RunResult:
             row[7:10], row[10:13] = contact_force(k_phys), reading.force
             sig = controller.signals()
             row[13:16] = (sig[0:3] if sig.size else 0.0) - reading.force
-            row[16:20] = ctrl
+            row[16:20] = d.actuator_force  # ctrl as MuJoCo applied it (clamped to C_max)
             row[20:24], row[24:28], row[28:32] = i_hold, actuators.current, actuators.voltage
             row[32:36] = mdq()
             row[36:40] = qv()
@@ -262,8 +286,8 @@ def simulate(scn: Scenario, progress=None) -> RunResult:
         for _ in range(n_sub):
             while pending and pending[0][0] <= k_phys:
                 i_hold = pending.pop(0)[1]
-            F_knob[:] = contact_force(k_phys)
-            ctrl[:] = np.clip(actuators.step(i_hold, mdq(), dt), -ctrl_range, ctrl_range)
+            contact_force(k_phys, out=F_knob)
+            ctrl[:] = actuators.step(i_hold, mdq(), dt)  # MuJoCo clamps ctrl to ctrlrange (= C_max)
             mujoco.mj_step(m, d)
             k_phys += 1
         if progress is not None:

@@ -104,17 +104,22 @@ def _frame(p: HapticInterfaceParams) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return hit[1], hit[2], hit[3]
 
 
-def inv3(A: np.ndarray) -> np.ndarray:
-    """Inverse of a 3x3 matrix by cofactors (what App. B writes as J_cx / det J_x);
-    several times faster than numpy.linalg for one small matrix."""
-    (a, b, c), (d, e, f), (g, h, i) = A.tolist()
+def inv3_floats(rows) -> tuple[float, ...]:
+    """Inverse of a 3x3 matrix (rows of floats) by cofactors, row-major: what App. B writes
+    as J_cx / det J_x."""
+    (a, b, c), (d, e, f), (g, h, i) = rows
     co = (e * i - f * h, c * h - b * i, b * f - c * e,
           f * g - d * i, a * i - c * g, c * d - a * f,
           d * h - e * g, b * g - a * h, a * e - b * d)
     det = a * co[0] + b * co[3] + c * co[6]
     if det == 0.0:
         raise KinematicsError("singular 3x3 matrix")
-    return np.array(co).reshape(3, 3) / det
+    return tuple(x / det for x in co)
+
+
+def inv3(A: np.ndarray) -> np.ndarray:
+    """Inverse of a 3x3 array by cofactors (faster than numpy.linalg for one small matrix)."""
+    return np.array(inv3_floats(A.tolist())).reshape(3, 3)
 
 
 def _arm(theta_1: np.ndarray, p: HapticInterfaceParams) -> np.ndarray:
@@ -292,30 +297,33 @@ def lower_jacobian_parts(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> tupl
     return p.n * np.cos(lo.theta_m + lo.theta_n), -p.m * p.n * np.sin(lo.theta_n)
 
 
-def jacobian(q, p: HapticInterfaceParams = DEFAULT, pose: Pose | None = None) -> np.ndarray:
-    """J = [J_delta  J_base] (eq. 4.18, 4.26, 4.28): dP/dt = J dq/dt.
+def jacobian_rows(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> list[list[float]]:
+    """J = [J_delta  J_base] (eq. 4.18, 4.26, 4.28) as three rows of floats.
 
     Row i of J_x is j_i = (p - e_i - a_i)/b and J_q,ii = j_i . da_i/dtheta_1i (see
-    :func:`delta_jacobian_parts`); written in scalars because the controller calls it
-    at 1 kHz.
+    :func:`delta_jacobian_parts`); J_delta = J_x^-1 J_q by cofactors. Written in scalars
+    because the controller calls it at 1 kHz (NumPy's per-call overhead on 3x3 matrices
+    costs more than the arithmetic).
     """
-    pose = pose or dk(q, p)
     cphi, sphi, _ = _frame(p)
     px, py, pz = pose.p_rel.tolist()
     a, b, ec = p.a, p.b, p.r - p.c
     rows, jq = [], []
-    for i, th in enumerate(pose.q[:3].tolist()):
-        cf, sf = float(cphi[i]), float(sphi[i])
+    for cf, sf, th in zip(cphi.tolist(), sphi.tolist(), pose.q[:3].tolist()):
         ct, st = math.cos(th), math.sin(th)
         jx = ((px - (ec + a * ct) * cf) / b, (py - (ec + a * ct) * sf) / b, (pz - a * st) / b)
         rows.append(jx)
         jq.append(a * (-(jx[0] * cf + jx[1] * sf) * st + jx[2] * ct))
-    inv = inv3(np.array(rows))
-    J = np.zeros((3, 4))
-    J[:, :3] = inv * np.array(jq)  # J_x^-1 J_q with J_q diagonal (eq. 4.18)
+    inv = inv3_floats(rows)
     lo = pose.lower
-    J[2, 3] = -p.m * math.sin(lo.theta_n) / math.cos(lo.theta_m + lo.theta_n)  # eq. 4.25
-    return J
+    jb = -p.m * math.sin(lo.theta_n) / math.cos(lo.theta_m + lo.theta_n)  # eq. 4.25
+    return [[inv[3 * r] * jq[0], inv[3 * r + 1] * jq[1], inv[3 * r + 2] * jq[2], jb if r == 2 else 0.0]
+            for r in range(3)]
+
+
+def jacobian(q, p: HapticInterfaceParams = DEFAULT, pose: Pose | None = None) -> np.ndarray:
+    """J = [J_delta  J_base] (eq. 4.18, 4.26, 4.28): dP/dt = J dq/dt."""
+    return np.array(jacobian_rows(pose or dk(q, p), p))
 
 
 def jacobian_dot(q, qd, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
