@@ -175,3 +175,18 @@ def test_run_writes_the_four_outputs(tmp_path):
     assert m["status"] == "ok" and m["sim_time_s"] == pytest.approx(0.3)
     schema = _cli(["schema"], REPO_ROOT)
     assert schema.returncode == 0 and "environment" in json.loads(schema.stdout)["properties"]
+
+
+def test_results_are_converged_in_dt():
+    """DESIGN.md: halving dt changes the headline metrics by < 1 % (default scenario, 1.5 s)."""
+    from haptic_sim import metrics
+    from haptic_sim.scenario import load_scenario
+
+    out = []
+    for dt in (5e-4, 2.5e-4):
+        scn = load_scenario(REPO_ROOT / "scenarios" / "default.yaml", [f"rates.dt={dt}", "duration=1.5"])
+        out.append(metrics.compute(cosim.simulate(scn), scn))
+    a, b = out
+    for key in ("force_error_max_N", "force_error_rms_N", "force_measured_max_N"):
+        assert a[key]["norm"] == pytest.approx(b[key]["norm"], rel=0.01), key
+    np.testing.assert_allclose(a["motor_torque_rms_Nm"], b["motor_torque_rms_Nm"], rtol=0.01)
