@@ -67,6 +67,21 @@ def cmd_run(args) -> int:
     return EXIT_OK if m["status"] == "ok" else EXIT_DIVERGED
 
 
+def cmd_report(args) -> int:
+    from .results import DEFAULT_OUT, build_results
+    from .scenario import ScenarioError
+
+    out = Path(args.out) if args.out else DEFAULT_OUT
+    try:
+        rows = build_results(out, Path(args.runs), args.set or ())
+    except ScenarioError as e:
+        return _bad_input(str(e))
+    for m in rows:
+        print(f"{m['scenario']:>22}: {m['status']}, max |F_d - F_m| = {m['force_error_max_N']['norm']:.3f} N")
+    print(f"wrote {out}")
+    return EXIT_OK if all(m["status"] == "ok" for m in rows) else EXIT_DIVERGED
+
+
 def cmd_schema(args) -> int:
     from .scenario import scenario_json_schema
 
@@ -90,6 +105,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--spawn", action="store_true", help="also stream the recording to a live rerun viewer")
     r.add_argument("--no-rrd", action="store_true", help="do not write run.rrd")
     r.set_defaults(func=cmd_run)
+
+    rp = sub.add_parser("report", help="run the thesis scenarios and write docs/results.md")
+    rp.add_argument("--out", help="results page (default docs/results.md)")
+    rp.add_argument("--runs", default="out/thesis", help="folder for the runs' outputs")
+    rp.add_argument("--set", action="append", metavar="PATH=VALUE", help="override applied to every scenario")
+    rp.set_defaults(func=cmd_report)
 
     s = sub.add_parser("schema", help="print the JSON Schema of scenario files")
     s.set_defaults(func=cmd_schema)

@@ -10,6 +10,7 @@ operator:
   R_T: 20.0
   trajectory: {type: traj1, ramp_duration: 0.2}
 environment:
-  # K such that the operator's RMS force is about 20 N (§8.3.1): K A / sqrt(2) = 20 N with A = 0.1 m
+  # K such that the operator's RMS force is about 20 N (§8.3.1): K and the contact K_T act in
+  # series, K K_T / (K + K_T) = 20 sqrt(2) / 0.1 = 283 N/m gives K = 330 N/m
   type: spring
-  K: 283.0
+  K: 330.0
