@@ -18,7 +18,7 @@ Sign conventions (used consistently by the MJCF generator):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -35,8 +35,9 @@ def _unit_r(phi: float) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- lower
-@dataclass(frozen=True)
-class LowerState:
+class LowerState(NamedTuple):
+    """State of the crank lift at one theta_m (a NamedTuple: cheap to build at 1 kHz)."""
+
     theta_m: float
     theta_n: float  #: eq. 3.11
     beta: float  #: eq. 3.40

@@ -51,7 +51,7 @@ def motor_angles(q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
 
 def joint_angles(theta_mot, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
     """q from the motor angles: eq. 3.30, 3.35 and 3.38 solved backwards."""
-    t1, t2, t3, t4 = (float(x) for x in theta_mot)
+    t1, t2, t3, t4 = np.asarray(theta_mot, dtype=float).tolist()
     dm = p.tau_12 * t4
     theta_m = p.theta_m0 + dm
     off = dm * (1 - 1 / p.tau_34)
@@ -81,7 +81,7 @@ def motor_torques(Q, q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
     eq. 5.30-5.37), solved in closed form since only theta_m couples the motors."""
     t_ii = 1 / (p.tau_56 * p.tau_34)
     t_i3 = beta_dot_gain(float(q[3]), p) * (1 + 1 / p.tau_56) / p.tau_34 + (1 - 1 / p.tau_34)
-    q1, q2, q3, q4 = (float(x) for x in Q)
+    q1, q2, q3, q4 = Q.tolist() if isinstance(Q, np.ndarray) else Q
     a, b, c = q1 / t_ii, q2 / t_ii, q3 / t_ii
     return np.array([a, b, c, (q4 - t_i3 * (a + b + c)) * p.tau_12])
 
