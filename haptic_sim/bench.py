@@ -49,7 +49,7 @@ def format_physics(res: dict) -> str:
     return "\n".join(lines)
 
 
-def bench_scenario(scenario_path: str | Path, repeats: int = 3) -> dict:
+def bench_scenario(scenario_path: str | Path, repeats: int = 3, overrides=()) -> dict:
     """Realtime factor of a scenario's co-simulation (no recording written), the bare
     ``mj_step`` cost at the same dt over the same simulated time, their ratio, and the
     controller step time. Median over ``repeats`` runs."""
@@ -58,7 +58,7 @@ def bench_scenario(scenario_path: str | Path, repeats: int = 3) -> dict:
     from .cosim import build_plant, simulate
     from .scenario import load_scenario
 
-    scn = load_scenario(scenario_path)
+    scn = load_scenario(scenario_path, overrides)
     walls, p50, p99 = [], [], []
     for _ in range(repeats):
         res = simulate(scn)
@@ -85,7 +85,7 @@ def bench_scenario(scenario_path: str | Path, repeats: int = 3) -> dict:
     }
 
 
-def profile_scenario(scenario_path: str | Path, top: int = 15) -> str:
+def profile_scenario(scenario_path: str | Path, top: int = 15, overrides=()) -> str:
     """Where the time of one run goes (cProfile, internal time)."""
     import cProfile
     import io
@@ -94,7 +94,7 @@ def profile_scenario(scenario_path: str | Path, top: int = 15) -> str:
     from .cosim import simulate
     from .scenario import load_scenario
 
-    scn = load_scenario(scenario_path)
+    scn = load_scenario(scenario_path, overrides)
     prof = cProfile.Profile()
     prof.enable()
     simulate(scn)

@@ -43,10 +43,10 @@ def cmd_bench(args) -> int:
         print(json.dumps(res, indent=2) if args.json else bench.format_physics(res))
         return EXIT_OK
     scenario = _existing_file(args.scenario, "scenario")
-    res = bench.bench_scenario(scenario, repeats=args.repeats)
+    res = bench.bench_scenario(scenario, repeats=args.repeats, overrides=args.set or ())
     print(json.dumps(res, indent=2) if args.json else bench.format_scenario(res))
     if args.profile:
-        print(bench.profile_scenario(scenario))
+        print(bench.profile_scenario(scenario, overrides=args.set or ()))
     return EXIT_OK
 
 
@@ -89,6 +89,52 @@ def cmd_schema(args) -> int:
     return EXIT_OK
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import SweepError, load_sweep, run_sweep
+
+    if args.workers is not None and args.workers < 1:
+        return _bad_input(f"--workers {args.workers}: give 1 or more worker processes")
+    try:
+        plan = load_sweep(_existing_file(args.sweep, "sweep file"))
+        if args.dry_run:
+            for r in plan.runs:
+                print(r.run_id, ", ".join(f"{p}={v!r}" for p, v in r.values.items()))
+            print(f"{len(plan.runs)} runs ({plan.points} points); nothing was run (--dry-run)")
+            return EXIT_OK
+        if args.out is None:
+            return _bad_input("--out DIR is required (the folder of the table and the row files)")
+        import signal
+
+        def _terminate(signum, frame):  # kill PID: stop like Ctrl-C, keeping every finished row
+            raise KeyboardInterrupt
+
+        signal.signal(signal.SIGTERM, _terminate)
+        res = run_sweep(plan, Path(args.out), workers=args.workers, scheduler=args.scheduler,
+                        local_cluster=args.local_cluster, retry_failed=args.retry_failed,
+                        artifacts=args.artifacts, rrd=args.rrd)
+    except SweepError as e:
+        return _bad_input(str(e))
+    counts = ", ".join(f"{n} {s}" for s, n in sorted(res.counts.items())) or "no rows"
+    print(f"sweep {plan.name}: {sum(res.counts.values())}/{res.total} runs in the table ({counts}); "
+          f"{res.ran} ran now, {res.already} were done before; {res.elapsed_s:.1f} s; table {res.table}")
+    if res.interrupted:
+        print("interrupted: run the same command again to run what is missing", file=sys.stderr)
+        return 130
+    return EXIT_OK
+
+
+def cmd_sweep_summary(args) -> int:
+    from .sweep_summary import format_table, summarize
+
+    try:
+        s = summarize(Path(args.dir), metrics=args.metric, plots=not args.no_plots)
+    except (FileNotFoundError, KeyError) as e:
+        return _bad_input(str(e).strip("'\""))
+    print(format_table(s.frame, s.paths, s.metrics, max_rows=args.max_rows))
+    print(f"table {s.table}" + (f"; plots in {s.plots[0].parent}/ ({len(s.plots)})" if s.plots else ""))
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="haptic-sim", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -123,8 +169,33 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--scenario", default=str(SCENARIOS_DIR / "default.yaml"))
     b.add_argument("--repeats", type=int, default=3)
     b.add_argument("--profile", action="store_true", help="also print where the time goes (cProfile)")
+    b.add_argument("--set", action="append", metavar="PATH=VALUE", help="scenario override, e.g. rates.dt=2.5e-4")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)
+    sw = sub.add_parser("sweep", help="run a sweep file: many scenarios on all cores or a Dask cluster, "
+                                      "one table back (resumable)")
+    sw.add_argument("sweep", help="sweep file (YAML: base, set, axes; see scenarios/sweeps/example.yaml)")
+    sw.add_argument("--out", metavar="DIR", help="output folder: results.parquet, rows/, runs/ (required)")
+    sw.add_argument("--workers", type=int, metavar="N", help="worker processes (default: all cores)")
+    where = sw.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS "
+                       "(e.g. tcp://host:8786); --workers is then ignored")
+    where.add_argument("--local-cluster", action="store_true", help="run on a Dask LocalCluster of --workers "
+                       "processes (to try Dask)")
+    sw.add_argument("--retry-failed", action="store_true", help="also rerun the failed and diverged runs")
+    sw.add_argument("--artifacts", action="store_true", help="write each run's metrics.json, "
+                    "timeseries.parquet and report.png under DIR/runs/<run_id>/")
+    sw.add_argument("--rrd", action="store_true", help="with --artifacts, also run.rrd (implies --artifacts)")
+    sw.add_argument("--dry-run", action="store_true", help="validate and list the runs, run nothing")
+    sw.set_defaults(func=cmd_sweep)
+
+    ss = sub.add_parser("sweep-summary", help="print a sweep's table and plot its headline metrics")
+    ss.add_argument("dir", help="the --out folder of a sweep")
+    ss.add_argument("--metric", action="append", metavar="COLUMN", help="metric column to show and plot "
+                    "(repeat; default: the headline metrics)")
+    ss.add_argument("--max-rows", type=int, default=None, help="print at most this many rows")
+    ss.add_argument("--no-plots", action="store_true", help="do not write DIR/plots/*.png")
+    ss.set_defaults(func=cmd_sweep_summary)
     return ap
 
 

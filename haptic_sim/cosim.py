@@ -199,7 +199,6 @@ def _simulate(scn: Scenario, progress) -> RunResult:
     columns = list(PLANT_COLUMNS) + list(controller.signal_names)
     decim = scn.logging.decimation
     log = RunLog(columns, n_samples // decim + 1, m.nbody, [m.body(b).name for b in range(m.nbody)])
-    row = np.zeros(len(columns))
     n_plant = len(PLANT_COLUMNS)
 
     # views into MuJoCo's buffers (qpos, qvel, ctrl, xfrc_applied keep their memory)
@@ -219,16 +218,17 @@ def _simulate(scn: Scenario, progress) -> RunResult:
     def contact_force(k, out=None):
         return np.subtract(F_hand[k], K_T * P_now + R_T * V_now, out=out)
 
-    def read(k, t):
+    F_op = np.zeros(3)
+
+    def read(t):
         # the force sensor measures what the knob applies on the hand: -F_op (§8.1.5);
         # the sensors' output buffers are reused, so the reading keeps copies
-        theta = resolver.read(mq()).copy()
-        force = force_sensor.read(-contact_force(k)).copy()
-        return Reading(t, theta, force)
+        return Reading(t, resolver.read(mq()).copy(), force_sensor.read(-F_op).copy())
 
-    reading = read(0, 0.0)
+    contact_force(0, out=F_op)
+    reading = read(0.0)
     force_sensor.reset(reading.force - np.asarray(fs.bias_N))
-    reading = read(0, 0.0)
+    reading = read(0.0)
     controller.reset(reading)
     if hasattr(actuators, "reset"):
         actuators.reset()
@@ -254,10 +254,11 @@ def _simulate(scn: Scenario, progress) -> RunResult:
         step_us = float("nan")
         if status == "ok":
             if k > 0:
-                reading = read(k_phys, t)
+                contact_force(k_phys, out=F_op)
+                reading = read(t)
             t0 = time.perf_counter()
             try:
-                i_new = np.array(controller.step(reading), dtype=float)
+                i_new = controller.step(reading)
             except (ArithmeticError, ValueError) as exc:  # e.g. its kinematics leave the workspace
                 status, reason = "diverged", f"controller failed at t = {t:.4f} s: {exc}"
                 i_new = i_hold
@@ -268,18 +269,24 @@ def _simulate(scn: Scenario, progress) -> RunResult:
                 i_hold = i_new
         # ---- log ---------------------------------------------------------------------
         if k % decim == 0 or status != "ok":
+            row = log.next_row()
             row[0] = t
-            row[1:4], row[4:7] = x_ref[k_phys], P_now
-            row[7:10], row[10:13] = contact_force(k_phys), reading.force
+            row[1:4] = x_ref[k_phys]
+            row[4:7] = P_now
+            row[7:10] = F_op
+            row[10:13] = reading.force
             sig = controller.signals()
             row[13:16] = (sig[0:3] if sig.size else 0.0) - reading.force
             row[16:20] = d.actuator_force  # ctrl as MuJoCo applied it (clamped to C_max)
-            row[20:24], row[24:28], row[28:32] = i_hold, actuators.current, actuators.voltage
+            row[20:24] = i_hold
+            row[24:28] = actuators.current
+            row[28:32] = actuators.voltage
             row[32:36] = mdq()
             row[36:40] = qv()
-            row[40], row[41] = gap, step_us
-            row[n_plant:] = sig
-            log.append(row, d.xpos, d.xquat)
+            row[40] = gap
+            row[41] = step_us
+            row[n_plant:n_plant + sig.size] = sig
+            log.store_pose(d.xpos, d.xquat)
         if status != "ok" or k == n_samples:
             break
         # ---- physics substeps ----------------------------------------------------------

@@ -28,12 +28,20 @@ class RunLog:
         self.body_xpos = np.zeros((self.n_max, self.n_bodies, 3))
         self.body_xquat = np.zeros((self.n_max, self.n_bodies, 4))
 
-    def append(self, row: np.ndarray, xpos: np.ndarray, xquat: np.ndarray) -> None:
+    def next_row(self) -> np.ndarray:
+        """The next sample's row (a view to fill in place); call store_pose after it."""
+        return self.data[self.n]
+
+    def store_pose(self, xpos: np.ndarray, xquat: np.ndarray) -> None:
+        """Body poses of the row given by next_row; completes that sample."""
         k = self.n
-        self.data[k] = row
         self.body_xpos[k] = xpos
         self.body_xquat[k] = xquat
         self.n = k + 1
+
+    def append(self, row: np.ndarray, xpos: np.ndarray, xquat: np.ndarray) -> None:
+        self.next_row()[:] = row
+        self.store_pose(xpos, xquat)
 
     def column(self, name: str) -> np.ndarray:
         return self.data[: self.n, self.index[name]]
