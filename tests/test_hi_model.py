@@ -87,3 +87,17 @@ def test_a_broken_model_fails_the_checks():
     model = mujoco.MjModel.from_xml_string(mjcf.to_string(wrong))
     res = {c.name: c for c in hic._kinematic_checks(model, mujoco.MjData(model), Indices(model), P)}
     assert not res["end-effector P: MJCF vs analytic"].passed
+
+
+def test_initialiser_from_P_and_theta_m():
+    """§4.1: from P and theta_m every joint is set; MuJoCo's forward kinematics puts the site
+    `ee` at P and every constraint holds."""
+    from haptic_sim.devices.haptic_interface.plant import equality_violation, set_configuration_from_P
+
+    m = mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL))
+    d = mujoco.MjData(m)
+    ee = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "ee")
+    for P, tm in (([0.0, 0.0, 0.511], 1.0), ([0.05, -0.03, 0.48], 1.4), ([-0.04, 0.06, 0.55], 1.8)):
+        set_configuration_from_P(m, d, P, tm)
+        assert np.allclose(d.site_xpos[ee], P, atol=1e-12)
+        assert max(equality_violation(m, d)) < 1e-12

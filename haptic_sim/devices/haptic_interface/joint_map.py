@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import transmission as tr
-from .kinematics import dk, ik
+from .kinematics import dk
 from .params import DEFAULT, HapticInterfaceParams
 
 CRANK_JOINTS = ("theta_m", "theta_m_2", "theta_m_3")
@@ -102,8 +102,3 @@ def joint_values(q, p: HapticInterfaceParams = DEFAULT) -> dict[str, float | np.
     out["stage_78"] = p.tau_18 * mot[3]
     out["ee_free"] = np.concatenate([pose.P, [1.0, 0.0, 0.0, 0.0]])
     return out
-
-
-def joint_values_from_P(P, theta_m: float, p: HapticInterfaceParams = DEFAULT):
-    """Initialiser from the end-effector point and the redundant coordinate."""
-    return joint_values(ik(P, theta_m, p), p)

@@ -29,11 +29,6 @@ class KinematicsError(ValueError):
     """A configuration that the mechanism cannot assemble (no real solution)."""
 
 
-def _unit_r(phi: float) -> np.ndarray:
-    """i_r_i = i_c_i, eq. 3.13."""
-    return np.array([np.cos(phi), np.sin(phi), 0.0])
-
-
 # --------------------------------------------------------------------------- lower
 class LowerState(NamedTuple):
     """State of the crank lift at one theta_m (a NamedTuple: cheap to build at 1 kHz)."""
@@ -132,11 +127,6 @@ def _arm(theta_1: np.ndarray, p: HapticInterfaceParams) -> np.ndarray:
     out[:, 1] = sphi * ct
     out[:, 2] = p.a * np.sin(theta_1)
     return out
-
-
-def _e(p: HapticInterfaceParams) -> np.ndarray:
-    """e_i = r_i - c_i (eq. 3.16), rows i = 1..3."""
-    return _frame(p)[2]
 
 
 def _cross(u, v):

@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 
 from .joint_map import ARM_JOINTS, MOTOR_JOINTS, joint_values
+from .kinematics import ik
 from .params import DEFAULT, HapticInterfaceParams
 
 
@@ -41,6 +42,15 @@ def set_configuration(model: mujoco.MjModel, data: mujoco.MjData, q, p: HapticIn
     data.qvel[:] = 0.0
     data.act[:] = 0.0
     mujoco.mj_forward(model, data)
+
+
+def set_configuration_from_P(model: mujoco.MjModel, data: mujoco.MjData, P, theta_m: float,
+                             p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
+    """The initialiser from the end-effector point and the redundant coordinate (§4.1);
+    returns the q it set."""
+    q = ik(P, theta_m, p)
+    set_configuration(model, data, q, p)
+    return q
 
 
 def _qadr(model: mujoco.MjModel, names) -> np.ndarray:

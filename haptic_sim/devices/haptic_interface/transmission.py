@@ -9,7 +9,6 @@ import math
 
 import numpy as np
 
-from .kinematics import lower_dk
 from .params import DEFAULT, HapticInterfaceParams
 
 
@@ -84,8 +83,3 @@ def motor_torques(Q, q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
     q1, q2, q3, q4 = Q.tolist() if isinstance(Q, np.ndarray) else Q
     a, b, c = q1 / t_ii, q2 / t_ii, q3 / t_ii
     return np.array([a, b, c, (q4 - t_i3 * (a + b + c)) * p.tau_12])
-
-
-def check_assembly(theta_m: float, p: HapticInterfaceParams = DEFAULT) -> None:
-    """Raise KinematicsError when the lower mechanism cannot close at theta_m."""
-    lower_dk(theta_m, p)
