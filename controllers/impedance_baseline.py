@@ -46,15 +46,14 @@ class ImpedanceBaseline:
         self.gravity = gravity_compensation
         self.theta_m_ref, self.Km, self.Dm = theta_m_ref, theta_m_Kp, theta_m_Kd
         self.pid = DiscreteLTI.pid(Kp, Ki, Kd, Tf, Tc, n=3, method=discretisation)
-        # velocity of q: derivative filtered at velocity_filter_hz, s / (tau s + 1)
-        tau_v = 1.0 / (2 * np.pi * velocity_filter_hz)
-        self.deriv = DiscreteLTI.from_tf([1.0, 0.0], [tau_v, 1.0], Tc, n=4, method=discretisation)
+        # dq/dt from the resolvers: the second-order filter of eq. 8.30 (r = 0.7), Tustin (8.33)
+        self.deriv = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin")
         self._sig = np.zeros(len(self.signal_names))
 
     def reset(self, reading: Reading) -> None:
         q = tr.joint_angles(reading.theta_mot, self.p)
         self.pid.reset()
-        self.deriv.reset(q)
+        self.deriv.reset(q)  # at rest at q: the steady state of the filter for a constant input
 
     def step(self, reading: Reading) -> np.ndarray:
         """One sample. The small linear algebra is done on floats: at this size NumPy's

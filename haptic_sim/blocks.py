@@ -72,6 +72,18 @@ class DiscreteLTI:
         return cls.from_ss(*tf2ss(num, den), Tc, n, method)
 
     @classmethod
+    def velocity_filter(cls, f_n, r, Tc, n=1, method="tustin", derivative=1):
+        """Velocity (derivative=1) or acceleration (2) estimate from sampled positions:
+        s^d F(s) with F(s) = k1 k2 / (s^2 + k1 s + k1 k2), the second-order filter of
+        eq. 8.30, natural frequency w_n = 2 pi f_n = sqrt(k1 k2) and damping
+        r = 0.5 sqrt(k1 / k2) (eq. 8.31); by default discretised by Tustin (eq. 8.32-8.33).
+        """
+        wn = 2 * np.pi * f_n
+        k1, k2 = 2 * r * wn, wn / (2 * r)
+        num = [k1 * k2] + [0.0] * derivative
+        return cls.from_tf(num, [1.0, k1, k1 * k2], Tc, n, method)
+
+    @classmethod
     def lowpass1(cls, tau, Tc, n=1, method="zoh"):
         """First-order low-pass 1/(1 + tau s), unit DC gain, time constant tau [s]."""
         return cls.from_tf([1.0], [tau, 1.0], Tc, n, method)

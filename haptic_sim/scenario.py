@@ -360,8 +360,9 @@ class ImpedanceBaseline(_Model):
     theta_m_Kp: float = Field(60.0, ge=0, description="internal-motion stiffness at theta_m, N·m/rad (about "
                               "3 Hz on the ~0.16 kg·m² reflected at theta_m)")
     theta_m_Kd: float = Field(4.0, ge=0, description="internal-motion damping at theta_m, N·m·s/rad (zeta ~0.7)")
-    velocity_filter_hz: float = Field(100.0, gt=0, description="bandwidth of the filtered derivative that "
-                                      "estimates dq/dt from the resolvers, Hz")
+    velocity_filter_hz: float = Field(100.0, gt=0, description="natural frequency of the second-order "
+                                      "filter of eq. 8.30 (damping 0.7, Tustin) that estimates dq/dt from the "
+                                      "resolvers, Hz (about ten times the control bandwidth, §8.1.8)")
 
 
 # ----------------------------------------------------------------------------- top level

@@ -111,3 +111,28 @@ def test_step_reuses_its_output_buffer():
     lp = DiscreteLTI.pid(1.0, 2.0, 0.1, 1e-3, TC, 4)
     u = np.ones(4)
     assert lp.step(u) is lp.step(u)
+
+
+def test_velocity_filter_is_eq_8_30_by_tustin():
+    """s F(s) with F of eq. 8.30 by Tustin: F(z) of eq. 8.33 times 2/Tc (z - 1)/(z + 1), i.e.
+    y_k = [2 k1 k2 Tc (u_k - u_{k-2}) - beta y_{k-1} - gamma y_{k-2}] / alpha; and a ramp of
+    slope 0.3 reads 0.3 once the transient has died out (unit gain of s F at DC on a ramp)."""
+    Tc, fn, r = 1e-3, 80.0, 0.7
+    wn = 2 * np.pi * fn
+    k1, k2 = 2 * r * wn, wn / (2 * r)
+    alpha = 4 + 2 * Tc * k1 + k1 * k2 * Tc**2
+    beta = 2 * k1 * k2 * Tc**2 - 8
+    gamma = 4 - 2 * k1 * Tc + k1 * k2 * Tc**2
+    blk = DiscreteLTI.velocity_filter(fn, r, Tc)
+    rng = np.random.default_rng(1)
+    u = rng.normal(size=200)
+    y = np.array([blk.step(np.array([x]))[0] for x in u])
+    ref = np.zeros(200)
+    for k in range(200):
+        up = lambda j: u[j] if j >= 0 else 0.0
+        yp = lambda j: ref[j] if j >= 0 else 0.0
+        ref[k] = (2 * k1 * k2 * Tc * (up(k) - up(k - 2)) - beta * yp(k - 1) - gamma * yp(k - 2)) / alpha
+    np.testing.assert_allclose(y, ref, atol=1e-9)
+    ramp = DiscreteLTI.velocity_filter(fn, r, Tc)
+    v = [ramp.step(np.array([0.3 * k * Tc]))[0] for k in range(400)]
+    assert v[-1] == pytest.approx(0.3, rel=1e-9)
