@@ -158,6 +158,7 @@ class CurrentLoop:
              for f in ("Kt", "Ke", "R", "L", "i_peak", "v_bus")}
         self.Kt, self.Ke, self.R, self.L = p["Kt"], p["Ke"], p["R"], p["L"]
         self.i_peak, self.v_bus = p["i_peak"], p["v_bus"]
+        self._i_low = -self.i_peak
         Kp_d, Ki_d = design_pi(self.R, self.L, bandwidth_hz, mu_v, tau_v)
         self.Kp = np.broadcast_to(Kp_d if Kp is None else np.asarray(Kp, float), (n,)).copy()
         self.Ki = np.broadcast_to(Ki_d if Ki is None else np.asarray(Ki, float), (n,)).copy()
@@ -228,6 +229,11 @@ class CurrentLoop:
             self._cache[dt] = P
         return P
 
+    def prepare(self, dt):
+        """Compute (and cache) the propagators for steps of dt [s] ahead of time: the
+        matrix exponentials cost milliseconds, which should not land inside a run."""
+        self._propagators(dt)
+
     def step(self, i_ref, omega, dt):
         """Advance all motors by dt [s] with i_ref [A] and omega [rad/s] held (ZOH);
         return the torques Kt i [N·m] at the end of the step.
@@ -235,8 +241,7 @@ class CurrentLoop:
         The returned array is owned by the loop and overwritten by the next call."""
         lin, out, sat, m, lin_h, sat_h = self._propagators(dt)
         w = self._w
-        np.minimum(i_ref, self.i_peak, out=w[:, 3])
-        np.maximum(w[:, 3], -self.i_peak, out=w[:, 3])
+        np.clip(i_ref, self._i_low, self.i_peak, out=w[:, 3])
         w[:, 4] = omega
         np.matmul(lin, w[:, :, None], out=out)
         if out[:, 3:, 0].max() <= 1.0:  # linear all step long, for every motor: exact

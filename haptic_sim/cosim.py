@@ -232,6 +232,7 @@ def _simulate(scn: Scenario, progress) -> RunResult:
     controller.reset(reading)
     if hasattr(actuators, "reset"):
         actuators.reset()
+        actuators.prepare(dt)
     i_hold = np.zeros(4)
     pending: list[tuple[int, np.ndarray]] = []
     status, reason = "ok", ""

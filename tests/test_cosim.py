@@ -178,13 +178,14 @@ def test_run_writes_the_four_outputs(tmp_path):
 
 
 def test_results_are_converged_in_dt():
-    """DESIGN.md: halving dt changes the headline metrics by < 1 % (default scenario, 1.5 s)."""
+    """DESIGN.md: halving dt changes the headline metrics by < 1 % (default scenario, 1.5 s,
+    dt = 0.5 ms against 0.25 ms)."""
     from haptic_sim import metrics
     from haptic_sim.scenario import load_scenario
 
     out = []
     for dt in (5e-4, 2.5e-4):
-        scn = load_scenario(REPO_ROOT / "scenarios" / "default.yaml", [f"rates.dt={dt}", "duration=1.5"])
+        scn = load_scenario(REPO_ROOT / "scenarios" / "default.yaml", [f"rates.dt={dt!r}", "duration=1.5"])
         out.append(metrics.compute(cosim.simulate(scn), scn))
     a, b = out
     for key in ("force_error_max_N", "force_error_rms_N", "force_measured_max_N"):
