@@ -59,27 +59,27 @@ def bench_scenario(scenario_path: str | Path, repeats: int = 3, overrides=()) ->
     from .scenario import load_scenario
 
     scn = load_scenario(scenario_path, overrides)
-    walls, p50, p99 = [], [], []
-    for _ in range(repeats):
+    pl = build_plant(scn)
+    n = int(round(scn.duration / scn.rates.dt))
+    key = mujoco.mj_name2id(pl.model, mujoco.mjtObj.mjOBJ_KEY, scn.device.keyframe)
+    walls, bare, p50, p99 = [], [], [], []
+    for _ in range(repeats):  # loop and bare physics interleaved, so both see the same machine
         res = simulate(scn)
         walls.append(res.wall_time_s)
         step = res.log.column("controller_step_us")[1:]
         p50.append(float(np.percentile(step, 50)))
         p99.append(float(np.percentile(step, 99)))
-    pl = build_plant(scn)
-    n = int(round(scn.duration / scn.rates.dt))
-    bare = []
-    for _ in range(repeats):
-        mujoco.mj_resetDataKeyframe(pl.model, pl.data, 0)
+        mujoco.mj_resetDataKeyframe(pl.model, pl.data, key)  # same start, zero torque: it falls
         t0 = time.perf_counter()
         mujoco.mj_step(pl.model, pl.data, n)
         bare.append(time.perf_counter() - t0)
+    ratios = [w / b for w, b in zip(walls, bare)]
     wall, bare_s = statistics.median(walls), statistics.median(bare)
     return {
         "scenario": str(scenario_path), "sim_time_s": scn.duration, "dt_s": scn.rates.dt, "Tc_s": scn.rates.Tc,
         "wall_time_s": wall, "realtime_factor": scn.duration / wall,
         "bare_mj_step_s": bare_s, "bare_realtime_factor": scn.duration / bare_s,
-        "loop_over_bare_physics": wall / bare_s,
+        "loop_over_bare_physics": statistics.median(ratios),
         "controller_step_us": {"p50": statistics.median(p50), "p99": statistics.median(p99)},
         "repeats": repeats,
     }
