@@ -473,8 +473,12 @@ def load_scenario(path, overrides: Iterable[str] = ()) -> Scenario:
     if not isinstance(data, dict):
         raise ScenarioError(f"scenario file '{path}': the top level must be a mapping of sections")
     overrides = list(overrides)
-    source = f"'{path}'" + (f" with overrides {overrides}" if overrides else "")
-    return validate_scenario(apply_overrides(data, overrides), source)
+    if not overrides:
+        return validate_scenario(data, f"'{path}'")
+    # overrides apply to the file with its defaults filled in, so that e.g. controller.Kp=5
+    # works on a file without a controller section (the section's type is then known)
+    base = validate_scenario(data, f"'{path}'").resolved_dict()
+    return validate_scenario(apply_overrides(base, overrides), f"'{path}' with overrides {overrides}")
 
 
 def _describe_errors(exc: ValidationError, source: str) -> str:

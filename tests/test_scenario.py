@@ -254,3 +254,13 @@ def test_resolved_dict_round_trip(full_file):
         assert Scenario.model_validate(resolved).resolved_dict() == resolved
         assert validate_scenario(resolved) == sc
     assert validate_scenario(MINIMAL).resolved_dict()["controller"]["Ki"] == 100.0, "defaults filled in"
+
+
+def test_override_of_a_section_the_file_leaves_to_its_defaults(tmp_path):
+    """--set controller.Kp=5 on a file with no controller section keeps the default type."""
+    f = tmp_path / "m.yaml"
+    f.write_text(yaml.safe_dump(MINIMAL))
+    sc = load_scenario(f, ["controller.Kp=5", "rates.Tc=0.002"])
+    assert sc.controller.type == "impedance_baseline" and sc.controller.Kp == 5.0 and sc.rates.Tc == 0.002
+    with pytest.raises(ScenarioError, match="controller.Kpp"):
+        load_scenario(f, ["controller.Kpp=5"])
