@@ -241,7 +241,7 @@ def test_json_schema_has_the_sections(full_file):
     assert set(schema["properties"]) == {"name", "description", "duration", "seed", "device", "rates", "actuators",
                                          "sensors", "operator", "environment", "controller", "logging", "divergence"}
     assert set(schema["required"]) == {"name", "duration", "operator", "environment"}
-    jsonschema = pytest.importorskip("jsonschema")
+    import jsonschema  # a test dependency (pyproject [test])
     jsonschema.Draft202012Validator.check_schema(schema)
     jsonschema.validate(yaml.safe_load(FULL_YAML), schema)
     jsonschema.validate(load_scenario(full_file).resolved_dict(), schema)

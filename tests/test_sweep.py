@@ -209,7 +209,7 @@ def test_the_table_has_values_metrics_status_and_ids(tiny_pool2):
 
 
 def test_same_results_with_1_and_2_workers_and_dask(tiny_pool2, tmp_path):
-    pytest.importorskip("dask.distributed")
+    import dask.distributed  # noqa: F401  (a project dependency)
     one = run_sweep(plan_sweep(TINY), tmp_path / "w1", workers=1, progress=False, log=quiet)
     dask = run_sweep(plan_sweep(TINY), tmp_path / "dask", workers=2, local_cluster=True, progress=False, log=quiet)
     assert one.counts == dask.counts == {"ok": 4}
@@ -219,7 +219,7 @@ def test_same_results_with_1_and_2_workers_and_dask(tiny_pool2, tmp_path):
 
 
 def test_a_scheduler_address_runs_the_sweep_on_that_cluster(tiny_pool2, tmp_path):
-    distributed = pytest.importorskip("dask.distributed")
+    from dask import distributed
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                                   dashboard_address="127.0.0.1:0") as c:
         res = run_sweep(plan_sweep(TINY), tmp_path / "sched", scheduler=c.scheduler_address, progress=False,
