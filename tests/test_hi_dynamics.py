@@ -321,7 +321,8 @@ def test_inverse_dynamics_drives_shipped_plant_to_first_order(plant):
         errs.append(drive_open_loop(m, d, idx, ref, 0.2, F, midpoint=False)[0])
     print(f"\nimplicitfast open-loop error: {errs[0]:.2e} rad at 0.5 ms, {errs[1]:.2e} rad at 0.25 ms")
     assert errs[0] < 3e-3
-    assert 1.7 < errs[0] / errs[1] < 2.3
+    ratio = errs[0] / errs[1]
+    assert ratio == pytest.approx(2.0, abs=0.3), "first order in dt"
 
 
 def plant_holding_torques(m, d, idx, q):
