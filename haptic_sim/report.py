@@ -14,6 +14,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .actuators import KOLLMORGEN_1214, KOLLMORGEN_1514
+from .files import atomic_output
 from .runlog import RunLog
 
 DEFAULT_RATINGS = {
@@ -94,7 +95,6 @@ def write_report(path, log: RunLog, ratings: dict | None = None, title: str = ""
     if title:
         fig.suptitle(title)
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    fig.savefig(tmp, format="png")
-    tmp.replace(path)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, format="png")
     return path

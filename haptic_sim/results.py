@@ -9,6 +9,7 @@ from __future__ import annotations
 import datetime
 from pathlib import Path
 
+from .files import write_text_atomic
 from .paths import REPO_ROOT, SCENARIOS_DIR
 from .run import run_scenario
 from .scenario import load_scenario
@@ -62,9 +63,7 @@ def build_results(out_md: Path, runs_dir: Path, overrides=()) -> list[dict]:
     lines += ["", "## Figures", ""]
     for m in rows:
         lines += [f"### {m['scenario']}", "", f"![{m['scenario']}](results/{m['scenario']}.png)", ""]
-    tmp = out_md.with_suffix(".md.tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    tmp.replace(out_md)
+    write_text_atomic(out_md, "\n".join(lines) + "\n")
     return rows
 
 

@@ -2,12 +2,12 @@
 report.png out."""
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 from . import metrics as metrics_mod
 from .cosim import simulate
+from .files import write_json_atomic
 from .scenario import Scenario
 
 
@@ -26,12 +26,6 @@ def _progress_bar(total_hint: int):
             last[0] = k
 
     return bar, update
-
-
-def write_json_atomic(path: Path, data) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, allow_nan=False, default=float) + "\n")
-    tmp.replace(path)
 
 
 def run_scenario(scn: Scenario, out_dir: Path, rrd: bool = True, spawn: bool = False) -> dict:
@@ -54,16 +48,5 @@ def run_scenario(scn: Scenario, out_dir: Path, rrd: bool = True, spawn: bool = F
     if rrd and scn.logging.rrd:
         write_rrd(out_dir / "run.rrd", result.model, result.log, recording_name=scn.name, spawn=spawn)
     write_json_atomic(out_dir / "scenario.resolved.json", scn.resolved_dict())
-    write_json_atomic(out_dir / "metrics.json", _finite(m))
+    write_json_atomic(out_dir / "metrics.json", m)
     return m
-
-
-def _finite(x):
-    """NaN/Inf have no JSON spelling: they become null."""
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, list):
-        return [_finite(v) for v in x]
-    if isinstance(x, float) and not (x == x and abs(x) != float("inf")):
-        return None
-    return x

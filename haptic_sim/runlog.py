@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import atomic_output
+
 
 @dataclass
 class RunLog:
@@ -54,7 +56,5 @@ class RunLog:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        table = pa.table(self.as_dict())
-        tmp = Path(path).with_suffix(".parquet.tmp")
-        pq.write_table(table, tmp)
-        tmp.replace(path)
+        with atomic_output(path) as tmp:
+            pq.write_table(pa.table(self.as_dict()), tmp)

@@ -53,7 +53,6 @@ import math
 import os
 import re
 import sys
-import tempfile
 import time
 import typing
 from collections import deque
@@ -64,6 +63,7 @@ from typing import Annotated, Any, Callable, Iterable, Literal
 import yaml
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
+from .files import atomic_output, write_json_atomic
 from .paths import REPO_ROOT
 from .scenario import ScenarioError, apply_overrides, validate_scenario
 from .sweep_worker import THREAD_ENV, failure_reason, init_worker, run_task, warm
@@ -501,36 +501,6 @@ def load_sweep(path) -> SweepPlan:
 
 
 # ----------------------------------------------------------------------------- storage
-def write_json_atomic(path: Path, data) -> None:
-    """Write JSON to a temporary file in the same folder, fsync, then os.replace: a reader
-    sees the old file or the new one, never a part."""
-    text = json.dumps(_jsonable(data), indent=1, allow_nan=False) + "\n"
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
-def _jsonable(x):
-    """NaN/Inf become null; NumPy scalars become Python numbers."""
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if hasattr(x, "item") and not isinstance(x, (str, bytes)):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
-
-
 def read_rows(out_dir) -> dict[str, dict]:
     """Every readable row file of DIR/rows, by run id (unreadable ones are skipped with a
     warning: their runs count as missing)."""
@@ -629,17 +599,8 @@ def write_table(out_dir, rows: dict[str, dict] | None = None, plan: dict | None 
             paths.extend(p for p in r.get("values", {}) if p not in paths)
     frame = rows_to_frame(rows.values(), paths, plan.get("order") if plan else None)
     target = out_dir / TABLE_FILE
-    fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=f".{TABLE_FILE}.", suffix=".tmp")
-    os.close(fd)
-    try:
+    with atomic_output(target) as tmp:
         frame.to_parquet(tmp, index=False)
-        with open(tmp, "rb") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
     return target
 
 
@@ -967,7 +928,7 @@ def run_sweep(sweep, out_dir, *, workers: int | None = None, scheduler: str | No
                 stale.unlink()
         plan_doc = {"name": plan.name, "source": plan.source.strip("'"), "paths": plan.paths,
                     "order": [r.run_id for r in plan.runs], "points": plan.points}
-        write_json_atomic(out_dir / PLAN_FILE, plan_doc)
+        write_json_atomic(out_dir / PLAN_FILE, plan_doc, indent=1)
         rows = read_rows(out_dir)
         extra = set(rows) - set(plan_doc["order"])
         if extra:
@@ -995,7 +956,7 @@ def run_sweep(sweep, out_dir, *, workers: int | None = None, scheduler: str | No
         not_ok: dict = {}
 
         def on_row(row: dict) -> None:
-            write_json_atomic(rows_dir / f"{row['run_id']}.json", row)
+            write_json_atomic(rows_dir / f"{row['run_id']}.json", row, indent=1)
             rows[row["run_id"]] = row
             outcome.ran += 1
             if row.get("status") != "ok":

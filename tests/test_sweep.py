@@ -209,7 +209,6 @@ def test_the_table_has_values_metrics_status_and_ids(tiny_pool2):
 
 
 def test_same_results_with_1_and_2_workers_and_dask(tiny_pool2, tmp_path):
-    import dask.distributed  # noqa: F401  (a project dependency)
     one = run_sweep(plan_sweep(TINY), tmp_path / "w1", workers=1, progress=False, log=quiet)
     dask = run_sweep(plan_sweep(TINY), tmp_path / "dask", workers=2, local_cluster=True, progress=False, log=quiet)
     assert one.counts == dask.counts == {"ok": 4}

@@ -123,7 +123,6 @@ def build(p: HapticInterfaceParams = DEFAULT) -> ET.ElementTree:
         _sub(d, "geom", rgba=rgba)
 
     wb = _sub(root, "worldbody")
-    ez = np.array([0.0, 0.0, 1.0])
     # ---- fixed frame, motors, belt stage -------------------------------------------
     _sub(wb, "geom", name="fixed_platform", type="cylinder", size=f([p.l + 0.02, 0.005]),
          pos=f([0, 0, 0.005]), **{"class": "frame"})
