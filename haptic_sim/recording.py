@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 import rerun as rr
 
+from .files import atomic_output
 from .runlog import RunLog
 
 TIMELINE = "sim_time"
@@ -190,22 +191,21 @@ def write_rrd(path, model: mujoco.MjModel, log: RunLog, application_id: str = "h
     if log.n_bodies != model.nbody:
         raise ValueError(f"log has {log.n_bodies} bodies, the model {model.nbody}: not its log")
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
     recording_id = str(uuid.uuid4())
-    rec = rr.RecordingStream(application_id, recording_id=recording_id)
-    rec.save(tmp)
-    try:
-        if recording_name:
-            rec.send_recording_name(recording_name)
-        rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        sim_time = rr.TimeColumn(TIMELINE, duration=log.column("t_s"))
-        _send_mechanism(rec, model, log, sim_time)
-        _send_world(rec, log, sim_time)
-        _send_signals(rec, log, sim_time)
-        rec.flush()
-    finally:
-        rec.disconnect()
-    tmp.replace(path)
+    with atomic_output(path) as tmp:
+        rec = rr.RecordingStream(application_id, recording_id=recording_id)
+        rec.save(tmp)
+        try:
+            if recording_name:
+                rec.send_recording_name(recording_name)
+            rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+            sim_time = rr.TimeColumn(TIMELINE, duration=log.column("t_s"))
+            _send_mechanism(rec, model, log, sim_time)
+            _send_world(rec, log, sim_time)
+            _send_signals(rec, log, sim_time)
+            rec.flush()
+        finally:
+            rec.disconnect()
     if spawn:
         _show(path, application_id, recording_id)
     return path
