@@ -1,0 +1,30 @@
+"""Torque disturbance observer (thesis §8.1.4, Fig. 8.11-8.13).
+
+The disturbance (mostly friction) is estimated from the balance between the torque the
+inverse dynamics needs to produce the measured motion, tau_d, and the torque actually
+commanded over the last sample, tau_m: with the plant M qdd = tau_m + d, tau_d - tau_m = d.
+Filtered by Q(s) = 1/(1 + T_f s) (T_f = 1 ms in the thesis), discretised for the
+controller rate, its negative is the compensation tau_oss, so that, with a good nominal
+model, d_hat = -Q d (eq. 8.5) and the output sees P (1 - Q) d instead of P d.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from haptic_sim.blocks import DiscreteLTI
+
+
+class TorqueDisturbanceObserver:
+    def __init__(self, T_f: float = 1e-3, Tc: float = 1e-3, n: int = 4, method: str = "zoh"):
+        self.Q = DiscreteLTI.lowpass1(T_f, Tc, n, method)
+        self._out = np.zeros(n)
+
+    def reset(self) -> None:
+        self.Q.reset()
+        self._out[:] = 0.0
+
+    def step(self, tau_d: np.ndarray, tau_m_prev: np.ndarray) -> np.ndarray:
+        """tau_oss = -Q(z) (tau_d - tau_m) (eq. 8.4-8.5); tau_m_prev is the torque held over
+        the sample that produced the measured motion."""
+        np.negative(self.Q.step(np.subtract(tau_d, tau_m_prev)), out=self._out)
+        return self._out
