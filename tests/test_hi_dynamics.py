@@ -30,7 +30,7 @@ from haptic_sim.devices.haptic_interface import statics
 from haptic_sim.devices.haptic_interface import transmission as tr
 from haptic_sim.devices.haptic_interface.checks import random_configurations
 from haptic_sim.devices.haptic_interface.params import DEFAULT as P, DEG
-from haptic_sim.devices.haptic_interface.plant import Indices, equality_violation, set_configuration
+from haptic_sim.devices.haptic_interface.plant import Indices, equality_violation, set_configuration, velocity_basis
 from haptic_sim.paths import DEFAULT_MODEL
 
 CONFIGS = random_configurations(40, seed=41)
@@ -49,22 +49,16 @@ def plant():
 
 
 def null_space_basis(m, d, q, idx) -> np.ndarray:
-    """V (nv x 4): the plant's velocity for unit rates of the four thesis coordinates, in the
-    null space of the equality-constraint Jacobian (as checks.constraint_jacobian does)."""
-    set_configuration(m, d, q)
-    rows = np.flatnonzero(d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
-    Jc = np.zeros((d.nefc, m.nv))
-    if mujoco.mj_isSparse(m):
-        mujoco.mju_sparse2dense(Jc, d.efc_J, d.efc_J_rownnz, d.efc_J_rowadr, d.efc_J_colind)
-    else:
-        Jc[:] = d.efc_J.reshape(d.nefc, m.nv)
-    Jc = Jc[rows]
-    free = np.setdiff1d(np.arange(m.nv), idx.dq)
-    V = np.zeros((m.nv, 4))
-    V[idx.dq, np.arange(4)] = 1.0
-    V[free] = np.linalg.lstsq(Jc[:, free], -Jc[:, idx.dq], rcond=None)[0]
-    assert np.abs(Jc @ V).max() < 1e-12  # the closures determine every other joint rate
+    """plant.velocity_basis, checked: the closures determine every other joint rate."""
+    V = velocity_basis(m, d, q, idx)
+    assert np.abs(equality_rows(m, d) @ V).max() < 1e-12
     return V
+
+
+def equality_rows(m, d) -> np.ndarray:
+    assert not mujoco.mj_isSparse(m), "the model is small enough for MuJoCo's dense Jacobian"
+    rows = np.flatnonzero(d.efc_type[: d.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+    return d.efc_J.reshape(d.nefc, m.nv)[rows]
 
 
 def plant_inertia(m, d, V):

@@ -15,7 +15,7 @@ from . import kinematics as K
 from . import transmission as tr
 from .joint_map import ARM_JOINTS, CRANK_JOINTS, rot_z
 from .params import DEFAULT, DEG, HapticInterfaceParams
-from .plant import Indices, ee_rotation_angle, equality_violation, set_configuration
+from .plant import Indices, ee_rotation_angle, equality_violation, set_configuration, velocity_basis
 
 N_CONFIGS = 200
 SEED = 20261212
@@ -89,24 +89,12 @@ def plant_geometry(model, data, p: HapticInterfaceParams = DEFAULT) -> dict[str,
 
 
 def constraint_jacobian(model, data, q, idx: Indices, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
-    """dP/dq from MuJoCo alone: the velocity in the null space of the equality rows with
-    the four thesis joints prescribed, mapped by the site Jacobian of ``ee``."""
-    set_configuration(model, data, q, p)
-    rows = np.flatnonzero(data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
-    Jc = np.zeros((data.nefc, model.nv))
-    mujoco.mju_sparse2dense(Jc, data.efc_J, data.efc_J_rownnz, data.efc_J_rowadr, data.efc_J_colind) \
-        if mujoco.mj_isSparse(model) else Jc.__setitem__(slice(None), data.efc_J.reshape(data.nefc, model.nv))
-    Jc = Jc[rows]
-    free = np.setdiff1d(np.arange(model.nv), idx.dq)
+    """dP/dq from MuJoCo alone: the constraint-consistent velocities (plant.velocity_basis)
+    mapped by the site Jacobian of ``ee``."""
+    V = velocity_basis(model, data, q, idx, p)
     jacp = np.zeros((3, model.nv))
     mujoco.mj_jacSite(model, data, jacp, None, idx.ee_site)
-    out = np.zeros((3, 4))
-    for k in range(4):
-        v = np.zeros(model.nv)
-        v[idx.dq[k]] = 1.0
-        v[free] = np.linalg.lstsq(Jc[:, free], -Jc[:, idx.dq[k]], rcond=1e-12)[0]
-        out[:, k] = jacp @ v
-    return out
+    return jacp @ V
 
 
 def _kinematic_checks(model, data, idx, p) -> list[Check]:

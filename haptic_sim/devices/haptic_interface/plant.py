@@ -85,6 +85,26 @@ class Indices:
         return float(np.abs(data.efc_pos[: self.n_connect_rows]).max())
 
 
+def velocity_basis(model: mujoco.MjModel, data: mujoco.MjData, q, idx: "Indices",
+                   p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
+    """V (nv x 4): the plant's joint velocities for unit rates of theta_11..13, theta_m, in
+    the null space of the equality-constraint Jacobian at q (MuJoCo alone, no analytic
+    model): every other joint rate follows from the closures and the gear couplings."""
+    set_configuration(model, data, q, p)
+    rows = np.flatnonzero(data.efc_type[: data.nefc] == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
+    if mujoco.mj_isSparse(model):
+        Jc = np.zeros((data.nefc, model.nv))
+        mujoco.mju_sparse2dense(Jc, data.efc_J, data.efc_J_rownnz, data.efc_J_rowadr, data.efc_J_colind)
+    else:
+        Jc = data.efc_J.reshape(data.nefc, model.nv)
+    Jc = Jc[rows]
+    free = np.setdiff1d(np.arange(model.nv), idx.dq)
+    V = np.zeros((model.nv, 4))
+    V[idx.dq, np.arange(4)] = 1.0
+    V[free] = np.linalg.lstsq(Jc[:, free], -Jc[:, idx.dq], rcond=1e-12)[0]
+    return V
+
+
 def equality_violation(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[float, float]:
     """(max connect gap [m], max gear/belt coupling error [rad]) from data.efc_pos.
 
