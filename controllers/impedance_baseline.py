@@ -14,12 +14,14 @@ from __future__ import annotations
 import numpy as np
 
 from haptic_sim.blocks import DiscreteLTI
+from haptic_sim.devices.haptic_interface import dynamics as D
 from haptic_sim.devices.haptic_interface import kinematics as K
 from haptic_sim.devices.haptic_interface import statics
 from haptic_sim.devices.haptic_interface import transmission as tr
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
 
 from .base import Reading
+from .observers import TorqueDisturbanceObserver
 
 AXES = ("x", "y", "z")
 
@@ -35,6 +37,7 @@ class ImpedanceBaseline:
                  Tf: float = 1e-3, discretisation: str = "tustin", feedforward: bool = True,
                  gravity_compensation: bool = True, theta_m_ref: float = np.radians(77.5),
                  theta_m_Kp: float = 2.0, theta_m_Kd: float = 0.05, velocity_filter_hz: float = 100.0,
+                 inverse_dynamics: bool = False, disturbance_observer: bool = False, dob_T_f: float = 1e-3,
                  i_max=None, params: HapticInterfaceParams = DEFAULT):
         self.Tc = Tc
         self.env = environment
@@ -48,12 +51,23 @@ class ImpedanceBaseline:
         self.pid = DiscreteLTI.pid(Kp, Ki, Kd, Tf, Tc, n=3, method=discretisation)
         # dq/dt from the resolvers: the second-order filter of eq. 8.30 (r = 0.7), Tustin (8.33)
         self.deriv = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin")
+        self.id_ff = inverse_dynamics
+        self.dob = TorqueDisturbanceObserver(dob_T_f, Tc, n=4) if disturbance_observer else None
+        if self.id_ff or self.dob is not None:  # d^2q/dt^2 from the same filter (s^2 F(s))
+            self.accel = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin",
+                                                     derivative=2)
+        self._tau_prev = np.zeros(4)
         self._sig = np.zeros(len(self.signal_names))
 
     def reset(self, reading: Reading) -> None:
         q = tr.joint_angles(reading.theta_mot, self.p)
         self.pid.reset()
         self.deriv.reset(q)  # at rest at q: the steady state of the filter for a constant input
+        if hasattr(self, "accel"):
+            self.accel.reset(q)
+        if self.dob is not None:
+            self.dob.reset()
+        self._tau_prev[:] = 0.0
 
     def step(self, reading: Reading) -> np.ndarray:
         """One sample. The small linear algebra is done on floats: at this size NumPy's
@@ -68,7 +82,12 @@ class ImpedanceBaseline:
         u = (self.pid.step(F_d - reading.force) + self.ff * F_d).tolist()
         Q = [J[0][c] * u[0] + J[1][c] * u[1] + J[2][c] * u[2] for c in range(4)]  # J^T u (eq. 8.3)
         ql = q.tolist()
-        if self.gravity:
+        if self.id_ff or self.dob is not None:
+            dyn = D.terms(q, np.array(qd), p, pose=pose)
+            qdd = self.accel.step(q)
+        if self.id_ff:  # tau_d: inverse dynamics of the estimated motion, gravity included (§8.1.1)
+            Q = [a + b for a, b in zip(Q, dyn.inverse_dynamics(qdd).tolist())]
+        elif self.gravity:
             Q = [a + b for a, b in zip(Q, statics.gravity_torques_floats(ql, J[2], p))]
         # theta_m PD through N = I - J^T (J J^T)^-1 J. Only N's last column is needed and
         # J[:, 3] = (0, 0, J_base): N e_4 = e_4 - J^T (J J^T)^-1 e_3 J_base
@@ -81,8 +100,14 @@ class ImpedanceBaseline:
         w = (inv[2] * jb, inv[5] * jb, inv[8] * jb)
         Q = [Q[c] - (J[0][c] * w[0] + J[1][c] * w[1] + J[2][c] * w[2]) for c in range(4)]
         Q[3] += q4
-        i_ref = tr.motor_torques(Q, ql, p)
-        i_ref /= self.Kt
+        tau = tr.motor_torques(Q, ql, p)
+        if self.dob is not None:
+            # tau_oss (§8.1.4): the model torque of the measured motion, with the operator's
+            # force -F_m on the end-effector, against the torque held over the last sample
+            Q_model = dyn.inverse_dynamics(qdd, F_ext=-reading.force)
+            tau += self.dob.step(tr.motor_torques(Q_model, ql, p), self._tau_prev)
+        self._tau_prev[:] = tau
+        i_ref = tau / self.Kt
         if self.i_max is not None:
             np.clip(i_ref, self._i_min, self.i_max, out=i_ref)
         s = self._sig

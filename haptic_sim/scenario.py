@@ -361,6 +361,12 @@ class ImpedanceBaseline(_Model):
     theta_m_Kp: float = Field(60.0, ge=0, description="internal-motion stiffness at theta_m, N·m/rad (about "
                               "3 Hz on the ~0.16 kg·m² reflected at theta_m)")
     theta_m_Kd: float = Field(4.0, ge=0, description="internal-motion damping at theta_m, N·m·s/rad (zeta ~0.7)")
+    inverse_dynamics: bool = Field(False, description="tau_d: inverse-dynamics feedforward H qdd + C qd + G on "
+                                   "the estimated motion (§8.1.1, ch. 5); replaces gravity_compensation when on. "
+                                   "Measured: with qdd from the eq. 8.30 filter this positive acceleration feedback "
+                                   "destabilises the loop at the default gains (transparency diverges at 0.49 s)")
+    disturbance_observer: bool = Field(False, description="tau_oss: torque disturbance observer of §8.1.4")
+    dob_T_f: float = Field(1e-3, gt=0, description="time constant of the observer's filter Q(s) = 1/(1 + T_f s), s")
     velocity_filter_hz: float = Field(100.0, gt=0, description="natural frequency of the second-order "
                                       "filter of eq. 8.30 (damping 0.7, Tustin) that estimates dq/dt from the "
                                       "resolvers, Hz (about ten times the control bandwidth, §8.1.8)")

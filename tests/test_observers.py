@@ -57,3 +57,22 @@ def test_compensation_removes_a_constant_disturbance():
     v = np.diff(x_dob) / Tc
     net_torque_late = M * (v[-1] - v[-100]) / (99 * Tc)
     assert abs(net_torque_late) < 1e-9 * 0.02
+
+
+def test_observer_lowers_the_force_felt_in_transparency_with_friction():
+    """§8.1.4: with pin friction on (10x the default, 20 mN m per hinge) the observer lowers the
+    largest force the operator feels with Z_d = 0 (measured: 1.60 -> 1.17 N)."""
+    from haptic_sim import metrics
+    from haptic_sim.cosim import simulate
+    from haptic_sim.paths import SCENARIOS_DIR
+    from haptic_sim.scenario import load_scenario
+
+    felt = {}
+    for dob in (False, True):
+        scn = load_scenario(SCENARIOS_DIR / "thesis" / "transparency.yaml",
+                            ["duration=1.5", "device.overrides.frictionloss=0.02",
+                             f"controller.disturbance_observer={str(dob).lower()}"])
+        m = metrics.compute(simulate(scn), scn)
+        assert m["status"] == "ok"
+        felt[dob] = m["force_measured_max_N"]["norm"]
+    assert felt[True] < 0.85 * felt[False]
