@@ -68,13 +68,13 @@ about 110 us and :func:`coriolis_matrix` about 150 us (checks; not needed in the
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from . import kinematics as K
 from . import statics
 from . import transmission as tr
+from .lumped import Lumped, lumped
 from .params import DEFAULT, DEG, HapticInterfaceParams
 
 __all__ = [
@@ -95,60 +95,6 @@ __all__ = [
 ]
 
 
-# --------------------------------------------------------------------------- constants
-@dataclass(frozen=True)
-class _Consts:
-    m_P: float  #: mass moving with P: m_c + 3 m_b/2
-    m_z: float  #: mass moving with p_z' (base, A-ends of n, shafts h, arms, B-ends, sectors)
-    k_a: float  #: (m_a/2 + m_b/2) a, first moment of arm + B-ends about A_i
-    k_v: float  #: m_v v, first moment of sector 6
-    I_arm: float  #: J_aa + m_a a^2/4 + m_b a^2/2 + m_v v^2 + J_v + J_h, about A_i
-    I_m: float  #: constant inertia at theta_m (cranks, N-ends of n, wheels at N, pulleys, motor 4)
-    phase0: float  #: theta_1i0 + theta_v0 (eq. 5.15)
-    t_ii: float  #: d theta_mot_i / d theta_1i = 1/(tau_34 tau_56)
-    c56: float  #: 1 + 1/tau_56
-    c34: float  #: 1 - 1/tau_34
-    inv34: float
-    inv56: float
-    J_mot: tuple[float, float, float]
-    J_ing: float
-    cphi: tuple[float, float, float]
-    sphi: tuple[float, float, float]
-
-
-_CONSTS: dict[int, tuple[HapticInterfaceParams, _Consts]] = {}
-
-
-def _consts(p: HapticInterfaceParams) -> _Consts:
-    """Mass and inertia sums of eq. 5.7-5.17, once per params object."""
-    hit = _CONSTS.get(id(p))
-    if hit is not None and hit[0] is p:
-        return hit[1]
-    I_m = (3 * (p.J_mm + p.m_n / 2 * p.m**2 + p.m_ing * p.m**2) + p.J_pul
-           + p.J_stadio / p.tau_72**2 + p.J_mot[3] / p.tau_12**2)
-    c = _Consts(
-        m_P=p.m_c + 1.5 * p.m_b,
-        m_z=p.m_r + 3 * (p.m_n / 2 + p.m_h + p.m_a + p.m_b / 2 + p.m_v),
-        k_a=(p.m_a / 2 + p.m_b / 2) * p.a,
-        k_v=p.m_v * p.v,
-        I_arm=p.J_aa + p.m_a * p.a**2 / 4 + p.m_b * p.a**2 / 2 + p.m_v * p.v**2 + p.J_v + p.J_h,
-        I_m=I_m,
-        phase0=p.theta_10 + tr.theta_v0(p),
-        t_ii=1.0 / (p.tau_34 * p.tau_56),
-        c56=1.0 + 1.0 / p.tau_56,
-        c34=1.0 - 1.0 / p.tau_34,
-        inv34=1.0 / p.tau_34,
-        inv56=1.0 / p.tau_56,
-        J_mot=tuple(float(x) for x in p.J_mot[:3]),
-        J_ing=p.J_ing,
-        cphi=tuple(math.cos(x) for x in p.phi),
-        sphi=tuple(math.sin(x) for x in p.phi),
-    )
-    _CONSTS[id(p)] = (p, c)
-    return c
-
-
-# --------------------------------------------------------------------------- kinematics
 def _lower(theta_m: float, p: HapticInterfaceParams) -> tuple[float, float, float, float]:
     """(s, ds, bg, dbg): s = dp_z'/dtheta_m and bg = d beta/dtheta_m with their
     theta_m-derivatives, from Gamma_4 (5.4): p_z' = d - m cos theta_m + h,
@@ -169,7 +115,7 @@ def _lower(theta_m: float, p: HapticInterfaceParams) -> tuple[float, float, floa
     return s, ds, bg, dbg
 
 
-def _delta(q, qd, pose: K.Pose, p: HapticInterfaceParams, c: _Consts):
+def _delta(q, qd, pose: K.Pose, p: HapticInterfaceParams, c: Lumped):
     """J_delta (3x3, nested floats), its rows j_i, d a_i/d theta_1i, the velocity of P
     relative to O' and dJ_delta/dt theta_dot (eq. 4.16-4.18 and the second derivative of
     the closure |p - e_i - a_i| = b, eq. 3.17):
@@ -240,7 +186,7 @@ def terms(q, qd=None, p: HapticInterfaceParams = DEFAULT, payload_kg: float = 0.
     q = np.asarray(q, dtype=float)
     qv = q.tolist()
     qdv = [0.0] * 4 if qd is None else np.asarray(qd, dtype=float).tolist()
-    c = _consts(p)
+    c = lumped(p)
     pose = pose or K.dk(q, p)
     Jd, _, _, _, acc = _delta(qv, qdv, pose, p, c)
     s, ds, bg, dbg = _lower(qv[3], p)
@@ -318,7 +264,7 @@ def coriolis_matrix(q, qd, p: HapticInterfaceParams = DEFAULT, payload_kg: float
     and H_dot - 2 C is skew-symmetric (the property passivity-based controllers use)."""
     q = np.asarray(q, dtype=float)
     qd = np.asarray(qd, dtype=float)
-    cst = _consts(p)
+    cst = lumped(p)
     t = terms(q, qd, p, payload_kg)
     ds, dg_ing, dT_i4 = t.lower_rates
     s = t.J[2, 3]
@@ -403,7 +349,7 @@ def inverse_dynamics_multipliers(q, qd, qdd, F_ext=None, p: HapticInterfaceParam
     q = np.asarray(q, dtype=float)
     qd = np.asarray(qd, dtype=float)
     qdd = np.asarray(qdd, dtype=float)
-    c = _consts(p)
+    c = lumped(p)
     g = p.gravity
     pose = K.dk(q, p)
     # kinematic rates only (J, dJ/dt q_dot, T_v and its rate); H, C and G are not used here

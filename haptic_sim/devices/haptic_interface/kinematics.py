@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .params import DEFAULT, HapticInterfaceParams
+from .params import DEFAULT, HapticInterfaceParams, per_params
 
 
 class KinematicsError(ValueError):
@@ -86,18 +86,12 @@ def lower_ik(pz_base: float, p: HapticInterfaceParams = DEFAULT) -> float:
 
 
 # --------------------------------------------------------------------------- Delta
-_FRAMES: dict[int, tuple] = {}
-
-
+@per_params
 def _frame(p: HapticInterfaceParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """cos phi_i, sin phi_i and e_i = r_i - c_i (eq. 3.13, 3.16), computed once per params
-    object (keyed by identity: hashing the dataclass would cost more than the maths)."""
-    hit = _FRAMES.get(id(p))
-    if hit is None or hit[0] is not p:
-        cphi, sphi = np.cos(np.asarray(p.phi)), np.sin(np.asarray(p.phi))
-        e = (p.r - p.c) * np.stack([cphi, sphi, np.zeros(3)], axis=1)
-        hit = _FRAMES[id(p)] = (p, cphi, sphi, e)
-    return hit[1], hit[2], hit[3]
+    """cos phi_i, sin phi_i and e_i = r_i - c_i (eq. 3.13, 3.16)."""
+    cphi, sphi = np.cos(np.asarray(p.phi)), np.sin(np.asarray(p.phi))
+    e = (p.r - p.c) * np.stack([cphi, sphi, np.zeros(3)], axis=1)
+    return cphi, sphi, e
 
 
 def inv3_floats(rows) -> tuple[float, ...]:

@@ -7,6 +7,7 @@ is marked ``assumed`` with its reason, and is repeated in ``models/haptic_interf
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import wraps
 
 import numpy as np
 
@@ -117,3 +118,18 @@ class HapticInterfaceParams:
 
 
 DEFAULT = HapticInterfaceParams()
+
+
+def per_params(fn):
+    """Cache fn(p) per parameter object, by identity: derived constants are computed once
+    instead of in every 1 kHz call (hashing the dataclass would cost more than the maths)."""
+    cache: dict[int, tuple] = {}
+
+    @wraps(fn)
+    def wrapper(p: HapticInterfaceParams):
+        hit = cache.get(id(p))
+        if hit is None or hit[0] is not p:
+            hit = cache[id(p)] = (p, fn(p))
+        return hit[1]
+
+    return wrapper

@@ -11,8 +11,8 @@ import math
 
 import numpy as np
 
-from . import transmission as tr
 from .kinematics import Pose, dk, jacobian
+from .lumped import lumped
 from .params import DEFAULT, HapticInterfaceParams
 
 
@@ -27,19 +27,16 @@ def gravity_torques(q, p: HapticInterfaceParams = DEFAULT, pose: Pose | None = N
 
 def gravity_torques_floats(q: list[float], Jz: list[float], p: HapticInterfaceParams = DEFAULT,
                            payload_kg: float = 0.0) -> list[float]:
-    """:func:`gravity_torques` on floats, with Jz the z row of J (the controller's fast path)."""
+    """:func:`gravity_torques` on floats, with Jz the z row of J (the controller's fast path).
+
+    Arm, sector 6 and B-ends of b turn about A_i (first moments k_a, k_v; the sector angle
+    of eq. 5.15 is theta_1i - phase0); what moves with P rises with J[2, i]; what the median
+    base carries rises with dp_z'/dtheta_m = J[2, 3]; crank centres, wheels 4-5 and N-ends
+    of n rise with m sin theta_m."""
+    c = lumped(p)
     g = p.gravity
-    m_ee = p.m_c + 3 * p.m_b / 2 + payload_kg  # everything that moves with P (C-ends of b)
-    k_arm = g * (p.m_a / 2 + p.m_b / 2) * p.a
-    k_v = g * p.m_v * p.v
-    phase0 = p.theta_10 + tr.theta_v0(p)  # the sector angle of eq. 5.15 is theta_1i - phase0
-    # arm, sector 6, B-ends of b; the end-effector through dp_z/dtheta_1i = J[2, i]
-    out = [k_arm * math.cos(q[i]) + k_v * math.cos(q[i] - phase0) + m_ee * g * Jz[i] for i in range(3)]
-    # everything carried by the median base rises with dp_z'/dtheta_m = J[2, 3]
-    m_base = p.m_r + 3 * (p.m_n / 2 + p.m_h + p.m_a + p.m_v + p.m_b / 2) + m_ee
-    # crank centre (m/2), wheels 4-5 and the N-end of rod n rise with m sin theta_m
+    m_P = c.m_P + payload_kg
+    out = [g * (c.k_a * math.cos(q[i]) + c.k_v * math.cos(q[i] - c.phase0) + m_P * Jz[i]) for i in range(3)]
     m_crank = 3 * (p.m_m / 2 + p.m_ing + p.m_n / 2)
-    out.append(g * m_base * Jz[3] + g * m_crank * p.m * math.sin(q[3]))
+    out.append(g * ((c.m_z + m_P) * Jz[3] + m_crank * p.m * math.sin(q[3])))
     return out
-
-

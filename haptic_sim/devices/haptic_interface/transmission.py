@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .params import DEFAULT, HapticInterfaceParams
+from .params import DEFAULT, HapticInterfaceParams, per_params
 
 
 def beta(theta_m: float, p: HapticInterfaceParams = DEFAULT) -> float:
@@ -22,7 +22,9 @@ def beta_dot_gain(theta_m: float, p: HapticInterfaceParams = DEFAULT) -> float:
     return p.m * math.cos(theta_m) / (p.n * math.sin(beta(theta_m, p)))
 
 
+@per_params
 def beta_0(p: HapticInterfaceParams = DEFAULT) -> float:
+    """beta at theta_m0, the zero of the motor angles (eq. 3.38)."""
     return beta(p.theta_m0, p)
 
 
