@@ -53,9 +53,9 @@ class ImpedanceBaseline:
         self.deriv = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin")
         self.id_ff = inverse_dynamics
         self.dob = TorqueDisturbanceObserver(dob_T_f, Tc, n=4) if disturbance_observer else None
-        if self.id_ff or self.dob is not None:  # d^2q/dt^2 from the same filter (s^2 F(s))
-            self.accel = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin",
-                                                     derivative=2)
+        # d^2q/dt^2 from the same filter (s^2 F(s)), for the blocks that need the dynamics
+        self.accel = (DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin", derivative=2)
+                      if self.id_ff or self.dob is not None else None)
         self._tau_prev = np.zeros(4)
         self._sig = np.zeros(len(self.signal_names))
 
@@ -63,7 +63,7 @@ class ImpedanceBaseline:
         q = tr.joint_angles(reading.theta_mot, self.p)
         self.pid.reset()
         self.deriv.reset(q)  # at rest at q: the steady state of the filter for a constant input
-        if hasattr(self, "accel"):
+        if self.accel is not None:
             self.accel.reset(q)
         if self.dob is not None:
             self.dob.reset()
@@ -82,7 +82,7 @@ class ImpedanceBaseline:
         u = (self.pid.step(F_d - reading.force) + self.ff * F_d).tolist()
         Q = [J[0][c] * u[0] + J[1][c] * u[1] + J[2][c] * u[2] for c in range(4)]  # J^T u (eq. 8.3)
         ql = q.tolist()
-        if self.id_ff or self.dob is not None:
+        if self.accel is not None:
             dyn = D.terms(q, np.array(qd), p, pose=pose)
             qdd = self.accel.step(q)
         if self.id_ff:  # tau_d: inverse dynamics of the estimated motion, gravity included (§8.1.1)

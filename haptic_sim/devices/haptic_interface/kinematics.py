@@ -112,17 +112,6 @@ def inv3(A: np.ndarray) -> np.ndarray:
     return np.array(inv3_floats(A.tolist())).reshape(3, 3)
 
 
-def _arm(theta_1: np.ndarray, p: HapticInterfaceParams) -> np.ndarray:
-    """a_i = a i_a_i (eq. 3.14), rows i = 1..3."""
-    cphi, sphi, _ = _frame(p)
-    ct = p.a * np.cos(theta_1)
-    out = np.empty((3, 3))
-    out[:, 0] = cphi * ct
-    out[:, 1] = sphi * ct
-    out[:, 2] = p.a * np.sin(theta_1)
-    return out
-
-
 def _cross(u, v):
     return (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
 
@@ -262,33 +251,13 @@ def _arm_tangent(theta_1: np.ndarray, p: HapticInterfaceParams) -> np.ndarray:
     return out
 
 
-def delta_jacobian_parts(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
-    """J_x and J_q of the Delta, eq. 4.16-4.17.
+def _delta_parts(pose: Pose, p: HapticInterfaceParams) -> tuple[list[tuple[float, float, float]], list[float]]:
+    """Rows j_i of J_x and the diagonal of J_q (eq. 4.16-4.17), as floats.
 
-    Row i of J_x is j_i, the unit vector B_i -> C_i; J_q,ii = j_i . d a_i/d theta_1i,
-    which equals a sin theta_2i sin theta_3i of eq. 4.17.
-    """
-    th = pose.q[:3]
-    _, _, e = _frame(p)
-    # C_i - B_i = p + c_i - r_i - a_i = p - e_i - a_i   (eq. 3.16)
-    jx = (pose.p_rel - e - _arm(th, p)) / p.b
-    jq = np.sum(jx * _arm_tangent(th, p), axis=1)
-    return jx, np.diag(jq)
-
-
-def lower_jacobian_parts(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> tuple[float, float]:
-    """J_x = n cos(theta_m + theta_n), J_q = -m n sin theta_n (eq. 4.24-4.25)."""
-    lo = pose.lower
-    return p.n * np.cos(lo.theta_m + lo.theta_n), -p.m * p.n * np.sin(lo.theta_n)
-
-
-def jacobian_rows(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> list[list[float]]:
-    """J = [J_delta  J_base] (eq. 4.18, 4.26, 4.28) as three rows of floats.
-
-    Row i of J_x is j_i = (p - e_i - a_i)/b and J_q,ii = j_i . da_i/dtheta_1i (see
-    :func:`delta_jacobian_parts`); J_delta = J_x^-1 J_q by cofactors. Written in scalars
-    because the controller calls it at 1 kHz (NumPy's per-call overhead on 3x3 matrices
-    costs more than the arithmetic).
+    j_i = (C_i - B_i)/b = (p - e_i - a_i)/b (eq. 3.16), the unit vector B_i -> C_i, and
+    J_q,ii = j_i . d a_i/d theta_1i, which equals a sin theta_2i sin theta_3i of eq. 4.17.
+    Scalars, because the controller needs them at 1 kHz (NumPy's per-call overhead on
+    3x3 arrays costs more than the arithmetic).
     """
     cphi, sphi, _ = _frame(p)
     px, py, pz = pose.p_rel.tolist()
@@ -299,9 +268,28 @@ def jacobian_rows(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> list[list[f
         jx = ((px - (ec + a * ct) * cf) / b, (py - (ec + a * ct) * sf) / b, (pz - a * st) / b)
         rows.append(jx)
         jq.append(a * (-(jx[0] * cf + jx[1] * sf) * st + jx[2] * ct))
-    inv = inv3_floats(rows)
+    return rows, jq
+
+
+def delta_jacobian_parts(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
+    """J_x and J_q of the Delta, eq. 4.16-4.17 (see :func:`_delta_parts`)."""
+    rows, jq = _delta_parts(pose, p)
+    return np.array(rows), np.diag(jq)
+
+
+def lower_jacobian_parts(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> tuple[float, float]:
+    """J_x = n cos(theta_m + theta_n), J_q = -m n sin theta_n (eq. 4.24-4.25)."""
     lo = pose.lower
-    jb = -p.m * math.sin(lo.theta_n) / math.cos(lo.theta_m + lo.theta_n)  # eq. 4.25
+    return p.n * math.cos(lo.theta_m + lo.theta_n), -p.m * p.n * math.sin(lo.theta_n)
+
+
+def jacobian_rows(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> list[list[float]]:
+    """J = [J_delta  J_base] (eq. 4.18, 4.26, 4.28) as three rows of floats:
+    J_delta = J_x^-1 J_q by cofactors, J_base = J_q/J_x of the lower mechanism."""
+    rows, jq = _delta_parts(pose, p)
+    inv = inv3_floats(rows)
+    Jx_b, Jq_b = lower_jacobian_parts(pose, p)
+    jb = Jq_b / Jx_b  # eq. 4.25-4.26
     return [[inv[3 * r] * jq[0], inv[3 * r + 1] * jq[1], inv[3 * r + 2] * jq[2], jb if r == 2 else 0.0]
             for r in range(3)]
 

@@ -61,27 +61,28 @@ def joint_angles(theta_mot, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
     return np.array([p.theta_10 + k56 * (k34 * (t - off) - db) for t in (t1, t2, t3)] + [theta_m])
 
 
+def _tv_entries(theta_m: float, p: HapticInterfaceParams) -> tuple[float, float, float]:
+    """The three distinct entries of T_v: (d theta_mot_i/d theta_1i, d theta_mot_i/d theta_m,
+    d theta_mot4/d theta_m), eq. 3.29, 3.33, 3.37 with 3.42."""
+    t_ii = 1 / (p.tau_56 * p.tau_34)
+    t_i3 = beta_dot_gain(theta_m, p) * (1 + 1 / p.tau_56) / p.tau_34 + (1 - 1 / p.tau_34)
+    return t_ii, t_i3, 1 / p.tau_12
+
+
 def motor_jacobian(q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
     """d theta_mot / d q (4x4): eq. 3.29, 3.33, 3.37 with 3.42.
 
     omega_mot = T_v q_dot. Its transpose maps motor torques to the joint torques Q of
     ch. 5 (virtual work, eq. 5.30-5.37): Q = T_v^T tau_mot.
     """
-    q = np.asarray(q, dtype=float)
-    bg = beta_dot_gain(q[3], p)
-    T = np.zeros((4, 4))
-    for i in range(3):
-        T[i, i] = 1 / (p.tau_56 * p.tau_34)
-        T[i, 3] = bg * (1 + 1 / p.tau_56) / p.tau_34 + (1 - 1 / p.tau_34)
-    T[3, 3] = 1 / p.tau_12
-    return T
+    t_ii, t_i3, t_44 = _tv_entries(float(q[3]), p)
+    return np.array([[t_ii, 0.0, 0.0, t_i3], [0.0, t_ii, 0.0, t_i3], [0.0, 0.0, t_ii, t_i3], [0.0, 0.0, 0.0, t_44]])
 
 
 def motor_torques(Q, q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
     """Motor torques that produce the joint torques Q: T_v^T tau = Q (virtual work,
     eq. 5.30-5.37), solved in closed form since only theta_m couples the motors."""
-    t_ii = 1 / (p.tau_56 * p.tau_34)
-    t_i3 = beta_dot_gain(float(q[3]), p) * (1 + 1 / p.tau_56) / p.tau_34 + (1 - 1 / p.tau_34)
+    t_ii, t_i3, t_44 = _tv_entries(float(q[3]), p)
     q1, q2, q3, q4 = Q.tolist() if isinstance(Q, np.ndarray) else Q
     a, b, c = q1 / t_ii, q2 / t_ii, q3 / t_ii
-    return np.array([a, b, c, (q4 - t_i3 * (a + b + c)) * p.tau_12])
+    return np.array([a, b, c, (q4 - t_i3 * (a + b + c)) / t_44])
