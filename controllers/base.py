@@ -12,8 +12,8 @@ class Reading:
     """What the real device's sensors give at one sample t = k Tc."""
 
     t: float
-    theta_mot: np.ndarray  #: resolver angles of motors 1-4 [rad]
-    force: np.ndarray  #: force-sensor reading [N]: force the knob applies on the operator's hand
+    theta_mot: np.ndarray  #: resolver (encoder) angles of the motors, in actuator order [rad]
+    force: np.ndarray  #: force-sensor reading [N]: force the knob applies on the operator's hand (NaN: no sensor)
 
 
 class Controller(Protocol):
@@ -25,7 +25,7 @@ class Controller(Protocol):
         """Initialise the internal state from the first reading."""
 
     def step(self, reading: Reading) -> np.ndarray:
-        """Motor current references i_ref (4,) [A], held (ZOH) until the next sample."""
+        """Motor current references i_ref (one per motor) [A], held (ZOH) until the next sample."""
 
     def signals(self) -> np.ndarray:
         """Values of ``signal_names`` at the last step."""

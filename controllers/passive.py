@@ -9,9 +9,9 @@ from .base import Reading
 class Passive:
     signal_names: tuple[str, ...] = ()
 
-    def __init__(self, Tc: float = 1e-3):
+    def __init__(self, Tc: float = 1e-3, n: int = 4):
         self.Tc = Tc
-        self._zero = np.zeros(4)
+        self._zero = np.zeros(n)
 
     def reset(self, reading: Reading) -> None:
         pass

@@ -20,79 +20,27 @@ import numpy as np
 from controllers.base import Reading
 from controllers.impedance_baseline import ImpedanceBaseline
 from controllers.passive import Passive
+from controllers.virtual_wall import VirtualWall
 
 from . import actuators as act
-from .devices.haptic_interface import plant as hi_plant
-from .devices.haptic_interface.params import DEFAULT as HI_PARAMS
-from .paths import REPO_ROOT
-from .metrics import ict_series
+from .devices import simulated_device
+from .devices.simulated import SimulatedDevice
 from .runlog import RunLog
 from .scenario import Scenario, ScenarioError
 from .sensors import ForceSensor, Resolver
 
 AXES = ("x", "y", "z")
-MOTORS = (1, 2, 3, 4)
+#: the reading of a device without a force sensor
+NO_FORCE = np.full(3, np.nan)
 #: MuJoCo's warning counters cost about 1 us each to read: they are checked every 10
 #: samples (a warning is reported within 10 ms of simulated time)
 WARNING_CHECK_EVERY = 10
 
 
-@dataclass
-class Plant:
-    model: mujoco.MjModel
-    data: mujoco.MjData
-    idx: hi_plant.Indices
-    knob: int
-    ee_qadr: int
-    ee_dadr: int
-
-
-def build_plant(scn: Scenario) -> Plant:
-    """The MuJoCo model of the scenario, overrides applied, at its keyframe."""
-    path = REPO_ROOT / scn.device.model
-    if not path.is_file():
-        raise ScenarioError(f"device.model: {scn.device.model!r} does not exist (a path relative to the "
-                            f"repository root, e.g. models/haptic_interface/scene.xml)")
-    model = mujoco.MjModel.from_xml_path(str(path))
-    model.opt.timestep = scn.rates.dt
-    ov = scn.device.overrides
-    pins = [j for j in range(model.njnt) if model.joint(j).name.startswith("pin_")]
-    for j in pins:
-        dof = model.jnt_dofadr[j]
-        if ov.frictionloss is not None:
-            model.dof_frictionloss[dof] = ov.frictionloss
-        if ov.damping is not None:
-            model.dof_damping[dof] = ov.damping
-    ee_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "end_effector")
-    if ov.payload_mass_kg:
-        model.body_mass[ee_body] += ov.payload_mass_kg
-    if not ov.gravity:
-        model.opt.gravity[:] = 0.0
-    data = mujoco.MjData(model)
-    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, scn.device.keyframe)
-    if key < 0:
-        names = [model.key(k).name for k in range(model.nkey)]
-        raise ScenarioError(f"device.keyframe: {scn.device.keyframe!r} is not a keyframe of {scn.device.model}; "
-                            f"allowed: {', '.join(names)}")
-    mujoco.mj_resetDataKeyframe(model, data, key)
-    mujoco.mj_forward(model, data)
-    jid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, "ee_free")
-    return Plant(model, data, hi_plant.Indices(model), mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "knob"),
-                 int(model.jnt_qposadr[jid]), int(model.jnt_dofadr[jid]))
-
-
-def motor_params(scn: Scenario) -> list[act.MotorParams]:
-    """Motors 1-3 are Kollmorgen 1214, motor 4 a 1514 (§2.2), with the scenario's overrides."""
-    from dataclasses import replace
-
-    out = []
-    for base, ov in ((act.KOLLMORGEN_1214, scn.actuators.kollmorgen_1214), (act.KOLLMORGEN_1514, scn.actuators.kollmorgen_1514)):
-        kw = {k: v for k, v in (("Kt", ov.Kt), ("R", ov.R), ("L", ov.L), ("v_bus", ov.v_bus), ("i_peak", ov.i_peak))
-              if v is not None}
-        if "Kt" in kw:
-            kw["Ke"] = kw["Kt"]
-        out.append(replace(base, **kw))
-    return [out[0], out[0], out[0], out[1]]
+def build_plant(scn: Scenario) -> SimulatedDevice:
+    """The scenario's device in MuJoCo, overrides applied, at its keyframe, with what the
+    loop reads from it (haptic_sim.devices.simulated)."""
+    return simulated_device(scn)
 
 
 class IdealActuators:
@@ -101,52 +49,49 @@ class IdealActuators:
     def __init__(self, motors):
         self.Kt = np.array([m.Kt for m in motors])
         self.i_peak = np.array([m.i_peak for m in motors])
-        self.current = np.zeros(4)
-        self.voltage = np.zeros(4)
+        self.current = np.zeros(len(motors))
+        self.voltage = np.zeros(len(motors))
 
     def step(self, i_ref, omega, dt):
         self.current = np.clip(i_ref, -self.i_peak, self.i_peak)
         return self.Kt * self.current
 
 
-def build_actuators(scn: Scenario, motors):
+def build_actuators(scn: Scenario, pl: SimulatedDevice):
     if not scn.actuators.enabled:
-        return IdealActuators(motors)
-    bw = [scn.actuators.kollmorgen_1214.current_bandwidth_hz] * 3 + [scn.actuators.kollmorgen_1514.current_bandwidth_hz]
-    bw = [act.BANDWIDTH_HZ if b is None else b for b in bw]
-    return act.CurrentLoop(motors, bandwidth_hz=np.array(bw))
+        return IdealActuators(pl.motors)
+    return act.CurrentLoop(pl.motors, bandwidth_hz=np.array(pl.current_bandwidth_hz),
+                           tau_v=scn.actuators.amplifier_time_constant_s)
 
 
-def build_controller(scn: Scenario, environment, motors):
-    c = scn.controller
+def build_controller(scn: Scenario, environment, pl: SimulatedDevice):
+    c, motors = scn.controller, pl.motors
     if c.type == "passive":
-        return Passive(scn.rates.Tc)
+        return Passive(scn.rates.Tc, n=len(motors))
+    if c.type == "virtual_wall":
+        return VirtualWall(environment, Kt=motors[0].Kt, Tc=scn.rates.Tc, i_max=motors[0].i_peak, params=pl.params)
     return ImpedanceBaseline(
         environment, Kt=[m.Kt for m in motors], Tc=scn.rates.Tc, Kp=c.Kp, Ki=c.Ki, Kd=c.Kd, Tf=c.Tf,
         discretisation=c.discretisation, feedforward=c.feedforward, gravity_compensation=c.gravity_compensation,
         theta_m_ref=c.theta_m_ref, theta_m_Kp=c.theta_m_Kp, theta_m_Kd=c.theta_m_Kd,
         velocity_filter_hz=c.velocity_filter_hz, inverse_dynamics=c.inverse_dynamics,
         disturbance_observer=c.disturbance_observer, dob_T_f=c.dob_T_f, i_max=[m.i_peak for m in motors],
-        params=HI_PARAMS)
+        params=pl.params)
 
 
-PLANT_COLUMNS = (
-    "t_s",
-    *(f"x_ref_{a}_m" for a in AXES), *(f"P_{a}_m" for a in AXES),
-    *(f"F_op_{a}_N" for a in AXES), *(f"F_m_{a}_N" for a in AXES), *(f"F_err_{a}_N" for a in AXES),
-    *(f"tau_m_{k}_Nm" for k in MOTORS), *(f"i_ref_{k}_A" for k in MOTORS), *(f"i_{k}_A" for k in MOTORS),
-    *(f"v_{k}_V" for k in MOTORS), *(f"omega_mot_{k}_rad_s" for k in MOTORS),
-    "theta_11_rad", "theta_12_rad", "theta_13_rad", "theta_m_rad", "eq_gap_m", "controller_step_us", "ict",
-)
-
-
-def _view(arr: np.ndarray, index: np.ndarray):
-    """A cheap reader of arr[index]: a slice view when the indices are contiguous."""
-    index = np.asarray(index)
-    if index.size and np.all(np.diff(index) == 1):
-        v = arr[index[0] : index[-1] + 1]
-        return lambda: v
-    return lambda: arr[index]
+def plant_columns(pl: SimulatedDevice) -> tuple[str, ...]:
+    """The loop's log columns for a device: hand, knob and forces per axis, five per motor,
+    the device's own columns, the constraint gap, the controller step time, and the
+    device's post-run columns."""
+    ks = range(1, len(pl.motors) + 1)
+    return (
+        "t_s",
+        *(f"x_ref_{a}_m" for a in AXES), *(f"P_{a}_m" for a in AXES),
+        *(f"F_op_{a}_N" for a in AXES), *(f"F_m_{a}_N" for a in AXES), *(f"F_err_{a}_N" for a in AXES),
+        *(f"tau_m_{k}_Nm" for k in ks), *(f"i_ref_{k}_A" for k in ks), *(f"i_{k}_A" for k in ks),
+        *(f"v_{k}_V" for k in ks), *(f"omega_mot_{k}_rad_s" for k in ks),
+        *pl.columns, "eq_gap_m", "controller_step_us", *pl.post_columns,
+    )
 
 
 @dataclass
@@ -177,39 +122,49 @@ def simulate(scn: Scenario, progress=None) -> RunResult:
 
 def _simulate(scn: Scenario, progress) -> RunResult:
     pl = build_plant(scn)
-    m, d, idx = pl.model, pl.data, pl.idx
+    m, d = pl.model, pl.data
     Tc, dt, n_sub = scn.rates.Tc, scn.rates.dt, scn.rates.substeps
     n_samples = int(round(scn.duration / Tc))
-    P0 = d.qpos[pl.ee_qadr : pl.ee_qadr + 3].copy()
-    hand = scn.operator.trajectory.build(P0)
+    P0 = pl.P().copy()
     env = scn.environment.build(P0)
-    motors = motor_params(scn)
-    actuators = build_actuators(scn, motors)
-    resolver = Resolver(bits=scn.sensors.resolver_bits, n=4)
+    motors = pl.motors
+    actuators = build_actuators(scn, pl)
+    resolver = Resolver(bits=scn.sensors.resolver_bits, n=len(motors))
     fs = scn.sensors.force
-    force_sensor = ForceSensor(3, noise_std=fs.noise_std_N, bias=np.asarray(fs.bias_N), bandwidth_hz=fs.bandwidth_hz,
-                               Tc=Tc, seed=scn.seed)
-    controller = build_controller(scn, env, motors)
-    K_T, R_T = scn.operator.K_T, scn.operator.R_T
+    force_sensor = (ForceSensor(3, noise_std=fs.noise_std_N, bias=np.asarray(fs.bias_N), bandwidth_hz=fs.bandwidth_hz,
+                                Tc=Tc, seed=scn.seed) if pl.force_sensor else None)
+    controller = build_controller(scn, env, pl)
 
-    # the hand on the physics grid, evaluated once (vectorised)
+    # the hand on the physics grid, evaluated once (vectorised); no operator: no hand force
     t_phys = np.arange(n_samples * n_sub + 1) * dt
-    x_ref, v_ref = hand.position(t_phys), hand.velocity(t_phys)
+    if scn.operator is not None:
+        if pl.knob is None:
+            raise ScenarioError(f"operator: the {scn.device.type} device has no knob to hold; set operator: null")
+        hand = scn.operator.trajectory.build(P0)
+        K_T, R_T = scn.operator.K_T, scn.operator.R_T
+        x_ref, v_ref = hand.position(t_phys), hand.velocity(t_phys)
+    else:
+        K_T = R_T = 0.0
+        x_ref, v_ref = np.full((t_phys.size, 3), np.nan), np.zeros((t_phys.size, 3))
 
     # output timing: which physics step a new output becomes active at
     delay_steps = (n_sub // 2 if scn.rates.da_delay else 0) + (n_sub if scn.rates.compute_delay else 0)
-    columns = list(PLANT_COLUMNS) + list(controller.signal_names)
+    plant = plant_columns(pl)
+    columns = list(plant) + list(controller.signal_names)
     decim = scn.logging.decimation
     log = RunLog(columns, n_samples // decim + 1, m.nbody, [m.body(b).name for b in range(m.nbody)])
-    n_plant = len(PLANT_COLUMNS)
+    n_plant, nm = len(plant), len(motors)
+    # motor columns from 16: tau_m, i_ref, i, v, omega_mot; then the device's, gap, step time
+    s_tau, s_iref, s_i, s_v, s_w = (slice(16 + j * nm, 16 + (j + 1) * nm) for j in range(5))
+    s_dev = slice(16 + 5 * nm, 16 + 5 * nm + len(pl.columns))
+    i_gap = s_dev.stop
 
-    # views into MuJoCo's buffers (qpos, qvel, ctrl, xfrc_applied keep their memory)
-    P_now = d.qpos[pl.ee_qadr : pl.ee_qadr + 3]
-    V_now = d.qvel[pl.ee_dadr : pl.ee_dadr + 3]
-    F_knob = d.xfrc_applied[pl.knob, :3]
+    # readers of MuJoCo's buffers (qpos, qvel, ctrl, xfrc_applied keep their memory)
+    P_now, V_now = pl.P, pl.V
+    F_knob = d.xfrc_applied[pl.knob, :3] if scn.operator is not None else np.zeros(3)
     ctrl = d.ctrl
-    mq, mdq = _view(d.qpos, idx.motor_q), _view(d.qvel, idx.motor_dq)
-    qv = _view(d.qpos, idx.q)
+    mq, mdq = pl.motor_q, pl.motor_dq
+    qv = pl.values
     bad = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                             mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_CNSTRFULL)]
     warn0 = [d.warning[i].number for i in bad]
@@ -218,24 +173,25 @@ def _simulate(scn: Scenario, progress) -> RunResult:
     F_hand = K_T * x_ref + R_T * v_ref
 
     def contact_force(k, out=None):
-        return np.subtract(F_hand[k], K_T * P_now + R_T * V_now, out=out)
+        return np.subtract(F_hand[k], K_T * P_now() + R_T * V_now(), out=out)
 
     F_op = np.zeros(3)
 
     def read(t):
         # the force sensor measures what the knob applies on the hand: -F_op (§8.1.5);
         # the sensors' output buffers are reused, so the reading keeps copies
-        return Reading(t, resolver.read(mq()).copy(), force_sensor.read(-F_op).copy())
+        return Reading(t, resolver.read(mq()).copy(), force_sensor.read(-F_op).copy() if force_sensor else NO_FORCE)
 
     contact_force(0, out=F_op)
     reading = read(0.0)
-    force_sensor.reset(reading.force - np.asarray(fs.bias_N))
-    reading = read(0.0)
+    if force_sensor is not None:
+        force_sensor.reset(reading.force - np.asarray(fs.bias_N))
+        reading = read(0.0)
     controller.reset(reading)
     if hasattr(actuators, "reset"):
         actuators.reset()
         actuators.prepare(dt)
-    i_hold = np.zeros(4)
+    i_hold = np.zeros(nm)
     pending: list[tuple[int, np.ndarray]] = []
     status, reason = "ok", ""
     gap_bound = scn.divergence.max_constraint_violation_m
@@ -244,7 +200,7 @@ def _simulate(scn: Scenario, progress) -> RunResult:
     for k in range(n_samples + 1):
         t = k * Tc
         # ---- divergence of the plant ------------------------------------------------
-        gap = idx.connect_gap(d)
+        gap = pl.gap()
         if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):  # NaN or Inf anywhere
             status, reason = "diverged", f"non-finite state at t = {t:.4f} s"
         elif gap > gap_bound:
@@ -275,19 +231,19 @@ def _simulate(scn: Scenario, progress) -> RunResult:
             row = log.next_row()
             row[0] = t
             row[1:4] = x_ref[k_phys]
-            row[4:7] = P_now
+            row[4:7] = P_now()
             row[7:10] = F_op
             row[10:13] = reading.force
             sig = controller.signals()
             row[13:16] = (sig[0:3] if sig.size else 0.0) - reading.force
-            row[16:20] = d.actuator_force  # ctrl as MuJoCo applied it (clamped to C_max)
-            row[20:24] = i_hold
-            row[24:28] = actuators.current
-            row[28:32] = actuators.voltage
-            row[32:36] = mdq()
-            row[36:40] = qv()
-            row[40] = gap
-            row[41] = step_us
+            row[s_tau] = d.actuator_force  # ctrl as MuJoCo applied it (clamped to C_max)
+            row[s_iref] = i_hold
+            row[s_i] = actuators.current
+            row[s_v] = actuators.voltage
+            row[s_w] = mdq()
+            row[s_dev] = qv()
+            row[i_gap] = gap
+            row[i_gap + 1] = step_us
             row[n_plant:n_plant + sig.size] = sig
             log.store_pose(d.xpos, d.xquat)
         if status != "ok" or k == n_samples:
@@ -303,5 +259,5 @@ def _simulate(scn: Scenario, progress) -> RunResult:
         if progress is not None:
             progress(k + 1, n_samples)
     wall = time.perf_counter() - t_wall
-    log.data[: log.n, log.index["ict"]] = ict_series(log)
+    pl.finish(log)
     return RunResult(status, reason, log, m, wall, log.column("t_s")[-1] if log.n else 0.0, motors)

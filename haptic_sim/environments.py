@@ -102,3 +102,44 @@ class Obstacle:
         s = float(self.normal @ (_vec3(x) - self.point))
         magnitude = np.clip(self.stiffness * (self.ramp_width - s), 0.0, self.F_max)
         return magnitude * self.normal
+
+
+class Wall:
+    """Unilateral spring-damper wall: the sampled virtual wall of haptics (Colgate and
+    Schenkel 1997; Gil, Avello, Rubio and Flórez 2004), used for the Z-width.
+
+    With the signed distance s = n . (x - point) from the surface through ``point`` (n the
+    unit outward normal, s < 0 inside the wall) and the normal velocity v_n = n . v:
+
+        F_d = (-K s - B v_n) n      for s < 0  (inside: a spring K [N/m] and damper B [N s/m])
+        F_d = 0                      for s >= 0 (free space)
+
+    The law is linear inside the wall, as in the stability analyses of the references
+    (the damper may pull while the point moves outwards, still inside); it pushes the hand
+    out along n.
+    """
+
+    def __init__(self, K: float, B: float, point, normal):
+        if K < 0.0 or B < 0.0:
+            raise ValueError("K and B must be >= 0")
+        n = _vec3(normal)
+        if np.linalg.norm(n) == 0.0:
+            raise ValueError("normal must be a non-zero 3-vector")
+        self.K, self.B = float(K), float(B)
+        self.point = _vec3(point)
+        self.normal = n / np.linalg.norm(n)
+        self._n = self.normal.tolist()
+        self._p = self.point.tolist()
+
+    def penetration(self, x) -> float:
+        """s = n . (x - point) [m]: negative inside the wall."""
+        n, p = self._n, self._p
+        return n[0] * (x[0] - p[0]) + n[1] * (x[1] - p[1]) + n[2] * (x[2] - p[2])
+
+    def desired_force(self, x, v) -> np.ndarray:
+        s = self.penetration(x)
+        if s >= 0.0:
+            return np.zeros(3)
+        n = self._n
+        magnitude = -self.K * s - self.B * (n[0] * v[0] + n[1] * v[1] + n[2] * v[2])
+        return magnitude * self.normal

@@ -39,12 +39,14 @@ def ict_series(log) -> np.ndarray:
 
 def compute(result, scenario) -> dict:
     log = result.log
-    tau = np.stack([log.column(f"tau_m_{k}_Nm") for k in range(1, 5)], axis=1)
-    omega = np.stack([log.column(f"omega_mot_{k}_rad_s") for k in range(1, 5)], axis=1)
-    ict = log.column("ict")
+    motors = result.motors
+    n = len(motors)
+    tau = np.stack([log.column(f"tau_m_{k}_Nm") for k in range(1, n + 1)], axis=1)
+    omega = np.stack([log.column(f"omega_mot_{k}_rad_s") for k in range(1, n + 1)], axis=1)
+    ict = log.column("ict") if "ict" in log.index else np.full(log.n, np.nan)
     step = log.column("controller_step_us")[1:]  # the first call includes warm-up
     step = step[np.isfinite(step)]
-    motors = result.motors
+    theta_m = log.column("theta_m_rad") if "theta_m_rad" in log.index else None
     return {
         "scenario": scenario.name,
         "status": result.status,
@@ -56,16 +58,16 @@ def compute(result, scenario) -> dict:
         "force_error_rms_N": _axes_and_norm(log, "F_err", _rms),
         "force_measured_max_N": _axes_and_norm(log, "F_m", _max_abs),
         "force_desired_max_N": _axes_and_norm(log, "F_d", _max_abs),
-        "motor_torque_rms_Nm": [_rms(tau[:, k]) for k in range(4)],
-        "motor_torque_max_Nm": [_max_abs(tau[:, k]) for k in range(4)],
+        "motor_torque_rms_Nm": [_rms(tau[:, k]) for k in range(n)],
+        "motor_torque_max_Nm": [_max_abs(tau[:, k]) for k in range(n)],
         "motor_torque_nominal_Nm": [m.C_nom for m in motors],
         "motor_torque_peak_Nm": [m.C_max for m in motors],
-        "motor_speed_max_rpm": [_max_abs(omega[:, k]) * 60 / (2 * np.pi) for k in range(4)],
+        "motor_speed_max_rpm": [_max_abs(omega[:, k]) * 60 / (2 * np.pi) for k in range(n)],
         "motor_speed_rated_rpm": [m.speed_max_rpm for m in motors],
         "ict_min": float(np.nanmin(ict)) if np.isfinite(ict).any() else None,
         "ict_mean": float(np.nanmean(ict)) if np.isfinite(ict).any() else None,
-        "theta_m_range_deg": [float(np.degrees(np.min(log.column("theta_m_rad")))),
-                              float(np.degrees(np.max(log.column("theta_m_rad"))))],
+        "theta_m_range_deg": (None if theta_m is None else
+                              [float(np.degrees(np.min(theta_m))), float(np.degrees(np.max(theta_m)))]),
         "constraint_violation_max_m": _max_abs(log.column("eq_gap_m")),
         "controller_step_us": {"p50": float(np.percentile(step, 50)) if step.size else None,
                                "p99": float(np.percentile(step, 99)) if step.size else None},

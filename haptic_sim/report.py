@@ -59,7 +59,7 @@ def _forces(fig, grid, log: RunLog) -> None:
 
 
 def _torques(fig, grid, log: RunLog, ratings: dict) -> None:
-    for k in range(4):
+    for k in range(len(ratings["C_nom"])):
         ax = fig.add_subplot(grid[2, 3 * k: 3 * k + 3])
         _series(ax, log, f"tau_m_{k + 1}_Nm", f"tau_m,{k + 1}", color="C2")
         for key, style in (("C_nom", "--"), ("C_max", ":")):
@@ -81,9 +81,9 @@ def _posture(fig, grid, log: RunLog) -> None:
 def write_report(path, log: RunLog, ratings: dict | None = None, title: str = "") -> Path:
     """Write the PNG summary of ``log`` to ``path`` (atomically); return the path.
 
-    ``ratings`` = {"C_nom": [4 values], "C_max": [4 values]} in N·m, drawn as dashed
-    (nominal) and dotted (peak) lines at ± on the motor-torque panels; default
-    :data:`DEFAULT_RATINGS`.
+    ``ratings`` = {"C_nom": [one per motor], "C_max": [one per motor]} in N·m (at most 4
+    motors), drawn as dashed (nominal) and dotted (peak) lines at ± on the motor-torque
+    panels; default :data:`DEFAULT_RATINGS` (the haptic interface).
     """
     ratings = DEFAULT_RATINGS if ratings is None else ratings
     fig = Figure(figsize=(16, 13), dpi=100, layout="constrained")

@@ -22,9 +22,11 @@ from typing import Annotated, Iterable, Literal, Union
 
 import numpy as np
 import yaml
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (AfterValidator, BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, Tag,
+                      ValidationError, model_validator)
 
 from haptic_sim import environments, trajectories
+from haptic_sim.actuators import TAU_V
 
 
 class ScenarioError(Exception):
@@ -66,10 +68,44 @@ class DeviceOverrides(_Model):
 
 
 class Device(_Model):
+    """The redundant haptic interface of the thesis (models/haptic_interface/)."""
+
+    type: Literal["haptic_interface"] = "haptic_interface"
     model: str = Field("models/haptic_interface/scene.xml", description="MJCF scene, relative to the repository root")
     keyframe: str = Field("work", description="MJCF keyframe giving the initial state (and so P0); 'work' is "
                           "P = [0, 0, 0.511] m with theta_m = 77.5 deg")
     overrides: DeviceOverrides = Field(default_factory=DeviceOverrides)
+
+
+class OneDofOverrides(_Model):
+    """Changes to the 1-DOF rig's MJCF (models/one_dof/README.md); None keeps the model's value."""
+
+    carriage_mass_kg: float | None = Field(None, gt=0, description="mass of the carriage and handle, kg (the "
+                                           "rotor's reflected inertia J/r^2 comes on top)")
+    damping_Ns_per_m: float | None = Field(None, ge=0, description="viscous damping b of the slider, N·s/m")
+    gravity: bool = Field(True, description="false: no gravity (the carriage then needs an operator to reach "
+                          "a wall)")
+
+
+class OneDofDevice(_Model):
+    """The 1-DOF reference rig: a vertical capstan-driven slider (models/one_dof/)."""
+
+    type: Literal["one_dof"]
+    model: str = Field("models/one_dof/scene.xml", description="MJCF scene, relative to the repository root")
+    keyframe: str = Field("rest", description="MJCF keyframe giving the initial state; 'rest' is the carriage "
+                          "at rest at x = 0")
+    overrides: OneDofOverrides = Field(default_factory=OneDofOverrides)
+
+
+def _device_tag(v):
+    """Device files written before the 1-DOF rig have no type: they are the haptic interface."""
+    if isinstance(v, dict):
+        return v.get("type", "haptic_interface")
+    return getattr(v, "type", None)
+
+
+DeviceSpec = Annotated[Union[Annotated[Device, Tag("haptic_interface")], Annotated[OneDofDevice, Tag("one_dof")]],
+                       Discriminator(_device_tag)]
 
 
 # ----------------------------------------------------------------------------- rates
@@ -121,6 +157,9 @@ class Actuators(_Model):
                                             description="the three Delta motors (motors 1-3)")
     kollmorgen_1514: MotorOverrides = Field(default_factory=MotorOverrides,
                                             description="the median-base motor (motor 4)")
+    amplifier_time_constant_s: float = Field(TAU_V, gt=0, description="time constant tau_v of every current "
+                                             "amplifier, s (thesis §8.1.7: 250 us; it caps the current-loop "
+                                             "bandwidth near 1/(2 pi tau_v))")
 
 
 # ----------------------------------------------------------------------------- sensors
@@ -321,6 +360,21 @@ class ObstacleSpec(_Model):
         return environments.Obstacle(self.point, self.normal, self.F_max, self.stiffness)
 
 
+class WallSpec(_Model):
+    """Unilateral spring-damper wall (environments.Wall): F_d = (-K s - B v_n) n inside
+    (s = n . (x - point) < 0), zero outside; the virtual wall of the Z-width."""
+
+    type: Literal["wall"]
+    K: float = Field(ge=0, description="wall stiffness, N/m")
+    B: float = Field(0.0, ge=0, description="wall damping, N·s/m")
+    point: Vec3 | None = Field(None, description="a point of the wall surface in frame O, m; null: P0 (the "
+                               "device starts on the surface)")
+    normal: Axis = Field(description='outward normal (towards free space): "x", "y", "z" or a 3-vector')
+
+    def build(self, P0) -> environments.Wall:
+        return environments.Wall(self.K, self.B, P0 if self.point is None else self.point, self.normal)
+
+
 class NoEnvironmentSpec(_Model):
     """Z_d = 0, F_d = 0: transparency (§8.3.4)."""
 
@@ -330,7 +384,8 @@ class NoEnvironmentSpec(_Model):
         return environments.NoEnvironment()
 
 
-EnvironmentSpec = Annotated[Union[SpringSpec, DamperSpec, ObstacleSpec, NoEnvironmentSpec], Field(discriminator="type")]
+EnvironmentSpec = Annotated[Union[SpringSpec, DamperSpec, ObstacleSpec, WallSpec, NoEnvironmentSpec],
+                            Field(discriminator="type")]
 
 
 # ----------------------------------------------------------------------------- controller
@@ -386,7 +441,19 @@ class Passive(_Model):
     type: Literal["passive"]
 
 
-ControllerSpec = Annotated[Union[ImpedanceBaseline, Passive], Field(discriminator="type")]
+class VirtualWall(_Model):
+    """Open-loop impedance display for the 1-DOF rig (controllers/virtual_wall.py): the
+    environment's force at the encoder position, velocity by backward difference
+    v_k = (x_k - x_{k-1})/Tc, current reference F r / K_t (the textbook sampled wall of
+    Colgate and Schenkel 1997 and Gil et al. 2004). No force sensor is used."""
+
+    type: Literal["virtual_wall"]
+
+
+ControllerSpec = Annotated[Union[ImpedanceBaseline, Passive, VirtualWall], Field(discriminator="type")]
+
+#: controller types that need a particular device (passive runs on any)
+CONTROLLER_DEVICE = {"impedance_baseline": "haptic_interface", "virtual_wall": "one_dof"}
 
 
 class Logging(_Model):
@@ -401,15 +468,25 @@ class Scenario(_Model):
     description: str = ""
     duration: float = Field(gt=0, description="simulated time, s")
     seed: int = Field(0, ge=0, description="seed of every random generator (sensor noise)")
-    device: Device = Field(default_factory=Device)
+    device: DeviceSpec = Field(default_factory=Device)
     rates: Rates = Field(default_factory=Rates)
     actuators: Actuators = Field(default_factory=Actuators)
     sensors: Sensors = Field(default_factory=Sensors)
-    operator: Operator
+    operator: Operator | None = Field(description="the operator's hand on the knob; null: nobody touches "
+                                      "the device")
     environment: EnvironmentSpec
     controller: ControllerSpec = Field(default_factory=ImpedanceBaseline)
     logging: Logging = Field(default_factory=Logging)
     divergence: Divergence = Field(default_factory=Divergence)
+
+    @model_validator(mode="after")
+    def _controller_fits_device(self):
+        need = CONTROLLER_DEVICE.get(self.controller.type)
+        if need is not None and need != self.device.type:
+            fits = [c for c, d in CONTROLLER_DEVICE.items() if d == self.device.type] + ["passive"]
+            raise ValueError(f"controller.type {self.controller.type!r} drives the {need} device, but device.type "
+                             f"is {self.device.type!r}: use one of {fits} (or set device.type: {need})")
+        return self
 
     def resolved_dict(self) -> dict:
         """The full configuration, defaults filled in, as plain JSON-able data."""
@@ -501,13 +578,24 @@ def _describe_errors(exc: ValidationError, source: str) -> str:
             what = "required entry is missing" if isinstance(loc[-1], int) else "required field is missing"
         elif error["type"] == "union_tag_not_found" and owner is not None:
             tags = [typing.get_args(m.model_fields["type"].annotation)[0]
-                    for m in typing.get_args(owner.model_fields[loc[-1]].annotation)]
+                    for m in _models_of(owner.model_fields[loc[-1]].annotation)]
             what = f"missing 'type', must be one of {tags} (got {got})"
+        elif not loc:  # a check across sections names its fields itself
+            what = error["msg"].removeprefix("Value error, ")
         else:
             msg = error["msg"].removeprefix("Value error, ").replace("Input should be", "must be")
             what = f"{msg} (got {got})"
         lines.append(f"  - {path or '<top level>'}: {what}")
     return "\n".join(lines)
+
+
+def _models_of(annotation) -> list[type[BaseModel]]:
+    """The pydantic models a field can hold: X, X | None, or the members of a (tagged) union."""
+    if typing.get_origin(annotation) is Annotated:
+        return _models_of(typing.get_args(annotation)[0])
+    if isinstance(annotation, type):
+        return [annotation] if issubclass(annotation, BaseModel) else []
+    return [m for a in typing.get_args(annotation) for m in _models_of(a)]
 
 
 def _field_path(loc) -> tuple[str, type[BaseModel] | None]:
@@ -523,10 +611,11 @@ def _field_path(loc) -> tuple[str, type[BaseModel] | None]:
         model = None
         if field is None:
             continue
-        if field.discriminator is not None and i < len(loc):
-            model = next((m for m in typing.get_args(field.annotation)
-                          if typing.get_args(m.model_fields["type"].annotation) == (loc[i],)), None)
+        members = _models_of(field.annotation)
+        if len(members) > 1 and i < len(loc):  # a tagged union: pydantic puts the tag after the field
+            model = next((m for m in members if "type" in m.model_fields
+                          and typing.get_args(m.model_fields["type"].annotation) == (loc[i],)), None)
             i += model is not None
-        elif isinstance(field.annotation, type) and issubclass(field.annotation, BaseModel):
-            model = field.annotation
+        elif len(members) == 1:
+            model = members[0]
     return ".".join(parts), owner

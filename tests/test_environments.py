@@ -78,3 +78,20 @@ def test_obstacle_rejects_bad_parameters():
     for kwargs in ({"normal": [0, 0, 0]}, {"stiffness": 0.0}, {"F_max": -1.0}):
         with pytest.raises(ValueError):
             env.Obstacle(**{"point": [0, 0, 0], "normal": [0, 0, 1], **kwargs})
+
+
+def test_wall_is_a_unilateral_spring_damper():
+    """Virtual wall of Colgate & Schenkel (1997) / Gil et al. (2004): F_d = (-K s - B v_n) n
+    inside (s = n . (x - point) < 0), zero in free space, along the outward normal."""
+    wall = env.Wall(K=4000.0, B=5.0, point=[0.0, 0.0, 0.5], normal=[0.0, 0.0, 2.0])
+    np.testing.assert_allclose(wall.normal, [0.0, 0.0, 1.0])
+    for z, vz in ((0.51, -0.3), (0.5, -0.3), (0.6, 0.2)):
+        np.testing.assert_array_equal(wall.desired_force([0.1, 0.2, z], [0.0, 0.0, vz]), 0.0,
+                                      err_msg="no force on or outside the surface")
+    F = wall.desired_force([0.1, -0.2, 0.499], [0.3, 0.1, -0.2])
+    np.testing.assert_allclose(F, [0.0, 0.0, 4000.0 * 0.001 + 5.0 * 0.2], rtol=1e-12,
+                               err_msg="spring on the penetration, damper on the normal speed only")
+    assert wall.desired_force([0, 0, 0.499], [0, 0, 1.0])[2] == pytest.approx(4.0 - 5.0), \
+        "linear inside: the damper may pull while the point moves out"
+    with pytest.raises(ValueError):
+        env.Wall(K=-1.0, B=0.0, point=[0, 0, 0], normal=[0, 0, 1])

@@ -165,7 +165,7 @@ def test_every_error_is_listed():
 
 
 def test_union_tags_and_missing_fields():
-    assert "must be one of ['spring', 'damper', 'obstacle', 'none']" in error_of(with_change("environment", {}))
+    assert "must be one of ['spring', 'damper', 'obstacle', 'wall', 'none']" in error_of(with_change("environment", {}))
     assert "'traj9' found using 'type'" in error_of(with_change("operator.trajectory.type", "traj9"))
     msg = error_of({k: v for k, v in MINIMAL.items() if k != "duration"})
     assert "duration: required field is missing" in msg, msg

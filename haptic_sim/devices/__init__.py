@@ -1,15 +1,16 @@
 """Devices known to haptic-sim.
 
 Each device is a package here with its parameters, its analytic (NumPy-only) model, its
-MJCF generator, its MuJoCo-side helpers (``plant``) and its model checks (``checks``).
-Adding a device means adding a package and a name in :data:`DEVICES`.
+MuJoCo-side helpers, its model checks (``checks``) and what the co-simulation loop needs
+from it (``simulated``, see :mod:`haptic_sim.devices.simulated`). Adding a device means
+adding a package, a name in :data:`DEVICES` and a ``device.type`` in the scenario.
 """
 from __future__ import annotations
 
 import importlib
 from types import ModuleType
 
-DEVICES = ("haptic_interface",)
+DEVICES = ("haptic_interface", "one_dof")
 
 
 def device_module(name: str) -> ModuleType:
@@ -18,3 +19,8 @@ def device_module(name: str) -> ModuleType:
     pkg = importlib.import_module(f"{__name__}.{name}")
     importlib.import_module(f"{__name__}.{name}.checks")
     return pkg
+
+
+def simulated_device(scn):
+    """The scenario's device in the co-simulation loop (a SimulatedDevice)."""
+    return importlib.import_module(f"{__name__}.{scn.device.type}.simulated").build(scn)

@@ -1,0 +1,69 @@
+"""The haptic interface in the co-simulation loop (haptic_sim.devices.simulated).
+
+Four motors (Kollmorgen 1214 on the Delta chains, 1514 on the median base, §2.2), the
+resolvers on the motor shafts, the force sensor under the knob (Fig. 2.12), the knob on
+the end-effector's free joint, the closure gaps of the parallelograms as the constraint
+check, and the thesis' coordinates q plus the ICT (eq. 4.34) as extra log columns.
+"""
+from __future__ import annotations
+
+import mujoco
+
+from ... import actuators as act
+from ..simulated import SimulatedDevice, bandwidth_of, load_plant, motor_with_overrides, reader
+from . import plant as hi_plant
+from .params import DEFAULT as HI_PARAMS
+
+
+def motor_params(scn) -> list[act.MotorParams]:
+    """Motors 1-3 are Kollmorgen 1214, motor 4 a 1514 (§2.2), with the scenario's overrides."""
+    m1214 = motor_with_overrides(act.KOLLMORGEN_1214, scn.actuators.kollmorgen_1214)
+    m1514 = motor_with_overrides(act.KOLLMORGEN_1514, scn.actuators.kollmorgen_1514)
+    return [m1214, m1214, m1214, m1514]
+
+
+class HapticInterface(SimulatedDevice):
+    columns = ("theta_11_rad", "theta_12_rad", "theta_13_rad", "theta_m_rad")
+    post_columns = ("ict",)
+    force_sensor = True
+    params = HI_PARAMS
+
+    def __init__(self, scn):
+        ov = scn.device.overrides
+
+        def adjust(model):
+            pins = [j for j in range(model.njnt) if model.joint(j).name.startswith("pin_")]
+            for j in pins:
+                dof = model.jnt_dofadr[j]
+                if ov.frictionloss is not None:
+                    model.dof_frictionloss[dof] = ov.frictionloss
+                if ov.damping is not None:
+                    model.dof_damping[dof] = ov.damping
+            if ov.payload_mass_kg:
+                model.body_mass[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "end_effector")] += ov.payload_mass_kg
+            if not ov.gravity:
+                model.opt.gravity[:] = 0.0
+
+        self.model, self.data = m, d = load_plant(scn, adjust)
+        self.idx = idx = hi_plant.Indices(m)
+        self.knob = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "knob")
+        jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "ee_free")
+        self.ee_qadr, self.ee_dadr = int(m.jnt_qposadr[jid]), int(m.jnt_dofadr[jid])
+        self.motors = motor_params(scn)
+        a = scn.actuators
+        self.current_bandwidth_hz = [bandwidth_of(a.kollmorgen_1214)] * 3 + [bandwidth_of(a.kollmorgen_1514)]
+        self.motor_q, self.motor_dq = reader(d.qpos, idx.motor_q), reader(d.qvel, idx.motor_dq)
+        P = d.qpos[self.ee_qadr : self.ee_qadr + 3]  # views: qpos, qvel keep their memory
+        V = d.qvel[self.ee_dadr : self.ee_dadr + 3]
+        self.P, self.V = (lambda: P), (lambda: V)
+        self.values = reader(d.qpos, idx.q)
+        self.gap = lambda: idx.connect_gap(d)
+
+    def finish(self, log) -> None:
+        from ...metrics import ict_series
+
+        log.data[: log.n, log.index["ict"]] = ict_series(log)
+
+
+def build(scn) -> HapticInterface:
+    return HapticInterface(scn)

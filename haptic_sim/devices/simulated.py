@@ -1,0 +1,148 @@
+"""What the co-simulation loop (haptic_sim/cosim.py) needs from a device.
+
+A device package provides ``simulated.build(scenario) -> SimulatedDevice``: its MuJoCo
+plant for one scenario (overrides applied, at the keyframe, timestep = rates.dt) and the
+few device-specific facts the loop uses, listed on :class:`SimulatedDevice`. Everything
+else in the loop (operator hand, current loops, sensors, sampling, ZOH, delays, logging,
+divergence) is the same for every device; the controller sees only the sampled readings.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Callable
+
+import mujoco
+import numpy as np
+
+from ..actuators import BANDWIDTH_HZ, MotorParams
+from ..paths import REPO_ROOT
+
+
+class SimulatedDevice:
+    """A device in the co-simulation loop. Attributes set by each device:
+
+    - ``model``, ``data``: the MuJoCo plant at the scenario's keyframe, after mj_forward;
+    - ``motors``: one MotorParams per actuator, in ctrl order (ctrl is the rotor torque);
+    - ``current_bandwidth_hz``: the closed current-loop bandwidth per motor [Hz];
+    - ``motor_q``, ``motor_dq``: callables giving the motor-shaft angles [rad] (what the
+      resolvers or encoders measure) and speeds [rad/s] (the back-EMF) now;
+    - ``P``, ``V``: callables giving the point the operator holds (the knob) and its
+      velocity, frame O, shape (3,) [m, m/s];
+    - ``knob``: the body the operator's force is applied on (None: it cannot be held);
+    - ``force_sensor``: whether the knob carries the force sensor (thesis Fig. 2.12);
+    - ``params``: the device's pure-NumPy parameters, for its controllers;
+    - ``columns``: names of the device's own log columns (values from :meth:`values`),
+      ``post_columns``: those :meth:`finish` computes after the run.
+    """
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    motors: list[MotorParams]
+    current_bandwidth_hz: list[float]
+    motor_q: Callable[[], np.ndarray]
+    motor_dq: Callable[[], np.ndarray]
+    P: Callable[[], np.ndarray]
+    V: Callable[[], np.ndarray]
+    knob: int | None = None
+    force_sensor: bool = False
+    params: object = None
+    columns: tuple[str, ...] = ()
+    post_columns: tuple[str, ...] = ()
+
+    def values(self) -> np.ndarray:
+        """Values of ``columns`` now."""
+        return np.zeros(0)
+
+    def gap(self) -> float:
+        """Largest constraint violation [m] of the last computed position (0: none)."""
+        return 0.0
+
+    def finish(self, log) -> None:
+        """Fill ``post_columns`` of the finished log."""
+
+    def apparent_mass_damping(self, axis) -> tuple[float, float]:
+        """(m [kg], b [N·s/m]) the knob shows along ``axis`` now: see :func:`apparent_mass_damping`."""
+        return apparent_mass_damping(self.model, self.data, self.knob, axis)
+
+
+def load_plant(scn, adjust: Callable[[mujoco.MjModel], None] | None = None) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """The scenario's MJCF scene with timestep rates.dt, ``adjust(model)`` applied (the
+    device's overrides), data reset to device.keyframe and mj_forward run."""
+    from ..scenario import ScenarioError
+
+    path = REPO_ROOT / scn.device.model
+    if not path.is_file():
+        raise ScenarioError(f"device.model: {scn.device.model!r} does not exist (a path relative to the "
+                            f"repository root, e.g. models/{scn.device.type}/scene.xml)")
+    model = mujoco.MjModel.from_xml_path(str(path))
+    from ..checks import device_of
+
+    try:
+        tag = device_of(model)
+    except ValueError:
+        tag = None
+    if tag != scn.device.type:
+        raise ScenarioError(f"device.model: {scn.device.model!r} is a {tag or 'unknown'} model, not a "
+                            f"{scn.device.type} model (set device.type: {tag} or pick a {scn.device.type} scene)")
+    model.opt.timestep = scn.rates.dt
+    if adjust is not None:
+        adjust(model)
+    data = mujoco.MjData(model)
+    key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, scn.device.keyframe)
+    if key < 0:
+        names = [model.key(k).name for k in range(model.nkey)]
+        raise ScenarioError(f"device.keyframe: {scn.device.keyframe!r} is not a keyframe of {scn.device.model}; "
+                            f"allowed: {', '.join(names)}")
+    mujoco.mj_resetDataKeyframe(model, data, key)
+    mujoco.mj_forward(model, data)
+    return model, data
+
+
+def reader(arr: np.ndarray, index) -> Callable[[], np.ndarray]:
+    """A cheap reader of arr[index]: a slice view when the indices are contiguous."""
+    index = np.asarray(index)
+    if index.size and np.all(np.diff(index) == 1):
+        v = arr[index[0] : index[-1] + 1]
+        return lambda: v
+    return lambda: arr[index]
+
+
+def motor_with_overrides(base: MotorParams, ov) -> MotorParams:
+    """``base`` with the scenario's MotorOverrides applied (Ke follows Kt: equal in SI units
+    for a loss-free machine)."""
+    kw = {k: v for k, v in (("Kt", ov.Kt), ("R", ov.R), ("L", ov.L), ("v_bus", ov.v_bus), ("i_peak", ov.i_peak))
+          if v is not None}
+    if "Kt" in kw:
+        kw["Ke"] = kw["Kt"]
+    return replace(base, **kw)
+
+
+def bandwidth_of(ov) -> float:
+    """The closed current-loop bandwidth of a MotorOverrides [Hz] (default BANDWIDTH_HZ)."""
+    return BANDWIDTH_HZ if ov.current_bandwidth_hz is None else ov.current_bandwidth_hz
+
+
+def apparent_mass_damping(model: mujoco.MjModel, data: mujoco.MjData, body: int, axis) -> tuple[float, float]:
+    """Mass and viscous damping that ``body`` shows along the unit ``axis`` at the current state.
+
+    A unit force f n on the body changes the constrained accelerations by a = M_c^-1 J^T n
+    (MuJoCo's forward dynamics with every constraint active, the difference of two
+    mj_forward calls, so gravity and bias forces cancel); the body accelerates along n by
+    n . J a = 1/m. The velocity field that a push along n starts is qdot = a / (n . J a)
+    (unit speed along n), and the joints' viscous damping D dissipates qdot^T D qdot per
+    unit speed squared: b. For a single slide joint this is the joint's mass and damping.
+    """
+    n = np.asarray(axis, float) / np.linalg.norm(axis)
+    saved = data.xfrc_applied[body].copy()
+    mujoco.mj_forward(model, data)
+    qacc0 = data.qacc.copy()
+    data.xfrc_applied[body, :3] += n
+    mujoco.mj_forward(model, data)
+    a = data.qacc - qacc0
+    data.xfrc_applied[body] = saved
+    mujoco.mj_forward(model, data)
+    jac = np.zeros((3, model.nv))
+    mujoco.mj_jacBodyCom(model, data, jac, None, body)
+    a_n = float(n @ jac @ a)
+    qdot = a / a_n
+    return 1.0 / a_n, float(np.sum(model.dof_damping * qdot**2))
