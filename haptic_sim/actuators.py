@@ -319,6 +319,11 @@ class CurrentLoop:
         self._w[:] = 0.0
         self._w[:, 0], self._w[:, 1], self._w[:, 2] = i0, v0, v0 / self.mu_v
 
+    def state_space(self, k):
+        """(A, B, C) of motor k without saturation: x' = A x + B [i_ref, omega], i = C x,
+        x = (i, v, z), the equations of the class docstring (back-EMF included)."""
+        return self._A_lin[k].copy(), self._B_lin[k][:, :2].copy(), np.array([[1.0, 0.0, 0.0]])
+
     def closed_loop_tf(self, k):
         """(num, den) of i/i_ref for motor k at omega = 0, without saturation:
         mu_v (Kp s + Ki) / (s (1 + tau_v s)(R + L s) + mu_v (Kp s + Ki))."""
