@@ -135,6 +135,36 @@ def cmd_sweep_summary(args) -> int:
     return EXIT_OK
 
 
+def _floats(text: str, option: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise SystemExit(_bad_input(f"{option} {text!r}: give comma-separated numbers, e.g. {option} 0,2,5")) from None
+
+
+def cmd_zwidth(args) -> int:
+    from .scenario import ScenarioError
+    from .zwidth import ZWidthError, ZWidthSpec, run_zwidth
+
+    if args.workers is not None and args.workers < 1:
+        return _bad_input(f"--workers {args.workers}: give 1 or more worker processes")
+    K = _floats(args.K_range, "--K-range")
+    if len(K) != 2:
+        return _bad_input(f"--K-range {args.K_range!r}: give LOW,HIGH in N/m, e.g. --K-range 500,20000")
+    try:
+        spec = ZWidthSpec(B=tuple(_floats(args.B, "--B")), K_min=K[0], K_max=K[1], K_points=args.K_points,
+                          rel_tol=args.rel_tol, window_s=args.window, axis=args.axis)
+        doc = run_zwidth(_existing_file(args.scenario, "scenario"), Path(args.out), spec, overrides=args.set or (),
+                         workers=args.workers, log=lambda msg: print(msg, file=sys.stderr))
+    except (ZWidthError, ScenarioError) as e:
+        return _bad_input(str(e))
+    for r in doc["boundary"]:
+        k = "none found" if r["K_max"] is None else f"{r['K_max']:.6g} N/m [{r['K_stable']:.6g}, {r['K_unstable']:.6g}]"
+        print(f"B = {r['B']:g} N s/m: K_max = {k}{' (' + r['note'] + ')' if r['note'] else ''}")
+    print(f"{doc['runs']} runs in {doc['wall_time_s']:.1f} s; wrote {args.out}/zwidth.json and zwidth.png")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="haptic-sim", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -188,6 +218,24 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--rrd", action="store_true", help="with --artifacts, also run.rrd (implies --artifacts)")
     sw.add_argument("--dry-run", action="store_true", help="validate and list the runs, run nothing")
     sw.set_defaults(func=cmd_sweep)
+
+    z = sub.add_parser("zwidth", help="Z-width: the stable (K, B) range of a virtual wall, boundary by bisection")
+    z.add_argument("scenario", help="a scenario with a wall environment (e.g. scenarios/one_dof/wall.yaml)")
+    z.add_argument("--out", required=True, metavar="DIR", help="output folder: zwidth.json, zwidth.png")
+    z.add_argument("--axis", choices=["x", "y", "z"], help="wall normal (default: the scenario's environment.normal)")
+    z.add_argument("--B", default="0,1,2,5", metavar="LIST", help="wall damping values, N s/m (B = 0 is always "
+                   "included; default 0,1,2,5)")
+    z.add_argument("--K-range", default="500,20000", metavar="LOW,HIGH", help="geometric grid of wall stiffness, "
+                   "N/m (the bracket widens beyond it when needed; default 500,20000)")
+    z.add_argument("--K-points", type=int, default=6, metavar="N", help="grid points in K (default 6)")
+    z.add_argument("--rel-tol", type=float, default=0.005, help="bisection stops at K_unstable/K_stable - 1 <= this "
+                   "(default 0.005)")
+    z.add_argument("--window", type=float, metavar="S", help="length of the first and last windows of the "
+                   "criterion, s (default: a sixth of the scenario's duration)")
+    z.add_argument("--workers", type=int, metavar="N", help="worker processes (default: all cores; 1: in this "
+                   "process)")
+    z.add_argument("--set", action="append", metavar="PATH=VALUE", help="scenario override, e.g. rates.Tc=0.002")
+    z.set_defaults(func=cmd_zwidth)
 
     ss = sub.add_parser("sweep-summary", help="print a sweep's table and plot its headline metrics")
     ss.add_argument("dir", help="the --out folder of a sweep")
