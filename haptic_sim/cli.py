@@ -60,10 +60,11 @@ def cmd_run(args) -> int:
         m = run_scenario(scn, out, rrd=not args.no_rrd, spawn=args.spawn)
     except ScenarioError as e:
         return _bad_input(str(e))
-    fe = m["force_error_max_N"]
+    fe = m["force_error_max_N"]["norm"]
+    fe = f"max |F_d - F_m| = {fe:.3f} N" if fe == fe else "no force sensor"
     print(f"{scn.name}: {m['status']}{(' (' + m['reason'] + ')') if m['reason'] else ''}; "
           f"sim {m['sim_time_s']:.3f} s in {m['wall_time_s']:.2f} s (x{m['realtime_factor']:.1f}); "
-          f"max |F_d - F_m| = {fe['norm']:.3f} N; outputs in {out}/")
+          f"{fe}; outputs in {out}/")
     return EXIT_OK if m["status"] == "ok" else EXIT_DIVERGED
 
 
@@ -165,6 +166,17 @@ def cmd_zwidth(args) -> int:
     return EXIT_OK
 
 
+def cmd_zwidth_report(args) -> int:
+    from .zwidth_report import DEFAULT_OUT, build_zwidth_docs
+
+    if args.workers is not None and args.workers < 1:
+        return _bad_input(f"--workers {args.workers}: give 1 or more worker processes")
+    out = Path(args.out) if args.out else DEFAULT_OUT
+    build_zwidth_docs(out, Path(args.runs), workers=args.workers, log=lambda msg: print(msg, file=sys.stderr))
+    print(f"wrote {out}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="haptic-sim", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -236,6 +248,13 @@ def build_parser() -> argparse.ArgumentParser:
                    "process)")
     z.add_argument("--set", action="append", metavar="PATH=VALUE", help="scenario override, e.g. rates.Tc=0.002")
     z.set_defaults(func=cmd_zwidth)
+
+    zr = sub.add_parser("zwidth-report", help="run the Z-width maps (1-DOF rig vs theory, haptic interface vs Tc "
+                                              "and D/A delay) and write docs/zwidth.md")
+    zr.add_argument("--out", help="page (default docs/zwidth.md; figures in docs/zwidth/)")
+    zr.add_argument("--runs", default="out/zwidth", help="folder for each map's zwidth.json and zwidth.png")
+    zr.add_argument("--workers", type=int, metavar="N", help="worker processes (default: all cores)")
+    zr.set_defaults(func=cmd_zwidth_report)
 
     ss = sub.add_parser("sweep-summary", help="print a sweep's table and plot its headline metrics")
     ss.add_argument("dir", help="the --out folder of a sweep")

@@ -170,7 +170,7 @@ def _simulate(scn: Scenario, progress) -> RunResult:
     warn0 = [d.warning[i].number for i in bad]
 
     # F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5), with the hand's part precomputed
-    F_hand = K_T * x_ref + R_T * v_ref
+    F_hand = K_T * x_ref + R_T * v_ref if scn.operator is not None else np.zeros_like(v_ref)
 
     def contact_force(k, out=None):
         return np.subtract(F_hand[k], K_T * P_now() + R_T * V_now(), out=out)

@@ -52,8 +52,8 @@ def _forces(fig, grid, log: RunLog) -> None:
         _finish(ax, f"force {a}", "F [N]")
         ax = fig.add_subplot(grid[1, 4 * j: 4 * j + 4])
         col = f"F_err_{a}_N"
-        if col in log.index:
-            peak = np.nanmax(np.abs(log.column(col))) if log.n else 0.0
+        if col in log.index and np.isfinite(log.column(col)).any():  # all NaN: no force sensor
+            peak = np.nanmax(np.abs(log.column(col)))
             _series(ax, log, col, f"F_err,{a} (max |·| = {peak:.3g} N)", color="C3")
         _finish(ax, f"force error {a} = F_d - F_m", "F_err [N]")
 
