@@ -27,14 +27,18 @@ ONE_DOF = (
 ONE_DOF_SPEC = ZWidthSpec(B=(0.0, 2.0, 5.0), K_min=1000.0, K_max=16000.0, K_points=5, rel_tol=0.002)
 
 HI_SCENARIO = SCENARIOS_DIR / "zwidth" / "haptic_interface_wall.yaml"
+#: every variant at dt = Tc/16 (the scenario's): the same relative O(dt) lead for each Tc
 HI_VARIANTS = (
     ("Tc = 1 ms", "tc1", []),
-    ("Tc = 0.5 ms", "tc05", ["rates.Tc=0.0005"]),
-    ("Tc = 2 ms", "tc2", ["rates.Tc=0.002"]),
+    ("Tc = 0.5 ms", "tc05", ["rates.Tc=0.0005", "rates.dt=3.125e-5"]),
+    ("Tc = 2 ms", "tc2", ["rates.Tc=0.002", "rates.dt=1.25e-4"]),
     ("Tc = 1 ms, D/A delay Tc/2", "tc1_da", ["rates.da_delay=true"]),
-    ("Tc = 2 ms, D/A delay Tc/2", "tc2_da", ["rates.Tc=0.002", "rates.da_delay=true"]),
+    ("Tc = 2 ms, D/A delay Tc/2", "tc2_da", ["rates.Tc=0.002", "rates.dt=1.25e-4", "rates.da_delay=true"]),
 )
-HI_SPEC = ZWidthSpec(B=(0.0, 5.0, 10.0, 20.0, 50.0), K_min=5000.0, K_max=160000.0, K_points=6, rel_tol=0.005)
+HI_SPEC = ZWidthSpec(B=(0.0, 5.0, 10.0, 20.0, 50.0), K_min=2500.0, K_max=80000.0, K_points=6, rel_tol=0.005)
+#: the physics step's effect on K_max(B = 0) at Tc = 1 ms: Tc/2 (the model's 0.5 ms) to Tc/32
+HI_DT = (5e-4, 2.5e-4, 1.25e-4, 6.25e-5, 3.125e-5)
+HI_DT_SPEC = ZWidthSpec(B=(0.0,), K_min=8000.0, K_max=32000.0, K_points=3, rel_tol=0.005)
 
 
 def _fmt(x, nd=0):
@@ -85,11 +89,17 @@ def build_zwidth_docs(out_md: Path = DEFAULT_OUT, runs_dir: Path = Path("out/zwi
         hi.append((label, doc))
     _hi_figure(fig_dir / "haptic_interface.png", hi)
     shutil.copyfile(runs_dir / "haptic_interface" / "tc1" / "zwidth.png", fig_dir / "haptic_interface_tc1.png")
-    write_text_atomic(out_md, _page(results, hi))
+    conv = []
+    for dt in HI_DT:
+        doc = run_zwidth(HI_SCENARIO, runs_dir / "haptic_interface" / f"dt_{dt:g}", HI_DT_SPEC,
+                         overrides=[f"rates.dt={dt!r}"], workers=workers, log=log)
+        results[f"haptic_interface/dt_{dt:g}"] = doc
+        conv.append((dt, doc["boundary"][0]))
+    write_text_atomic(out_md, _page(results, hi, conv))
     return results
 
 
-def _page(results: dict, hi: list[tuple[str, dict]]) -> str:
+def _page(results: dict, hi: list[tuple[str, dict]], conv: list[tuple[float, dict]]) -> str:
     d = results["wall"]
     lines = [
         "# Z-width: the virtual walls a device renders stably",
@@ -127,11 +137,12 @@ def _page(results: dict, hi: list[tuple[str, dict]]) -> str:
                          f"{_fmt(t['small_T_stability'])} | {_fmt(t['passivity'])} |")
     lines += [
         "",
-        "The simulated boundaries meet the exact ideal-actuator theory; the current loop's own lag (the "
-        "'with current loop' column) shows only for the slow loop, and there partly: the co-simulation applies "
-        "each physics step's end-of-step motor torque over the whole step, a lead of O(dt) that hides a lag "
-        "shorter than dt and shortens a longer one by about dt/2 (`models/one_dof/README.md`; "
-        "`tests/test_one_dof.py` checks the first-order convergence to the loop theory).",
+        "The simulated boundaries meet the exact ideal-actuator theory (RK4 at dt = Tc/10, exact for this "
+        "plant); the current loop's own lag (the 'with current loop' columns) shows only for the slow loop, and "
+        "there partly: the co-simulation applies each physics step's end-of-step motor torque over the whole "
+        "step, a lead of O(dt) that hides a lag shorter than dt and shortens a longer one by about dt/2 "
+        "(`models/one_dof/README.md`; `tests/test_one_dof.py` checks the first-order convergence to the loop "
+        "theory).",
         "",
         "![1-DOF textbook wall](zwidth/one_dof_wall.png)",
         "",
@@ -146,7 +157,8 @@ def _page(results: dict, hi: list[tuple[str, dict]]) -> str:
         f"the hand (K_T = {d0['operator']['K_T']:g} N/m, R_T = {d0['operator']['R_T']:g} N·s/m) held 2 mm inside "
         f"the wall from t = 0. Along z the knob shows m = {d0['device_mass_kg']:.3f} kg and a passive joint "
         f"damping of b = {d0['device_damping_Ns_per_m']:.3f} N·s/m (MuJoCo, constraints active); the hand's R_T "
-        "dominates the physical damping of the contact. K_max in N/m:",
+        "dominates the physical damping of the contact. Every variant runs at dt = Tc/16 (see the last "
+        "section). K_max in N/m:",
         "",
         "| variant | delay beyond ZOH | " + " | ".join(f"B = {b:g}" for b in Bs) + " | runs |",
         "|---|---|" + "---|" * len(Bs) + "---|",
@@ -167,6 +179,32 @@ def _page(results: dict, hi: list[tuple[str, dict]]) -> str:
         "Grid verdicts and bisection brackets at Tc = 1 ms:",
         "",
         "![haptic interface Z-width at Tc = 1 ms](zwidth/haptic_interface_tc1.png)",
+        "",
+        "## The physics step matters here",
+        "",
+        "K_max at B = 0, Tc = 1 ms, against the physics step dt (the model's own timestep is 0.5 ms). The "
+        "haptic interface integrates with semi-implicit Euler (`implicitfast`): the position is advanced with "
+        "the new velocity, so the plant answers a force about dt/2 early, and the current loops' end-of-step "
+        "torque is applied over each step, a second O(dt) lead. A stability boundary is a timing quantity "
+        "(K_max ~ b/(T/2 + delay)), so these leads inflate it, unlike the force errors of the thesis "
+        "scenarios, which are converged at 0.5 ms (tests/test_cosim.py). On the 1-DOF rig the same Euler "
+        "lead at dt = Tc/10 raises K_max by Tc/(Tc − dt) = 11 % (tests/test_one_dof.py), hence RK4 there.",
+        "",
+        "| dt | Tc/dt | K_max(B = 0) | change from the previous dt |",
+        "|---|---|---|---|",
+    ]
+    prev = None
+    for dt, r in conv:
+        lines.append(f"| {dt * 1e6:g} us | {1e-3 / dt:g} | {_fmt(r['K_max'])} | "
+                     f"{'–' if prev is None else _pct(r['K_max'], prev)} |")
+        prev = r["K_max"]
+    k16, k32 = conv[-2][1]["K_max"], conv[-1][1]["K_max"]
+    lines += [
+        "",
+        "The differences shrink towards first order (halving dt about halves them): the first-order "
+        f"extrapolation of the last two rows, 2 K(Tc/32) − K(Tc/16) = {_fmt(2 * k32 - k16)} N/m, puts the maps "
+        f"above (dt = Tc/16) {_pct(k16, 2 * k32 - k16)} high. The lead is the same fraction of Tc in every "
+        "variant, so the comparison between them stands.",
         "",
     ]
     return "\n".join(lines)

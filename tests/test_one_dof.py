@@ -112,3 +112,25 @@ def test_slow_actuator_z_width_converges_to_the_theory_with_the_current_loop(tmp
     assert exact == pytest.approx(2211.6, rel=1e-3)
     assert 2 * fine - coarse == pytest.approx(exact, rel=0.01)
     assert 0 < fine - exact < 2 * (coarse - fine) + 0.005 * exact
+
+
+@pytest.mark.slow
+def test_semi_implicit_euler_would_inflate_the_z_width(tmp_path, monkeypatch):
+    """Why the rig integrates with RK4: semi-implicit Euler (x_{n+1} = x_n + dt v_{n+1})
+    answers a force about dt/2 early, a lead that raises K_max by Tc / (Tc - dt): 11 % at
+    dt = Tc/10 (4447 N/m from the exact 4002 N/m), within 1 %. Measured: 4458 N/m."""
+    import mujoco
+
+    from haptic_sim import cosim
+
+    real = cosim.build_plant
+
+    def euler(scn):
+        pl = real(scn)
+        pl.model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        return pl
+
+    monkeypatch.setattr(cosim, "build_plant", euler)
+    doc = _zwidth(tmp_path, WALL, 0.0, 4300.0, 4600.0)
+    exact = doc["theory"]["boundary"][0]["K_max_exact"]
+    assert doc["boundary"][0]["K_max"] == pytest.approx(exact * 1e-3 / (1e-3 - 1e-4), rel=0.01)

@@ -8,7 +8,8 @@
     <text name="haptic_sim.device" data="one_dof"/>
   </custom>
   <!-- RK4: the plant is linear between control updates, so RK4 at dt = Tc/10 is exact to
-       ~(omega dt)^4 / 120; semi-implicit Euler would add a lag of dt/2 to the sampled loop -->
+       ~(omega dt)^4 / 120; semi-implicit Euler moves the position a step early (x_{n+1} uses
+       v_{n+1}), a lead of dt/2 that raises the sampled wall's K_max by Tc / (Tc - dt) -->
   <option timestep="0.0001" integrator="RK4" gravity="0 0 -9.81"/>
   <default>
     <default class="one_dof">

@@ -9,9 +9,15 @@
 # The hand (K_T = 2000 N/m, R_T = 20 N s/m, the grasp of every scenario, operator docs in
 # haptic_sim/scenario.py) is held 2 mm inside the wall from t = 0 (a step: approach 0 s),
 # so it presses with up to 4 N; each run is the response of the contact to that step load.
+#
+# dt = Tc/16 = 62.5 us, not the model's 0.5 ms: the semi-implicit Euler integrator moves the
+# plant about dt/2 early and the current loops' end-of-step torque is applied over each step,
+# two O(dt) leads that make the wall look more stable (K_max at B = 0: 28.9, 18.1, 15.1,
+# 14.0 kN/m at dt = Tc/2, /4, /8, /16; docs/zwidth.md has the table).
 name: haptic_interface_wall
 description: Virtual floor through P0 (normal +z) pressed by the hand; baseline impedance controller.
 duration: 1.5
+rates: {Tc: 0.001, dt: 6.25e-5}
 operator:
   trajectory: {type: hold, start_offset: [0.0, 0.0, -0.002], approach_duration: 0.0}
 environment: {type: wall, K: 2000.0, B: 0.0, normal: z}
