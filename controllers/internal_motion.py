@@ -1,0 +1,246 @@
+"""Internal-motion control tau_n (thesis §8.1.6, Fig. 8.16) with the null-space acceleration
+of method 9 (§4.6, eq. 4.67-4.77).
+
+Switching (method 9):
+
+    G_1j = a f_bar_j^3 + b f_bar_j^2 (f_bar_j <= f_cambio), 1 above;  a = -2/f_c^3, b = 3/f_c^2   (4.71)
+    G_1 = max_j G_1j                                                                              (4.72)
+    G_2 = smoothstep of w_4 = ICT from 0 at w_4,min to 1 at w_4,max                               (4.73)
+    G_3 = G_1 G_2                                                                                 (4.74)
+
+Null-space acceleration reference (4.75-4.77), from the sampled state (q, q_dot, q_ddot):
+
+    q_ddot_0   = k_1 G_3 q_ddot_01 + k_2 (1 - G_3) q_ddot_02                                     (4.75)
+    q_ddot_01  = alpha q_ddot_011 + (1 - alpha) q_ddot_012                                       (4.76)
+    q_ddot_011 = -k_01 grad_qdd w_1,   w_1 = |C_m(q, q_dot, q_ddot)|                  (4.62-4.64)
+    q_ddot_012 = -k_02 (dw_2/dq + dw_3/dq_dot),  w_2 = k_molla (theta_m - theta_m_bar)^2 / 2,
+                                                  w_3 = r_smorz theta_m_dot^2 / 2              (4.65-4.66)
+    q_ddot_02  = k_03 grad w_4,   w_4 = 1/cond(J)                                     (4.58-4.59, 4.77)
+
+Null-space controller (8.16-8.27): q_ddot_n = P_H (q_ddot_0 + H^-1 K_n e_n), e_n = P_H (q_dot_0 - q_dot),
+P_H = I - J_H^+ J (8.13, 8.17), and tau_n = H_hat q_ddot_n (8.27).
+
+With the one-dimensional null space (``redundancy.null_vector``: J n = 0, n_4 = 1) all of it
+is n times a scalar: P q_ddot_0 = n s_0 with s_0 = n . q_ddot_0 / n^T n, P_H q_dot = n nu with
+nu = n . H q_dot / n^T H n (the self-motion rate of theta_m), and
+
+    tau_n = H n (s_0 - D_n nu).
+
+Choices where the thesis is silent or does not close (each a parameter, see
+:class:`InternalMotionGains`):
+
+- projection of q_ddot_0: the gradients are projected as ch. 4's inverse kinematics does
+  (eq. 4.54, Moore-Penrose P = I - J^+ J) before the controller's P_H acts (P_H leaves a
+  null-space vector unchanged). Projecting the Euclidean gradient with P_H instead would
+  stop the self-motion where n^T H grad w = 0, not at the stationary point n . grad w = 0
+  of w on the self-motion; with P only the derivative along n is needed, by the centred
+  difference of eq. 4.44 (two evaluations of the analytic kinematics).
+- the torque gradient of 4.63: eq. 4.64 differentiates w_1 with respect to q_ddot
+  (``torque_gradient: acceleration``; closed form, ``redundancy.motor_torque_norm_gradient``,
+  at the acceleration of 4.61, the task part J_H^+ J q_ddot of the estimate, against the
+  measured operator force). That gradient asks for the acceleration that lowers the torque
+  now, not for a posture that needs less: at P = [0, 0, 0.511] n . grad_qdd w_1 > 0 from
+  25 to 120 deg (gravity always pulls theta_m down), so it has no rest point of its own and
+  only the spring of 4.65 stops it. The default ``torque_gradient: configuration`` takes
+  the gradient of w_1 at rest (gravity and the measured contact force) with respect to q,
+  along n by the centred difference of 4.44 (``redundancy.self_motion_slopes``, from the
+  same two kinematic evaluations as the ICT gradient): its minimum, 0.108 N m at
+  theta_m = 36 deg for that P, is where the self-motion comes to rest.
+- q_dot_0: 8.17 calls it "the velocities from the inverse kinematics" and 8.18 makes q_ddot_0
+  its derivative, but the ICT branch (4.77) has no dissipative term (4.76 has w_3): integrated,
+  it is an undamped oscillator about the ICT maximum. q_dot_0 = 0 is taken: K_n e_n = -K_n P_H q_dot
+  damps the self-motion and q_ddot_0 alone drives it; V of 8.21 is then the kinetic energy of
+  the self-motion. K_n = D_n H_hat (positive definite), so the self-motion rate decays at D_n
+  [1/s] whatever the inertia.
+- dropped terms of 8.25: J_H^+dot J (q_dot_0 - q_dot), "negligible" in the thesis' own words
+  (it needs dH/dt), and C e_n (C as a matrix costs ~130 us with ``dynamics.coriolis_matrix``;
+  it is first order in q_dot against D_n H).
+- working ranges: the ICT keeps rising past theta_m = 25 deg (to 0.998 at 24.4 deg, 2.8 deg
+  above the lower dead point at P = [0, 0, 0.511]), and neither branch knows the arms' stops
+  (-30 and 115 deg): on trajectory 1 the torque branch lowered the base until an arm hit
+  115 deg at the top of the stroke and the device jammed. The self-motion is kept inside
+  25-125 deg for theta_m (§4.6 says 25-130 deg, but the upper dead point is 125.8 deg) and
+  -25-110 deg for the arms (5 deg inside the stops): where it drives a joint towards an end,
+  s_0 fades to zero over a band inside that end, so an ascent that ends there rests at the
+  end; beyond an end of theta_m's range a spring k_range pulls it back.
+- saturation: s_0 is clipped to +-qdd0_max, the linear saturation of eq. 4.46 that methods 1
+  and 7 put on the reference.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from haptic_sim.devices.haptic_interface import redundancy as R
+from haptic_sim.devices.haptic_interface import transmission as tr
+from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
+
+from .acceleration_spectrum import AccelerationSpectrum
+
+
+def G1_of(f_bar: float, f_cambio: float) -> float:
+    """G_1j of eq. 4.71: the cubic a f^3 + b f^2 with a = -2/f_c^3, b = 3/f_c^2 (through the
+    origin, 1 at f_cambio, zero slope at both ends; the thesis' a = 1/[(1 - 3/2) f_c^3],
+    b = -3/2 a f_c), 1 above f_cambio."""
+    if f_bar >= f_cambio:
+        return 1.0
+    if f_bar <= 0.0:
+        return 0.0
+    x = f_bar / f_cambio
+    return x * x * (3.0 - 2.0 * x)
+
+
+def G2_of(w4: float, w4_min: float, w4_max: float) -> float:
+    """G_2 of eq. 4.73: 0 below w_4,min, 1 above w_4,max, between them the cubic
+    a_2 w^3 + b_2 w^2 + c_2 w + d_2 of footnote 13 (value 0 and slope 0 at w_4,min, value 1 and
+    slope 0 at w_4,max). Footnote 13 prints d_2 = w_min (w_min - 3 w_max)/den; the conditions
+    give w_min^2 (w_min - 3 w_max)/den (den = (w_min - w_max)^3), written here as the
+    equivalent smoothstep."""
+    if w4 <= w4_min:
+        return 0.0
+    if w4 >= w4_max:
+        return 1.0
+    x = (w4 - w4_min) / (w4_max - w4_min)
+    return x * x * (3.0 - 2.0 * x)
+
+
+@dataclass(frozen=True)
+class InternalMotionGains:
+    """Parameters of method 9 and of the null-space controller; the thesis gives none of them.
+    Each default's reason is in the field descriptions of ``haptic_sim.scenario.InternalMotion``
+    (one place for the values: here; one for the reasons: there)."""
+
+    n_p: int = 1024  #: window, samples (eq. 4.68)
+    a_floor: float = 0.5  #: m/s^2, power floor of the centroid
+    f_cambio: float = 10.0  #: Hz (eq. 4.71)
+    G1: float | None = None  #: fixed G_1 (§4.8); None: from the spectrum
+    w4_min: float = 0.5  #: eq. 4.73
+    w4_max: float = 0.7  #: eq. 4.73
+    k1: float = 1.0  #: eq. 4.75
+    k2: float = 1.0  #: eq. 4.75
+    alpha: float = 0.9  #: eq. 4.76
+    torque_gradient: str = "configuration"  #: or "acceleration" (eq. 4.64 as printed)
+    k01: float = 15.0  #: eq. 4.63
+    k02: float = 1.0  #: eq. 4.76
+    k_molla: float = 10.0  #: 1/s^2 per unit k02 (eq. 4.65)
+    r_smorz: float = 0.0  #: 1/s per unit k02 (eq. 4.76)
+    theta_m_bar: float = math.radians(77.5)  #: rad (eq. 4.65)
+    k03: float = 4.0  #: eq. 4.77
+    D_n: float = 20.0  #: 1/s, K_n = D_n H (eq. 8.25)
+    qdd0_max: float = 2.0  #: rad/s^2 (eq. 4.46)
+    theta_m_range: tuple[float, float] = (math.radians(25.0), math.radians(125.0))
+    range_band: float = math.radians(0.5)  #: rad
+    theta_1_range: tuple[float, float] = (math.radians(-25.0), math.radians(110.0))
+    theta_1_band: float = math.radians(5.0)  #: rad
+    k_range: float = 2000.0  #: 1/s^2
+    ict_h: float = 1e-4  #: rad, step of the centred differences (4.44)
+
+
+class InternalMotionControl:
+    """tau_n of eq. 8.27 (joint side) from the sampled state, one call per controller sample.
+
+    ``step(q, qd, qdd, J, dyn, force)``: q, qd as float lists, qdd (4,) the estimated joint
+    acceleration, J the rows of the Jacobian, dyn the ``dynamics.DynamicsTerms`` at (q, qd),
+    force the force-sensor reading [N] (force on the operator's hand). Returns Q_n (4,)
+    [N m] at the joints; the caller maps it to the motors (T_v^-T, eq. 5.37).
+    """
+
+    #: internal signals, in the order of :meth:`signals`
+    signal_names = ("G1", "G2", "G3", "fbar_x_Hz", "fbar_y_Hz", "fbar_z_Hz", "ict_ctrl", "qdd0_m_rad_s2",
+                    "nu_m_rad_s")
+
+    def __init__(self, gains: InternalMotionGains = InternalMotionGains(), Tc: float = 1e-3,
+                 params: HapticInterfaceParams = DEFAULT):
+        g = gains
+        if not 0.0 <= g.alpha <= 1.0:
+            raise ValueError(f"alpha must be in [0, 1], got {g.alpha}")
+        if not g.w4_min < g.w4_max:
+            raise ValueError(f"need w4_min < w4_max, got {g.w4_min}, {g.w4_max}")
+        if g.torque_gradient not in ("configuration", "acceleration"):
+            raise ValueError(f"torque_gradient must be 'configuration' or 'acceleration', got {g.torque_gradient!r}")
+        self.g, self.Tc, self.p = g, Tc, params
+        self.spectrum = AccelerationSpectrum(g.n_p, Tc, g.a_floor)
+        self._sig = np.zeros(len(self.signal_names))
+        self._Qn = np.zeros(4)
+
+    def reset(self) -> None:
+        self.spectrum.reset()
+        self._sig[:] = 0.0
+
+    def step(self, q, qd, qdd: np.ndarray, J, dyn, force: np.ndarray) -> np.ndarray:
+        g, p = self.g, self.p
+        # ---- end-effector acceleration d/dt (J q_dot) and its spectrum (4.67-4.72)
+        self.spectrum.push(dyn.J @ qdd + dyn.Jdot_qd)
+        fbar = self.spectrum.update()
+        if g.G1 is None:
+            f0, f1, f2 = fbar.tolist()
+            G1 = max(G1_of(f0, g.f_cambio), G1_of(f1, g.f_cambio), G1_of(f2, g.f_cambio))
+        else:
+            G1 = g.G1
+        w4 = R.ict_floats(J)
+        G2 = G2_of(w4, g.w4_min, g.w4_max)
+        G3 = G1 * G2
+        # ---- null direction n, H n, n^T n and n^T H n
+        n = R.null_vector(J)
+        nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + 1.0
+        Hn_arr = dyn.H @ np.array(n)
+        Hn = Hn_arr.tolist()
+        mn = Hn[0] * n[0] + Hn[1] * n[1] + Hn[2] * n[2] + Hn[3]
+        # ---- n . q_ddot_0 (4.75-4.77)
+        w01, w02 = g.k1 * G3, g.k2 * (1.0 - G3)
+        torque_on = w01 != 0.0 and g.alpha != 0.0
+        configuration = g.torque_gradient == "configuration"
+        if w02 != 0.0 or (torque_on and configuration):
+            ict_slope, w1_slope = R.self_motion_slopes(q, n, -force, p, g.ict_h)
+        s = 0.0
+        if w01 != 0.0:
+            s011 = 0.0
+            if torque_on and configuration:  # -k01 n . grad_q w1 at rest
+                s011 = -g.k01 * w1_slope
+            elif torque_on:  # -k01 n . grad_qdd w1 (4.63-4.64) at the task part of qdd (4.61)
+                qdd_task = qdd - np.array(n) * (float(Hn_arr @ qdd) / mn)
+                w1, C_m = R.motor_torque_norm(dyn, qdd_task, -force, p)
+                if w1 > 0.0:  # n . H T_v^-1 C_m = (T_v^-T H n) . C_m
+                    s011 = -g.k01 * float(tr.motor_torques(Hn, q, p) @ C_m) / w1
+            s012 = -g.k02 * (g.k_molla * (q[3] - g.theta_m_bar) + g.r_smorz * qd[3])  # n . e_4 = 1
+            s += w01 * (g.alpha * s011 + (1.0 - g.alpha) * s012)
+        if w02 != 0.0:
+            s += w02 * g.k03 * ict_slope
+        s /= nn  # P q_ddot_0 = n (n . q_ddot_0) / n^T n
+        s = self._keep_in_range(s, q, n)
+        s = max(-g.qdd0_max, min(g.qdd0_max, s))
+        # ---- null-space controller (8.25, q_dot_0 = 0, K_n = D_n H) and tau_n = H q_ddot_n (8.27)
+        nu = (Hn[0] * qd[0] + Hn[1] * qd[1] + Hn[2] * qd[2] + Hn[3] * qd[3]) / mn
+        np.multiply(Hn_arr, s - g.D_n * nu, out=self._Qn)
+        sig = self._sig
+        sig[0], sig[1], sig[2] = G1, G2, G3
+        sig[3:6] = fbar
+        sig[6], sig[7], sig[8] = w4, s, nu
+        return self._Qn
+
+    def _keep_in_range(self, s: float, q, n) -> float:
+        """The working ranges on s_0. The self-motion moves joint j at the rate n_j s_0: where
+        that drives a joint towards an end of its range, s_0 fades linearly to 0 over the
+        joint's band inside that end (so an ascent that ends there comes to rest at the end,
+        with no switching); beyond an end of theta_m's range a spring k_range pulls it back."""
+        g = self.g
+        factor = 1.0
+        for j in range(4):
+            lo, hi = g.theta_m_range if j == 3 else g.theta_1_range
+            band = g.range_band if j == 3 else g.theta_1_band
+            rate = n[j] * s
+            d = q[j] - lo if rate < 0.0 else hi - q[j] if rate > 0.0 else band
+            if d < band:
+                factor = min(factor, max(d, 0.0) / band)
+        s *= factor
+        lo, hi = g.theta_m_range
+        if q[3] < lo:
+            s += g.k_range * (lo - q[3])
+        elif q[3] > hi:
+            s += g.k_range * (hi - q[3])
+        return s
+
+    def signals(self) -> np.ndarray:
+        return self._sig
