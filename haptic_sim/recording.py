@@ -11,6 +11,8 @@ Entity tree (all in the MuJoCo world frame, z up, metres, time line ``sim_time``
   end effector P, :data:`FORCE_SCALE_M_PER_N` metres per newton.
 - ``/signals/...``: one scalar time series per column but ``t_s``, see
   :func:`signal_path`; the series name is the column name, so the legend carries the unit.
+  The terms of eq. 8.2 are ``/signals/motor/tau_f/<k>`` (and tau_d, tau_oss, tau_n), the
+  internal-motion block's own signals ``/signals/internal_motion/...``.
 
 Everything time-varying is sent with ``send_columns`` (about 0.15 us per sample, against
 35 us per ``rr.log`` call, DESIGN.md "Performance notes").
@@ -34,7 +36,7 @@ FORCE_SCALE_M_PER_N = 0.005
 """Length of the force arrows: 5 mm per newton (10 N -> 5 cm)."""
 
 _AXES = ("x", "y", "z")
-_UNITS = ("_rad_s", "_rad", "_Nm", "_N", "_m", "_A", "_V", "_us", "_s")
+_UNITS = ("_rad_s2", "_rad_s", "_rad", "_Nm", "_N", "_m", "_A", "_V", "_us", "_Hz", "_s")
 """Unit suffixes of the column names, longest first where one ends another."""
 _FAMILIES = {
     "x_ref": "hand/reference",
@@ -50,12 +52,23 @@ _FAMILIES = {
     "i": "motor/current",
     "v": "motor/voltage",
     "omega_mot": "motor/speed",
+    "tau_f": "motor/tau_f",
+    "tau_d": "motor/tau_d",
+    "tau_oss": "motor/tau_oss",
+    "tau_n": "motor/tau_n",
+    "fbar": "internal_motion/fbar",
 }
 """Per-axis / per-motor column families (name without unit and index) -> path."""
 _SINGLES = {
     "ict": "ict",
     "eq_gap": "constraint/eq_gap",
     "controller_step": "timing/controller_step",
+    "G1": "internal_motion/G1",
+    "G2": "internal_motion/G2",
+    "G3": "internal_motion/G3",
+    "ict_ctrl": "internal_motion/ict",
+    "qdd0_m": "internal_motion/qdd0_m",
+    "nu_m": "internal_motion/nu_m",
 }
 """Single columns (name without unit) -> path."""
 _INDEXED = re.compile(r"^(?P<family>.+?)_(?P<k>[xyz]|\d+)$")

@@ -1,5 +1,6 @@
 """A static PNG summary of a run: forces, force error, motor torques against their ratings,
-theta_m and the ICT.
+the terms of the control law per motor (tau_f, tau_d, tau_oss, tau_n of eq. 8.2), theta_m
+and the ICT.
 
 Drawn on a bare ``matplotlib.figure.Figure`` with the Agg canvas, never through pyplot, so
 no global figure is left open and the process backend is untouched. Missing columns are
@@ -69,13 +70,43 @@ def _torques(fig, grid, log: RunLog, ratings: dict) -> None:
         _finish(ax, f"motor {k + 1} torque", "tau [N·m]")
 
 
+CONTRIBUTIONS = (("tau_f", "tau_f force control"), ("tau_d", "tau_d dynamics / gravity"),
+                 ("tau_oss", "tau_oss observer"), ("tau_n", "tau_n internal motions"))
+"""The terms of eq. 8.2 as the controller logs them (``<name>_<k>_Nm``), with their labels."""
+
+
+def _contributions(fig, grid, log: RunLog) -> None:
+    for k in range(4):
+        ax = fig.add_subplot(grid[3, 3 * k: 3 * k + 3])
+        for j, (name, label) in enumerate(CONTRIBUTIONS):
+            _series(ax, log, f"{name}_{k + 1}_Nm", label, color=f"C{j}")
+        _finish(ax, f"motor {k + 1}: terms of eq. 8.2", "tau [N·m]")
+
+
 def _posture(fig, grid, log: RunLog) -> None:
-    ax = fig.add_subplot(grid[3, 0:6])
+    ax = fig.add_subplot(grid[4, 0:6])
     _series(ax, log, "theta_m_rad", "theta_m", scale=180.0 / np.pi, color="C4")
     _finish(ax, "median-base angle theta_m", "theta_m [deg]")
-    ax = fig.add_subplot(grid[3, 6:12])
+    ax = fig.add_subplot(grid[4, 6:12])
     _series(ax, log, "ict", "ICT", color="C5")
     _finish(ax, "inverse condition number of J", "ICT [-]")
+
+
+def build_figure(log: RunLog, ratings: dict | None = None, title: str = "") -> Figure:
+    """The report as a bare Agg ``Figure`` (no pyplot state): forces and force errors, motor
+    torques against ``ratings`` (default :data:`DEFAULT_RATINGS`), the terms of eq. 8.2 per
+    motor, theta_m and the ICT."""
+    ratings = DEFAULT_RATINGS if ratings is None else ratings
+    fig = Figure(figsize=(16, 16), dpi=100, layout="constrained")
+    FigureCanvasAgg(fig)
+    grid = fig.add_gridspec(5, 12)
+    _forces(fig, grid, log)
+    _torques(fig, grid, log, ratings)
+    _contributions(fig, grid, log)
+    _posture(fig, grid, log)
+    if title:
+        fig.suptitle(title)
+    return fig
 
 
 def write_report(path, log: RunLog, ratings: dict | None = None, title: str = "") -> Path:
@@ -85,15 +116,7 @@ def write_report(path, log: RunLog, ratings: dict | None = None, title: str = ""
     (nominal) and dotted (peak) lines at ± on the motor-torque panels; default
     :data:`DEFAULT_RATINGS`.
     """
-    ratings = DEFAULT_RATINGS if ratings is None else ratings
-    fig = Figure(figsize=(16, 13), dpi=100, layout="constrained")
-    FigureCanvasAgg(fig)
-    grid = fig.add_gridspec(4, 12)
-    _forces(fig, grid, log)
-    _torques(fig, grid, log, ratings)
-    _posture(fig, grid, log)
-    if title:
-        fig.suptitle(title)
+    fig = build_figure(log, ratings, title)
     path = Path(path)
     with atomic_output(path) as tmp:
         fig.savefig(tmp, format="png")

@@ -24,6 +24,7 @@ import numpy as np
 import yaml
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
+from controllers.internal_motion import InternalMotionGains
 from haptic_sim import environments, trajectories
 
 
@@ -334,6 +335,86 @@ EnvironmentSpec = Annotated[Union[SpringSpec, DamperSpec, ObstacleSpec, NoEnviro
 
 
 # ----------------------------------------------------------------------------- controller
+_IM = InternalMotionGains()
+
+
+class InternalMotion(_Model):
+    """Parameters of internal-motion control tau_n (§8.1.6) with method 9 (§4.6, eq. 4.67-4.77);
+    ``controllers.internal_motion`` implements it and says where it departs from the thesis.
+    The thesis gives none of these values; the defaults (``InternalMotionGains``) and their
+    reasons are below, checked on the §4.8 experiment (scenarios/method9_*.yaml)."""
+
+    n_p: int = Field(_IM.n_p, ge=8, multiple_of=2, description="window of end-effector acceleration samples "
+                     "(eq. 4.68): 1.024 s at Tc = 1 ms, Delta f = 0.98 Hz, one period of trajectory 1 (1 Hz)")
+    a_floor: float = Field(_IM.a_floor, ge=0, description="RMS end-effector acceleration below which a window "
+                           "reads as still (centroid weighted by a^2/(a^2 + a_floor^2)), m/s^2: on trajectory 1 "
+                           "the axis that does not move reads more than 0.05 m/s^2 of estimation noise centred "
+                           "near 100 Hz; the moving axes of the thesis trajectories have RMS 2-7 m/s^2")
+    f_cambio: float = Field(_IM.f_cambio, gt=0, description="centroid frequency at which G1 reaches 1 (eq. 4.71), "
+                            "Hz: trajectory 1 (1 Hz) reads 2-4 Hz in closed loop (G1 0.1-0.35), trajectory 2 "
+                            "(5 Hz) about 5.5 Hz (G1 ~ 0.6)")
+    G1: float | None = Field(_IM.G1, ge=0, le=1, description="fixed G1 (the §4.8 tests impose 0 or 1); null: "
+                             "from the spectrum (eq. 4.70-4.72)")
+    w4_min: float = Field(_IM.w4_min, ge=0, lt=1, description="ICT at and below which G2 = 0 (eq. 4.73): "
+                          "only the ICT branch acts; with theta_m held at 77.5 deg trajectory 1 reaches 0.45")
+    w4_max: float = Field(_IM.w4_max, gt=0, le=1, description="ICT at and above which G2 = 1 (eq. 4.73)")
+    k1: float = Field(_IM.k1, ge=0, description="weight of the high-frequency branch q_ddot_01 (eq. 4.75)")
+    k2: float = Field(_IM.k2, ge=0, description="weight of the low-frequency branch q_ddot_02 (eq. 4.75)")
+    alpha: float = Field(_IM.alpha, ge=0, le=1, description="share of torque minimisation in q_ddot_01 against "
+                         "the theta_m spring-damper (eq. 4.76): 0.9 keeps the rest point within 1 deg of the "
+                         "holding-torque minimum")
+    torque_gradient: Literal["configuration", "acceleration"] = Field(
+        _IM.torque_gradient, description="what grad w1 of eq. 4.63 differentiates: 'acceleration' is eq. 4.64 as "
+        "printed (d w1/d q_ddot: the acceleration that lowers the torque now; on the self-motion it has no rest "
+        "point of its own), 'configuration' the holding torque w.r.t. q (its minimum is a posture that needs "
+        "less torque); see controllers/internal_motion.py")
+    k01: float = Field(_IM.k01, ge=0, description="gain of -grad w1, torque minimisation (eq. 4.63): rad/s^2 per "
+                       "N m/rad ('configuration'; the holding-torque slope is ~0.3 N m/rad at the §4.8 start), "
+                       "per kg m^2 ('acceleration')")
+    k02: float = Field(_IM.k02, ge=0, description="gain of the theta_m spring-damper potential (eq. 4.76)")
+    k_molla: float = Field(_IM.k_molla, ge=0, description="spring of w2 (eq. 4.65), 1/s^2 per unit k02: about "
+                           "0.5 Hz on its own")
+    r_smorz: float = Field(_IM.r_smorz, ge=0, description="damper of w3 (eq. 4.76), 1/s per unit k02; 0: D_n "
+                           "already damps every self-motion")
+    theta_m_bar: float = Field(_IM.theta_m_bar, description="rest angle of the spring w2, rad (the mean of "
+                               "the 25-130 deg working range, §4.6)")
+    k03: float = Field(_IM.k03, ge=0, description="gain of grad w4, ICT maximisation (eq. 4.77): with the ICT "
+                       "slope of 1.3-6 per rad on the way from the §4.8 start to 25 deg, the ascent saturates "
+                       "at qdd0_max and takes about 0.8 s")
+    D_n: float = Field(_IM.D_n, gt=0, description="K_n = D_n H_hat of eq. 8.25: decay rate of the self-motion "
+                       "velocity, 1/s (50 ms)")
+    qdd0_max: float = Field(_IM.qdd0_max, gt=0, description="saturation of the null-space acceleration (eq. 4.46), "
+                            "rad/s^2: the self-motion never exceeds qdd0_max/D_n = 0.1 rad/s; faster ascents "
+                            "chased the instantaneous optimum across the stroke of trajectory 1")
+    theta_m_range: tuple[float, float] = Field(_IM.theta_m_range,
+                                               description="working range of theta_m, rad: §4.6's 25 deg; 125 deg "
+                                               "below the upper dead point 125.8 deg (§4.6's 130 deg lies past it)")
+    range_band: float = Field(_IM.range_band, gt=0, description="band inside either end of theta_m_range over "
+                              "which an outward self-motion fades to zero, rad")
+    theta_1_range: tuple[float, float] = Field(_IM.theta_1_range, description="range of the arm angles theta_1i "
+                                               "the self-motion keeps to, rad: 5 deg inside the stops at -30 and "
+                                               "115 deg")
+    theta_1_band: float = Field(_IM.theta_1_band, gt=0, description="band inside either end of theta_1_range over "
+                                "which a self-motion that drives an arm outwards fades to zero, rad")
+    k_range: float = Field(_IM.k_range, ge=0, description="spring beyond the ends of theta_m_range, 1/s^2")
+    ict_h: float = Field(_IM.ict_h, gt=0, description="step of the centred differences along the self-motion "
+                         "(eq. 4.44), rad: truncation ~h^2, round-off ~1e-9/h (the closed-form eigenvalues of "
+                         "J J^T lose digits where two singular values are equal, as on the z axis)")
+
+    @model_validator(mode="after")
+    def _ordered(self):
+        if not self.w4_min < self.w4_max:
+            raise ValueError(f"need w4_min < w4_max, got {self.w4_min} and {self.w4_max}")
+        for name in ("theta_m_range", "theta_1_range"):
+            lo, hi = getattr(self, name)
+            if not lo < hi:
+                raise ValueError(f"{name} must be increasing, got {(lo, hi)}")
+        return self
+
+    def gains(self) -> InternalMotionGains:
+        return InternalMotionGains(**self.model_dump())
+
+
 class ImpedanceBaseline(_Model):
     """Impedance PID on the force error with feedforward and internal-motion control
     (thesis §8.1, Fig. 8.15, eq. 8.7-8.10; §8.1.6).  Further controller types become
@@ -365,8 +446,14 @@ class ImpedanceBaseline(_Model):
                                    "the estimated motion (§8.1.1, ch. 5); replaces gravity_compensation when on. "
                                    "Measured: with qdd from the eq. 8.30 filter this positive acceleration feedback "
                                    "destabilises the loop at the default gains (transparency diverges at 0.49 s)")
+    force_control: bool = Field(True, description="tau_f: the impedance PID with F_d feedforward (eq. 8.3); "
+                                "false: tau_f = 0")
     disturbance_observer: bool = Field(False, description="tau_oss: torque disturbance observer of §8.1.4")
     dob_T_f: float = Field(1e-3, gt=0, description="time constant of the observer's filter Q(s) = 1/(1 + T_f s), s")
+    internal_motion: bool = Field(False, description="tau_n: internal-motion control of §8.1.6 with method 9 "
+                                  "(internal_motion_params); false: the theta_m PD above, projected through "
+                                  "N = I - J^T (J J^T)^-1 J")
+    internal_motion_params: InternalMotion = Field(default_factory=InternalMotion)
     velocity_filter_hz: float = Field(100.0, gt=0, description="natural frequency of the second-order "
                                       "filter of eq. 8.30 (damping 0.7, Tustin) that estimates dq/dt from the "
                                       "resolvers, Hz (about ten times the control bandwidth, §8.1.8)")

@@ -5,7 +5,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from haptic_sim.report import DEFAULT_RATINGS, write_report
+from haptic_sim.report import CONTRIBUTIONS, DEFAULT_RATINGS, build_figure, write_report
 from haptic_sim.runlog import RunLog
 
 COLUMNS = (["t_s"] + [f"F_{p}_{a}_N" for p in ("d", "m", "err") for a in "xyz"]
@@ -42,15 +42,31 @@ def test_report_is_a_png(tmp_path, ratings):
     path = write_report(tmp_path / "report.png", synthetic_log(), ratings=ratings, title="synthetic run")
     assert path.stat().st_size > 50_000
     w, h = png_size(path)
-    assert (w, h) == (1600, 1300)
+    assert (w, h) == (1600, 1600)
     assert not path.with_name(path.name + ".tmp").exists()
     assert plt.get_fignums() == []
 
 
 def test_report_with_missing_columns(tmp_path):
     path = write_report(tmp_path / "few.png", synthetic_log(200, ["t_s", "F_m_x_N", "ict"]))
-    assert png_size(path) == (1600, 1300)
+    assert png_size(path) == (1600, 1600)
 
 
 def test_default_ratings_are_fig_2_10():
     assert DEFAULT_RATINGS == {"C_nom": [0.311, 0.311, 0.311, 0.386], "C_max": [1.99, 1.99, 1.99, 2.85]}
+
+
+def test_terms_of_the_control_law_have_a_panel_per_motor():
+    """Item 6 of issue 4: tau_f, tau_d, tau_oss, tau_n per motor, one panel per motor, one line
+    per logged term; a term the run did not log leaves no line."""
+    cols = ["t_s"] + [f"{c}_{k}_Nm" for c in ("tau_f", "tau_d", "tau_n") for k in range(1, 5)]
+    log = RunLog(cols, 50, n_bodies=0)
+    for i in range(50):
+        log.append(np.r_[i * 1e-3, np.arange(12) * 0.01 * i], np.zeros((0, 3)), np.zeros((0, 4)))
+    fig = build_figure(log)
+    panels = [ax for ax in fig.axes if ax.get_title().endswith("terms of eq. 8.2")]
+    assert [ax.get_title() for ax in panels] == [f"motor {k}: terms of eq. 8.2" for k in range(1, 5)]
+    labels = dict(CONTRIBUTIONS)
+    for k, ax in enumerate(panels, start=1):
+        assert [ln.get_label() for ln in ax.lines] == [labels["tau_f"], labels["tau_d"], labels["tau_n"]]
+        np.testing.assert_allclose(ax.lines[2].get_ydata(), log.column(f"tau_n_{k}_Nm"))

@@ -1,0 +1,20 @@
+# Thesis §4.8 ("Considerazioni sul metodo 9"), Fig. 4.28 and 4.30: internal motions only,
+# G1 = 0 (maximise the ICT). Its twin with G1 = 1 is method9_torque.yaml.
+name: method9_ict
+description: >
+  The interface starts at the low-ICT configuration q = [1.18, 1.18, 1.18, 0.509]
+  (keyframe low_ict, P = [0, 0, 0.5115] m, ICT 0.704) and its end-effector is held there:
+  the operator's hand rests at P0 and the controller renders a stiff virtual spring
+  anchored at P0, so only the self-motion of the median base is free. §4.8 imposes G1
+  directly; with G1 = 0 only the ICT gradient (eq. 4.77) drives q_ddot_0 and the thesis
+  reaches the best ICT for that P, 0.92, in about 1 s. K = 2000 N/m: the hand contact
+  stiffness K_T (2 N/mm, as the obstacle of §8.3.3).
+duration: 3.0
+device: {keyframe: low_ict}
+operator:
+  trajectory: {type: hold}
+environment: {type: spring, K: 2000.0}
+controller:
+  type: impedance_baseline
+  internal_motion: true
+  internal_motion_params: {G1: 0.0}
