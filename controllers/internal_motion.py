@@ -65,6 +65,13 @@ Choices where the thesis is silent or does not close (each a parameter, see
   end; beyond an end of theta_m's range a spring k_range pulls it back.
 - saturation: s_0 is clipped to +-qdd0_max, the linear saturation of eq. 4.46 that methods 1
   and 7 put on the reference.
+- speed: both objectives are instantaneous. On trajectory 1 (0.1 m at 1 Hz along z) their
+  optima cross the stroke (the best ICT is at theta_m ~ 36 deg for P_z = 0.42 m and ~ 124 deg
+  for 0.61 m); a fast self-motion chases them, pushes the base down at the bottom of every
+  stroke more than it lifts it at the top, and ratchets theta_m down until the arms stretch.
+  The defaults keep it slow (D_n = 100 1/s, |nu| <= qdd0_max/D_n = 0.1 rad/s, k03 = 4): the six
+  thesis scenarios then keep their force floors, and the §4.8 ascent takes 3.8 s instead of
+  the thesis' ~1 s, which scenarios/method9_*.yaml get with 5x the gradient gains.
 """
 from __future__ import annotations
 
@@ -128,8 +135,8 @@ class InternalMotionGains:
     r_smorz: float = 0.0  #: 1/s per unit k02 (eq. 4.76)
     theta_m_bar: float = math.radians(77.5)  #: rad (eq. 4.65)
     k03: float = 4.0  #: eq. 4.77
-    D_n: float = 20.0  #: 1/s, K_n = D_n H (eq. 8.25)
-    qdd0_max: float = 2.0  #: rad/s^2 (eq. 4.46)
+    D_n: float = 100.0  #: 1/s, K_n = D_n H (eq. 8.25)
+    qdd0_max: float = 10.0  #: rad/s^2 (eq. 4.46)
     theta_m_range: tuple[float, float] = (math.radians(25.0), math.radians(125.0))
     range_band: float = math.radians(0.5)  #: rad
     theta_1_range: tuple[float, float] = (math.radians(-25.0), math.radians(110.0))

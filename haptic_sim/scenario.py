@@ -369,23 +369,26 @@ class InternalMotion(_Model):
         "point of its own), 'configuration' the holding torque w.r.t. q (its minimum is a posture that needs "
         "less torque); see controllers/internal_motion.py")
     k01: float = Field(_IM.k01, ge=0, description="gain of -grad w1, torque minimisation (eq. 4.63): rad/s^2 per "
-                       "N m/rad ('configuration'; the holding-torque slope is ~0.3 N m/rad at the §4.8 start), "
-                       "per kg m^2 ('acceleration')")
+                       "N m/rad ('configuration'; the holding-torque slope is ~0.3 N m/rad at the §4.8 start and "
+                       "~0.3 at 77.5 deg), per kg m^2 ('acceleration')")
     k02: float = Field(_IM.k02, ge=0, description="gain of the theta_m spring-damper potential (eq. 4.76)")
-    k_molla: float = Field(_IM.k_molla, ge=0, description="spring of w2 (eq. 4.65), 1/s^2 per unit k02: about "
-                           "0.5 Hz on its own")
+    k_molla: float = Field(_IM.k_molla, ge=0, description="spring of w2 (eq. 4.65), 1/s^2 per unit k02; with "
+                           "(1 - alpha) = 0.1 it shifts the rest of the torque branch by ~1 deg from the torque "
+                           "minimum")
     r_smorz: float = Field(_IM.r_smorz, ge=0, description="damper of w3 (eq. 4.76), 1/s per unit k02; 0: D_n "
                            "already damps every self-motion")
     theta_m_bar: float = Field(_IM.theta_m_bar, description="rest angle of the spring w2, rad (the mean of "
                                "the 25-130 deg working range, §4.6)")
-    k03: float = Field(_IM.k03, ge=0, description="gain of grad w4, ICT maximisation (eq. 4.77): with the ICT "
-                       "slope of 1.3-6 per rad on the way from the §4.8 start to 25 deg, the ascent saturates "
-                       "at qdd0_max and takes about 0.8 s")
+    k03: float = Field(_IM.k03, ge=0, description="gain of grad w4, ICT maximisation (eq. 4.77). The default "
+                       "self-motion is slow, nu ~ s_0/D_n: from the §4.8 start the ICT ascent takes 3.8 s to 95 %; "
+                       "scenarios/method9_*.yaml take 5x k01, k03, k_molla for the thesis' ~1 s, with which "
+                       "trajectory 1 in transparency ratchets the base down (11 N force error by 3 s)")
     D_n: float = Field(_IM.D_n, gt=0, description="K_n = D_n H_hat of eq. 8.25: decay rate of the self-motion "
-                       "velocity, 1/s (50 ms)")
+                       "velocity, 1/s (10 ms). The task motion of trajectory 1 excites the self-motion: with 20 1/s "
+                       "the base drifted down until an arm hit its stop (transparency diverged at 1.5 s); with "
+                       "100 1/s theta_m stays within 74-82 deg")
     qdd0_max: float = Field(_IM.qdd0_max, gt=0, description="saturation of the null-space acceleration (eq. 4.46), "
-                            "rad/s^2: the self-motion never exceeds qdd0_max/D_n = 0.1 rad/s; faster ascents "
-                            "chased the instantaneous optimum across the stroke of trajectory 1")
+                            "rad/s^2: the self-motion never exceeds qdd0_max/D_n = 0.1 rad/s")
     theta_m_range: tuple[float, float] = Field(_IM.theta_m_range,
                                                description="working range of theta_m, rad: §4.6's 25 deg; 125 deg "
                                                "below the upper dead point 125.8 deg (§4.6's 130 deg lies past it)")

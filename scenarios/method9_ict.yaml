@@ -17,4 +17,6 @@ environment: {type: spring, K: 2000.0}
 controller:
   type: impedance_baseline
   internal_motion: true
-  internal_motion_params: {G1: 0.0}
+  # 5x the default gradient gains: the defaults keep the self-motion slow for the thesis
+  # scenarios (a 3.8 s ascent here); these reach the best ICT in about 1 s, as the thesis
+  internal_motion_params: {G1: 0.0, k01: 75.0, k03: 20.0, k_molla: 50.0}

@@ -26,3 +26,18 @@ def test_thesis_scenario_runs_ok_within_ratings(path):
     assert np.all(np.array(m["motor_torque_max_Nm"]) <= np.array(m["motor_torque_peak_Nm"]))
     assert np.all(np.array(m["motor_speed_max_rpm"]) <= np.array(m["motor_speed_rated_rpm"]))
     assert m["constraint_violation_max_m"] < 1e-4
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", THESIS, ids=lambda p: p.stem)
+def test_thesis_scenario_with_internal_motion_control_meets_the_floors(path):
+    """tau_n of method 9 (controller.internal_motion, default parameters) in place of the theta_m
+    PD keeps the floors of issue 4 on every §8.3 scenario: max |F_d - F_m| <= 2 N, and
+    max |F_m| <= 2 N in transparency (measured 0.96, 1.63, 1.45, 0.92, 1.90 and 1.40 N)."""
+    scn = load_scenario(path, ["controller.internal_motion=true"])
+    m = metrics.compute(simulate(scn), scn)
+    assert m["status"] == "ok", m["reason"]
+    assert m["force_error_max_N"]["norm"] <= 2.0
+    if path.stem == "transparency":
+        assert m["force_measured_max_N"]["norm"] <= 2.0
+    assert np.all(np.array(m["motor_torque_max_Nm"]) <= np.array(m["motor_torque_peak_Nm"]))
