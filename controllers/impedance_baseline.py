@@ -15,8 +15,8 @@ import numpy as np
 
 from haptic_sim.blocks import DiscreteLTI
 from haptic_sim.devices.haptic_interface import dynamics as D
+from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface import kinematics as K
-from haptic_sim.devices.haptic_interface import statics
 from haptic_sim.devices.haptic_interface import transmission as tr
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
 
@@ -58,9 +58,21 @@ class ImpedanceBaseline:
                       if self.id_ff or self.dob is not None else None)
         self._tau_prev = np.zeros(4)
         self._sig = np.zeros(len(self.signal_names))
+        self._c = kern.consts(params)
+        self._q, self._P, self._J, self._Qg = np.zeros(4), np.zeros(3), np.zeros((3, 4)), np.zeros(4)
+        self._n4 = np.zeros(4)
 
     def reset(self, reading: Reading) -> None:
-        q = tr.joint_angles(reading.theta_mot, self.p)
+        # the first reading's state; this also loads the compiled kernels (a few ms the
+        # first time), so that the first sample is not slower than the others
+        q = self._q
+        if kern.controller_state(reading.theta_mot, self._c, q, self._P, self._J, self._Qg) != kern.OK:
+            raise K.KinematicsError(f"the first resolver angles {reading.theta_mot.tolist()} give no assembly")
+        tr.motor_torques(self._Qg, q, self.p)
+        kern.null_space_column(self._J, self._n4)
+        if self.accel is not None:
+            D.terms(q, np.zeros(4), self.p, pose=K.dk(q, self.p)).inverse_dynamics(np.zeros(4))
+        q = q.copy()
         self.pid.reset()
         self.deriv.reset(q)  # at rest at q: the steady state of the filter for a constant input
         if self.accel is not None:
@@ -70,36 +82,34 @@ class ImpedanceBaseline:
         self._tau_prev[:] = 0.0
 
     def step(self, reading: Reading) -> np.ndarray:
-        """One sample. The small linear algebra is done on floats: at this size NumPy's
-        per-call overhead costs more than the arithmetic (the loop runs at 1 kHz)."""
+        """One sample. The device model is evaluated by compiled kernels (kernels.py); the
+        rest is float arithmetic, cheaper than NumPy calls at this size (1 kHz loop)."""
         p = self.p
-        q = tr.joint_angles(reading.theta_mot, p)
+        q, P = self._q, self._P
+        # q, P (eq. 3.26), J (4.28) and Q_g (5.19-5.21) from the resolvers in one compiled call
+        st = kern.controller_state(reading.theta_mot, self._c, q, P, self._J, self._Qg)
+        if st != kern.OK:
+            raise K.KinematicsError(f"the resolver angles {reading.theta_mot.tolist()} give no assembly "
+                                    f"(kernels status {st})")
         qd = self.deriv.step(q).tolist()
-        pose = K.dk(q, p)
-        J = K.jacobian_rows(pose, p)
+        J = self._J.tolist()
         v = np.array([r[0] * qd[0] + r[1] * qd[1] + r[2] * qd[2] + r[3] * qd[3] for r in J])
-        F_d = self.env.desired_force(pose.P, v)
+        F_d = self.env.desired_force(P, v)
         u = (self.pid.step(F_d - reading.force) + self.ff * F_d).tolist()
         Q = [J[0][c] * u[0] + J[1][c] * u[1] + J[2][c] * u[2] for c in range(4)]  # J^T u (eq. 8.3)
         ql = q.tolist()
         if self.accel is not None:
-            dyn = D.terms(q, np.array(qd), p, pose=pose)
+            dyn = D.terms(q, np.array(qd), p, pose=K.dk(q, p))
             qdd = self.accel.step(q)
         if self.id_ff:  # tau_d: inverse dynamics of the estimated motion, gravity included (§8.1.1)
             Q = [a + b for a, b in zip(Q, dyn.inverse_dynamics(qdd).tolist())]
         elif self.gravity:
-            Q = [a + b for a, b in zip(Q, statics.gravity_torques_floats(ql, J[2], p))]
-        # theta_m PD through N = I - J^T (J J^T)^-1 J. Only N's last column is needed and
-        # J[:, 3] = (0, 0, J_base): N e_4 = e_4 - J^T (J J^T)^-1 e_3 J_base
+            Q = [a + b for a, b in zip(Q, self._Qg.tolist())]
+        # theta_m PD through N = I - J^T (J J^T)^-1 J: only N's last column is needed
         q4 = self.Km * (self.theta_m_ref - ql[3]) - self.Dm * qd[3]
-        (a0, a1, a2, _), (b0, b1, b2, _), (c0, c1, c2, c3) = J
-        aa, ab, ac = a0 * a0 + a1 * a1 + a2 * a2, a0 * b0 + a1 * b1 + a2 * b2, a0 * c0 + a1 * c1 + a2 * c2
-        bb, bc, cc = b0 * b0 + b1 * b1 + b2 * b2, b0 * c0 + b1 * c1 + b2 * c2, c0 * c0 + c1 * c1 + c2 * c2 + c3 * c3
-        inv = K.inv3_floats(((aa, ab, ac), (ab, bb, bc), (ac, bc, cc)))  # (J J^T)^-1
-        jb = c3 * q4
-        w = (inv[2] * jb, inv[5] * jb, inv[8] * jb)
-        Q = [Q[c] - (J[0][c] * w[0] + J[1][c] * w[1] + J[2][c] * w[2]) for c in range(4)]
-        Q[3] += q4
+        if not kern.null_space_column(self._J, self._n4):
+            raise K.KinematicsError(f"J J^T is singular at q = {ql}")
+        Q = [a + q4 * n for a, n in zip(Q, self._n4.tolist())]
         tau = tr.motor_torques(Q, ql, p)
         if self.dob is not None:
             # tau_oss (§8.1.4): the model torque of the measured motion, with the operator's
@@ -109,10 +119,11 @@ class ImpedanceBaseline:
         self._tau_prev[:] = tau
         i_ref = tau / self.Kt
         if self.i_max is not None:
-            np.clip(i_ref, self._i_min, self.i_max, out=i_ref)
+            np.minimum(i_ref, self.i_max, out=i_ref)
+            np.maximum(i_ref, self._i_min, out=i_ref)
         s = self._sig
         s[0:3] = F_d
-        s[3:6] = pose.P
+        s[3:6] = P
         np.multiply(i_ref, self.Kt, out=s[6:10])
         return i_ref
 

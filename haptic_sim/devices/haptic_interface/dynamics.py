@@ -1,6 +1,6 @@
 """Analytic Lagrangian dynamics of the redundant haptic interface (thesis ch. 5).
 
-NumPy only (no MuJoCo), so that a controller can run it on the real device at 1 kHz.
+NumPy and numba (no MuJoCo), so that a controller can run it on the real device at 1 kHz.
 Joint vector q = [theta_11, theta_12, theta_13, theta_m], as in ``kinematics``.
 
 Model (eq. 5.6-5.21): the kinetic energy K of every body of §5.1 and Fig. 5.1-5.2, with

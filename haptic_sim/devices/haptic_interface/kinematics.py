@@ -1,7 +1,7 @@
 """Analytic kinematics of the redundant haptic interface (thesis ch. 3 and 4).
 
-NumPy only: no MuJoCo here, so that a controller can use the same code on the real
-device. Joint vector q = [theta_11, theta_12, theta_13, theta_m] (§4.2), end-effector
+NumPy and numba (the formulas the controller needs at 1 kHz are compiled in kernels.py),
+no MuJoCo, so that a controller can use the same code on the real device. Joint vector q = [theta_11, theta_12, theta_13, theta_m] (§4.2), end-effector
 point P in the fixed frame O (z up, §2.3).
 
 Sign conventions (used consistently by the MJCF generator):
@@ -17,11 +17,12 @@ Sign conventions (used consistently by the MJCF generator):
 """
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 
+from . import kernels as kern
+from .kernels import consts
 from .params import DEFAULT, HapticInterfaceParams, per_params
 
 
@@ -41,24 +42,16 @@ class LowerState(NamedTuple):
 
 
 def lower_dk(theta_m: float, p: HapticInterfaceParams = DEFAULT) -> LowerState:
-    """Direct kinematics of the crank lift, eq. 3.4-3.11 in the form of Gamma_4 (5.4).
-
-    With s = (l - r) - m sin theta_m the horizontal gap between N and A, Gamma_4 gives
-    p_z' = d - m cos theta_m + sqrt(n^2 - s^2) (the '+' root of eq. 3.9).
-    """
+    """Direct kinematics of the crank lift, eq. 3.4-3.11 in the form of Gamma_4 (5.4)
+    (:func:`.kernels.lower_dk`)."""
     theta_m = float(theta_m)
-    s = p.k - p.m * math.sin(theta_m)
-    if abs(s) > p.n:
+    st, theta_n, beta, pz_base, n_r, n_z = kern.lower_dk(theta_m, consts(p))
+    if st != kern.OK:
         raise KinematicsError(
             f"theta_m = {np.degrees(theta_m):.3f} deg: the rod cannot close (|l-r-m sin theta_m| > n);"
             f" the lower dead point is {np.degrees(p.theta_m_dead_low):.2f} deg"
         )
-    h = math.sqrt(p.n**2 - s**2)
-    cm = p.m * math.cos(theta_m)
-    # theta_m + theta_n: n sin = s, n cos = -h (eq. 3.10), continuous in (pi/2, 3pi/2)
-    phi_rod = math.pi - math.asin(s / p.n)
-    return LowerState(theta_m, phi_rod - theta_m, phi_rod - math.pi / 2, p.d - cm + h,
-                      (p.l - p.m * math.sin(theta_m), p.d - cm))
+    return LowerState(theta_m, theta_n, beta, pz_base, (n_r, n_z))
 
 
 def lower_ik(pz_base: float, p: HapticInterfaceParams = DEFAULT) -> float:
@@ -96,65 +89,28 @@ def _frame(p: HapticInterfaceParams) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 def inv3_floats(rows) -> tuple[float, ...]:
     """Inverse of a 3x3 matrix (rows of floats) by cofactors, row-major: what App. B writes
-    as J_cx / det J_x."""
-    (a, b, c), (d, e, f), (g, h, i) = rows
-    co = (e * i - f * h, c * h - b * i, b * f - c * e,
-          f * g - d * i, a * i - c * g, c * d - a * f,
-          d * h - e * g, b * g - a * h, a * e - b * d)
-    det = a * co[0] + b * co[3] + c * co[6]
-    if det == 0.0:
+    as J_cx / det J_x (:func:`.kernels.inv3`)."""
+    out = np.empty(9)
+    if not kern.inv3(np.array(rows, dtype=float).reshape(9), out):
         raise KinematicsError("singular 3x3 matrix")
-    return tuple(x / det for x in co)
+    return tuple(out.tolist())
 
 
 def inv3(A: np.ndarray) -> np.ndarray:
     """Inverse of a 3x3 array by cofactors (faster than numpy.linalg for one small matrix)."""
-    return np.array(inv3_floats(A.tolist())).reshape(3, 3)
-
-
-def _cross(u, v):
-    return (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+    return np.array(inv3_floats(A)).reshape(3, 3)
 
 
 def delta_dk(theta_1, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
-    """Position p of P relative to O' from the arm angles (eq. 3.15-3.22).
-
-    P lies on the three spheres |p - (e_i + a_i)| = b (3.17); their intersection is
-    computed by trilateration (the same planes 3.18 and line 3.20, written without the
-    divisions by m_2 that the closed form 3.20 needs) and the '+' root of 3.22 (P above
-    the arms) is taken. Scalar arithmetic: this runs in the controller at 1 kHz.
-    """
-    th = np.asarray(theta_1, dtype=float)
-    cphi, sphi, _ = _frame(p)
-    ec, a = p.r - p.c, p.a
-    S = []  # sphere centres e_i + a_i
-    for cf, sf, t in zip(cphi.tolist(), sphi.tolist(), th.tolist()):
-        rho = ec + a * math.cos(t)
-        S.append((rho * cf, rho * sf, a * math.sin(t)))
-    s1, s2, s3 = S
-    # planes: 2 (S_i - S_3) . x = |S_i|^2 - |S_3|^2   (3.18)
-    n3 = s3[0] ** 2 + s3[1] ** 2 + s3[2] ** 2
-    A0 = (2 * (s1[0] - s3[0]), 2 * (s1[1] - s3[1]), 2 * (s1[2] - s3[2]))
-    A1 = (2 * (s2[0] - s3[0]), 2 * (s2[1] - s3[1]), 2 * (s2[2] - s3[2]))
-    r0 = s1[0] ** 2 + s1[1] ** 2 + s1[2] ** 2 - n3
-    r1 = s2[0] ** 2 + s2[1] ** 2 + s2[2] ** 2 - n3
-    u = _cross(A0, A1)  # direction of the line (3.20)
-    uu = u[0] ** 2 + u[1] ** 2 + u[2] ** 2
-    if uu < 1e-18:
+    """Position p of P relative to O' from the arm angles (eq. 3.15-3.22), by
+    trilateration, '+' root of 3.22 (:func:`.kernels.delta_dk`)."""
+    t1, t2, t3 = np.asarray(theta_1, dtype=float).tolist()
+    st, px, py, pz = kern.delta_dk(t1, t2, t3, consts(p))
+    if st == kern.SPHERES_ALIGNED:
         raise KinematicsError("direct-kinematics singularity: the sphere centres are aligned")
-    c1, c2 = _cross(A1, u), _cross(u, A0)
-    x0 = [(r0 * c1[k] + r1 * c2[k]) / uu for k in range(3)]
-    # |x0 + t u - S_3|^2 = b^2    (3.21)
-    w = [x0[k] - s3[k] for k in range(3)]
-    qb = 2 * (u[0] * w[0] + u[1] * w[1] + u[2] * w[2])
-    qc = w[0] ** 2 + w[1] ** 2 + w[2] ** 2 - p.b**2
-    disc = qb * qb - 4 * uu * qc
-    if disc < 0:
-        raise KinematicsError(f"arm angles {np.degrees(th)} deg: the three spheres do not meet")
-    sq = math.sqrt(disc)
-    # '+' solution of 3.22: the root with P above
-    t = (-qb + sq) / (2 * uu) if u[2] >= 0 else (-qb - sq) / (2 * uu)
-    return np.array([x0[0] + t * u[0], x0[1] + t * u[1], x0[2] + t * u[2]])
+    if st != kern.OK:
+        raise KinematicsError(f"arm angles {np.degrees([t1, t2, t3])} deg: the three spheres do not meet")
+    return np.array([px, py, pz])
 
 
 def passive_angles(theta_1, p_rel, p: HapticInterfaceParams = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
@@ -251,24 +207,16 @@ def _arm_tangent(theta_1: np.ndarray, p: HapticInterfaceParams) -> np.ndarray:
     return out
 
 
-def _delta_parts(pose: Pose, p: HapticInterfaceParams) -> tuple[list[tuple[float, float, float]], list[float]]:
-    """Rows j_i of J_x and the diagonal of J_q (eq. 4.16-4.17), as floats.
-
-    j_i = (C_i - B_i)/b = (p - e_i - a_i)/b (eq. 3.16), the unit vector B_i -> C_i, and
-    J_q,ii = j_i . d a_i/d theta_1i, which equals a sin theta_2i sin theta_3i of eq. 4.17.
-    Scalars, because the controller needs them at 1 kHz (NumPy's per-call overhead on
-    3x3 arrays costs more than the arithmetic).
-    """
-    cphi, sphi, _ = _frame(p)
+def _delta_parts(pose: Pose, p: HapticInterfaceParams) -> tuple[list[list[float]], list[float]]:
+    """Rows j_i of J_x and the diagonal of J_q (eq. 4.16-4.17), as floats
+    (:func:`.kernels.delta_parts`): j_i is the unit vector B_i -> C_i (3.16) and
+    J_q,ii = a sin theta_2i sin theta_3i (4.17)."""
+    out = np.empty(12)
     px, py, pz = pose.p_rel.tolist()
-    a, b, ec = p.a, p.b, p.r - p.c
-    rows, jq = [], []
-    for cf, sf, th in zip(cphi.tolist(), sphi.tolist(), pose.q[:3].tolist()):
-        ct, st = math.cos(th), math.sin(th)
-        jx = ((px - (ec + a * ct) * cf) / b, (py - (ec + a * ct) * sf) / b, (pz - a * st) / b)
-        rows.append(jx)
-        jq.append(a * (-(jx[0] * cf + jx[1] * sf) * st + jx[2] * ct))
-    return rows, jq
+    t1, t2, t3 = pose.q[:3].tolist()
+    kern.delta_parts(px, py, pz, t1, t2, t3, consts(p), out)
+    v = out.tolist()
+    return [v[0:3], v[3:6], v[6:9]], v[9:12]
 
 
 def delta_jacobian_parts(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
@@ -280,18 +228,18 @@ def delta_jacobian_parts(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> tupl
 def lower_jacobian_parts(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> tuple[float, float]:
     """J_x = n cos(theta_m + theta_n), J_q = -m n sin theta_n (eq. 4.24-4.25)."""
     lo = pose.lower
-    return p.n * math.cos(lo.theta_m + lo.theta_n), -p.m * p.n * math.sin(lo.theta_n)
+    return kern.lower_jacobian_parts(lo.theta_m, lo.theta_n, consts(p))
 
 
 def jacobian_rows(pose: Pose, p: HapticInterfaceParams = DEFAULT) -> list[list[float]]:
     """J = [J_delta  J_base] (eq. 4.18, 4.26, 4.28) as three rows of floats:
-    J_delta = J_x^-1 J_q by cofactors, J_base = J_q/J_x of the lower mechanism."""
-    rows, jq = _delta_parts(pose, p)
-    inv = inv3_floats(rows)
-    Jx_b, Jq_b = lower_jacobian_parts(pose, p)
-    jb = Jq_b / Jx_b  # eq. 4.25-4.26
-    return [[inv[3 * r] * jq[0], inv[3 * r + 1] * jq[1], inv[3 * r + 2] * jq[2], jb if r == 2 else 0.0]
-            for r in range(3)]
+    J_delta = J_x^-1 J_q by cofactors, J_base = J_q/J_x of the lower mechanism
+    (:func:`.kernels.jacobian`)."""
+    J = np.empty((3, 4))
+    px, py, pz = pose.p_rel.tolist()
+    if kern.jacobian(px, py, pz, pose.q, pose.lower.theta_n, consts(p), J) != kern.OK:
+        raise KinematicsError("singular 3x3 matrix")
+    return J.tolist()
 
 
 def jacobian(q, p: HapticInterfaceParams = DEFAULT, pose: Pose | None = None) -> np.ndarray:

@@ -1,18 +1,17 @@
 """Gravity torques of the haptic interface at the joints q (thesis eq. 5.18-5.21).
 
-NumPy only. Q_g = dU/dq with U of eq. 5.18-5.21, the end-effector and median-base
+NumPy and numba (kernels.py), no MuJoCo. Q_g = dU/dq with U of eq. 5.18-5.21, the end-effector and median-base
 coordinates eliminated through the kinematics (dp_z/dtheta_1i and dp_z'/dtheta_m are
 entries of J, eq. 4.28). Holding the device still takes motor torques
 tau = T_v^-T Q_g (virtual work, eq. 5.30-5.37).
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from . import kernels as kern
+from .kernels import consts
 from .kinematics import Pose, dk, jacobian
-from .lumped import lumped
 from .params import DEFAULT, HapticInterfaceParams
 
 
@@ -25,18 +24,12 @@ def gravity_torques(q, p: HapticInterfaceParams = DEFAULT, pose: Pose | None = N
     return np.array(gravity_torques_floats(q.tolist(), list(J[2]), p, payload_kg))
 
 
-def gravity_torques_floats(q: list[float], Jz: list[float], p: HapticInterfaceParams = DEFAULT,
-                           payload_kg: float = 0.0) -> list[float]:
-    """:func:`gravity_torques` on floats, with Jz the z row of J (the controller's fast path).
-
-    Arm, sector 6 and B-ends of b turn about A_i (first moments k_a, k_v; the sector angle
+def gravity_torques_floats(q, Jz, p: HapticInterfaceParams = DEFAULT, payload_kg: float = 0.0) -> list[float]:
+    """:func:`gravity_torques` on floats, with Jz the z row of J (:func:`.kernels.gravity_torques`):
+    arm, sector 6 and B-ends of b turn about A_i (first moments k_a, k_v; the sector angle
     of eq. 5.15 is theta_1i - phase0); what moves with P rises with J[2, i]; what the median
     base carries rises with dp_z'/dtheta_m = J[2, 3]; crank centres, wheels 4-5 and N-ends
     of n rise with m sin theta_m."""
-    c = lumped(p)
-    g = p.gravity
-    m_P = c.m_P + payload_kg
-    out = [g * (c.k_a * math.cos(q[i]) + c.k_v * math.cos(q[i] - c.phase0) + m_P * Jz[i]) for i in range(3)]
-    m_crank = 3 * (p.m_m / 2 + p.m_ing + p.m_n / 2)
-    out.append(g * ((c.m_z + m_P) * Jz[3] + m_crank * p.m * math.sin(q[3])))
-    return out
+    out = np.empty(4)
+    kern.gravity_torques(np.asarray(q, dtype=float), np.asarray(Jz, dtype=float), float(payload_kg), consts(p), out)
+    return out.tolist()

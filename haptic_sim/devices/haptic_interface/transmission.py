@@ -5,21 +5,21 @@ Motor angles are zero at the reference pose theta_m = theta_m0, theta_1i = theta
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from . import kernels as kern
+from .kernels import consts
 from .params import DEFAULT, HapticInterfaceParams, per_params
 
 
 def beta(theta_m: float, p: HapticInterfaceParams = DEFAULT) -> float:
     """Rod angle, eq. 3.40."""
-    return math.acos((p.k - p.m * math.sin(theta_m)) / p.n)
+    return kern.beta(float(theta_m), p.k, p.m, p.n)
 
 
 def beta_dot_gain(theta_m: float, p: HapticInterfaceParams = DEFAULT) -> float:
     """d beta / d theta_m = m cos theta_m / (n sin beta), eq. 3.42."""
-    return p.m * math.cos(theta_m) / (p.n * math.sin(beta(theta_m, p)))
+    return kern.beta_dot_gain(float(theta_m), consts(p))
 
 
 @per_params
@@ -51,22 +51,17 @@ def motor_angles(q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
 
 
 def joint_angles(theta_mot, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
-    """q from the motor angles: eq. 3.30, 3.35 and 3.38 solved backwards."""
-    t1, t2, t3, t4 = np.asarray(theta_mot, dtype=float).tolist()
-    dm = p.tau_12 * t4
-    theta_m = p.theta_m0 + dm
-    off = dm * (1 - 1 / p.tau_34)
-    db = (beta(theta_m, p) - beta_0(p)) * (1 + 1 / p.tau_56)
-    k34, k56 = p.tau_34, p.tau_56
-    return np.array([p.theta_10 + k56 * (k34 * (t - off) - db) for t in (t1, t2, t3)] + [theta_m])
+    """q from the motor angles: eq. 3.30, 3.35 and 3.38 solved backwards
+    (:func:`.kernels.joint_angles`)."""
+    out = np.empty(4)
+    kern.joint_angles(np.asarray(theta_mot, dtype=float), consts(p), out)
+    return out
 
 
 def _tv_entries(theta_m: float, p: HapticInterfaceParams) -> tuple[float, float, float]:
     """The three distinct entries of T_v: (d theta_mot_i/d theta_1i, d theta_mot_i/d theta_m,
-    d theta_mot4/d theta_m), eq. 3.29, 3.33, 3.37 with 3.42."""
-    t_ii = 1 / (p.tau_56 * p.tau_34)
-    t_i3 = beta_dot_gain(theta_m, p) * (1 + 1 / p.tau_56) / p.tau_34 + (1 - 1 / p.tau_34)
-    return t_ii, t_i3, 1 / p.tau_12
+    d theta_mot4/d theta_m), eq. 3.29, 3.33, 3.37 with 3.42 (:func:`.kernels.tv_entries`)."""
+    return kern.tv_entries(float(theta_m), consts(p))
 
 
 def motor_jacobian(q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
@@ -81,8 +76,8 @@ def motor_jacobian(q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
 
 def motor_torques(Q, q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
     """Motor torques that produce the joint torques Q: T_v^T tau = Q (virtual work,
-    eq. 5.30-5.37), solved in closed form since only theta_m couples the motors."""
-    t_ii, t_i3, t_44 = _tv_entries(float(q[3]), p)
-    q1, q2, q3, q4 = Q.tolist() if isinstance(Q, np.ndarray) else Q
-    a, b, c = q1 / t_ii, q2 / t_ii, q3 / t_ii
-    return np.array([a, b, c, (q4 - t_i3 * (a + b + c)) / t_44])
+    eq. 5.30-5.37), solved in closed form since only theta_m couples the motors
+    (:func:`.kernels.motor_torques`)."""
+    out = np.empty(4)
+    kern.motor_torques(np.asarray(Q, dtype=float), float(q[3]), consts(p), out)
+    return out
