@@ -18,6 +18,7 @@ catalogue entries below, each value with its reason).
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy.linalg import expm
 
@@ -123,6 +124,30 @@ def design_pi(R, L, bandwidth_hz=BANDWIDTH_HZ, mu_v=MU_V, tau_v=TAU_V):
     return Kp, Kp * np.asarray(R) / np.asarray(L)
 
 
+@numba.njit(cache=True, nogil=True)
+def _linear_flow(lin, w, y, i_ref, omega, i_peak):
+    """The common case of :meth:`CurrentLoop.step`, compiled: the inputs (i_ref clamped to
+    +-i_peak, omega) into w, then y = [Phi Gamma; check rows] w per motor with the linear
+    flow lin (n, rows, 6). If no check row exceeds 1 the step is linear throughout for
+    every motor, and the new states (i, v, z) are written into w. Returns that."""
+    n, rows, cols = lin.shape
+    ok = True
+    for k in range(n):
+        w[k, 3] = min(max(i_ref[k], -i_peak[k]), i_peak[k])
+        w[k, 4] = omega[k]
+        for r in range(rows):
+            acc = 0.0
+            for c in range(cols):
+                acc += lin[k, r, c] * w[k, c]
+            y[k, r] = acc
+            if r >= 3 and acc > 1.0:
+                ok = False
+    if ok:
+        for k in range(n):
+            w[k, 0], w[k, 1], w[k, 2] = y[k, 0], y[k, 1], y[k, 2]
+    return ok
+
+
 class CurrentLoop:
     """Current loops of n motors, each with its own MotorParams, advanced exactly.
 
@@ -225,30 +250,27 @@ class CurrentLoop:
             lin, lin_h = self._checked_flow(self._A_lin, self._B_lin, dt, m,
                                             np.concatenate([q, -q, v, -v], axis=1))
             sat, sat_h = self._checked_flow(self._A_sat, self._B_sat, dt, m, q)
-            P = (lin, np.empty((self.n, lin.shape[1], 1)), sat, m, lin_h, sat_h)
+            P = (np.ascontiguousarray(lin), sat, m, lin_h, sat_h, np.empty(lin.shape[:2]))
             self._cache[dt] = P
         return P
 
     def prepare(self, dt):
-        """Compute (and cache) the propagators for steps of dt [s] ahead of time: the
-        matrix exponentials cost milliseconds, which should not land inside a run."""
-        self._propagators(dt)
+        """Compute (and cache) the propagators for steps of dt [s] ahead of time, and load
+        the compiled step: the matrix exponentials and the first call cost milliseconds,
+        which should not land inside a run. The state is left as it is."""
+        lin, *_, y = self._propagators(dt)
+        _linear_flow(lin, self._w.copy(), y.copy(), np.zeros(self.n), np.zeros(self.n), self.i_peak)
 
-    def step(self, i_ref, omega, dt):
+    def step(self, i_ref, omega, dt, out=None):
         """Advance all motors by dt [s] with i_ref [A] and omega [rad/s] held (ZOH);
-        return the torques Kt i [N·m] at the end of the step.
-
-        The returned array is owned by the loop and overwritten by the next call."""
-        lin, out, sat, m, lin_h, sat_h = self._propagators(dt)
+        return the torques Kt i [N·m] at the end of the step, written into ``out`` if
+        given (e.g. MuJoCo's ctrl), else into an array owned by the loop and overwritten
+        by the next call."""
+        lin, sat, m, lin_h, sat_h, y = self._propagators(dt)
         w = self._w
-        np.clip(i_ref, self._i_low, self.i_peak, out=w[:, 3])
-        w[:, 4] = omega
-        np.matmul(lin, w[:, :, None], out=out)
-        if out[:, 3:, 0].max() <= 1.0:  # linear all step long, for every motor: exact
-            w[:, :3] = out[:, :3, 0]
-        else:
-            bad = out[:, 3:, 0].max(axis=1) > 1.0
-            w[~bad, :3] = out[~bad, :3, 0]
+        if not _linear_flow(lin, w, y, i_ref, omega, self.i_peak):  # else linear all step long: exact
+            bad = y[:, 3:].max(axis=1) > 1.0
+            w[~bad, :3] = y[~bad, :3]
             k = np.flatnonzero(bad)
             wk = w[k]
             sat0, _ = self._mode(k, wk)
@@ -259,8 +281,9 @@ class CurrentLoop:
             w[k] = wk
             if not stays.all():
                 self._substeps(k[~stays], m, dt / m, lin_h, sat_h)
-        np.multiply(self.Kt, w[:, 0], out=self._tau)
-        return self._tau
+        tau = self._tau if out is None else out
+        np.multiply(self.Kt, w[:, 0], out=tau)
+        return tau
 
     def _mode(self, k, w):
         """For motors k in state w: saturation margin g = |mu_v u| - v_bus, mode g > 0, and

@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass, field
 
 import mujoco
+import numba
 import numpy as np
 
 from controllers.base import Reading
@@ -104,9 +105,9 @@ class IdealActuators:
         self.current = np.zeros(4)
         self.voltage = np.zeros(4)
 
-    def step(self, i_ref, omega, dt):
+    def step(self, i_ref, omega, dt, out=None):
         self.current = np.clip(i_ref, -self.i_peak, self.i_peak)
-        return self.Kt * self.current
+        return np.multiply(self.Kt, self.current, out=out)
 
 
 def build_actuators(scn: Scenario, motors):
@@ -131,13 +132,25 @@ def build_controller(scn: Scenario, environment, motors):
 
 
 PLANT_COLUMNS = (
-    "t_s",
-    *(f"x_ref_{a}_m" for a in AXES), *(f"P_{a}_m" for a in AXES),
-    *(f"F_op_{a}_N" for a in AXES), *(f"F_m_{a}_N" for a in AXES), *(f"F_err_{a}_N" for a in AXES),
+    "t_s", *(f"x_ref_{a}_m" for a in AXES),
+    # the block the loop copies in one call per sample (``_PER_SAMPLE``), in this order
+    *(f"P_{a}_m" for a in AXES), *(f"F_op_{a}_N" for a in AXES), *(f"F_m_{a}_N" for a in AXES),
     *(f"tau_m_{k}_Nm" for k in MOTORS), *(f"i_ref_{k}_A" for k in MOTORS), *(f"i_{k}_A" for k in MOTORS),
     *(f"v_{k}_V" for k in MOTORS), *(f"omega_mot_{k}_rad_s" for k in MOTORS),
-    "theta_11_rad", "theta_12_rad", "theta_13_rad", "theta_m_rad", "eq_gap_m", "controller_step_us", "ict",
+    "theta_11_rad", "theta_12_rad", "theta_13_rad", "theta_m_rad",
+    "eq_gap_m", "controller_step_us",
+    # filled after the run, vectorised
+    *(f"F_err_{a}_N" for a in AXES), "ict",
 )
+_PER_SAMPLE = slice(PLANT_COLUMNS.index("P_x_m"), PLANT_COLUMNS.index("eq_gap_m"))
+
+
+@numba.njit(cache=True, nogil=True)
+def _contact_force(F_hand, k, P, V, K_T, R_T, out):
+    """out = F_hand[k] - K_T P - R_T V: the operator contact of eq. 8.6 with the hand's part
+    F_hand = K_T x_ref + R_T v_ref precomputed on the physics grid (k its step)."""
+    for a in range(3):
+        out[a] = F_hand[k, a] - K_T * P[a] - R_T * V[a]
 
 
 def _view(arr: np.ndarray, index: np.ndarray):
@@ -216,16 +229,17 @@ def _simulate(scn: Scenario, progress) -> RunResult:
 
     # F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5), with the hand's part precomputed
     F_hand = K_T * x_ref + R_T * v_ref
-
-    def contact_force(k, out=None):
-        return np.subtract(F_hand[k], K_T * P_now + R_T * V_now, out=out)
-
     F_op = np.zeros(3)
+
+    def contact_force(k, out):
+        _contact_force(F_hand, k, P_now, V_now, K_T, R_T, out)
+
+    contact_force(0, out=F_knob)  # loads the compiled kernel before the clock starts
 
     def read(t):
         # the force sensor measures what the knob applies on the hand: -F_op (§8.1.5);
         # the sensors' output buffers are reused, so the reading keeps copies
-        return Reading(t, resolver.read(mq()).copy(), force_sensor.read(-F_op).copy())
+        return Reading(t, resolver.read(mq()).copy(), force_sensor.read(np.negative(F_op)).copy())
 
     contact_force(0, out=F_op)
     reading = read(0.0)
@@ -239,20 +253,26 @@ def _simulate(scn: Scenario, progress) -> RunResult:
     pending: list[tuple[int, np.ndarray]] = []
     status, reason = "ok", ""
     gap_bound = scn.divergence.max_constraint_violation_m
+    i_gap, i_us = log.index["eq_gap_m"], log.index["controller_step_us"]
+    # MuJoCo answers a bad state (NaN, huge qacc) by a warning and a reset of mjData, which
+    # sets its time back to zero: a time behind the schedule flags it at once, the warning
+    # counters (1 us each to read) name it
+    t_reset_flag = 0.5 * dt
     t_wall = time.perf_counter()
     k_phys = 0
     for k in range(n_samples + 1):
         t = k * Tc
         # ---- divergence of the plant ------------------------------------------------
         gap = idx.connect_gap(d)
-        if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):  # NaN or Inf anywhere
-            status, reason = "diverged", f"non-finite state at t = {t:.4f} s"
+        if not math.isfinite(gap) or d.time < k_phys * dt - t_reset_flag:
+            status, reason = "diverged", f"non-finite or reset state at t = {t:.4f} s"
         elif gap > gap_bound:
             status, reason = "diverged", f"constraint violation {gap:.3e} m > {gap_bound:g} m at t = {t:.4f} s"
-        elif k % WARNING_CHECK_EVERY == 0 or k == n_samples:
+        if status != "ok" or k % WARNING_CHECK_EVERY == 0 or k == n_samples:
             for i, n0 in zip(bad, warn0):
                 if d.warning[i].number > n0:
                     status, reason = "diverged", f"MuJoCo warning {mujoco.mjtWarning(i).name} at t = {t:.4f} s"
+                    break
         # ---- sample and control (at t = k Tc) --------------------------------------
         step_us = float("nan")
         if status == "ok":
@@ -267,27 +287,18 @@ def _simulate(scn: Scenario, progress) -> RunResult:
                 i_new = i_hold
             step_us = (time.perf_counter() - t0) * 1e6
             if delay_steps:
-                pending.append((k_phys + delay_steps, i_new))
+                pending.append((k_phys + delay_steps, i_new.copy()))
             else:
-                i_hold = i_new
+                i_hold[:] = i_new
         # ---- log ---------------------------------------------------------------------
         if k % decim == 0 or status != "ok":
             row = log.next_row()
             row[0] = t
-            row[1:4] = x_ref[k_phys]
-            row[4:7] = P_now
-            row[7:10] = F_op
-            row[10:13] = reading.force
+            np.concatenate((P_now, F_op, reading.force, d.actuator_force, i_hold, actuators.current,
+                            actuators.voltage, mdq(), qv()), out=row[_PER_SAMPLE])
+            row[i_gap] = gap
+            row[i_us] = step_us
             sig = controller.signals()
-            row[13:16] = (sig[0:3] if sig.size else 0.0) - reading.force
-            row[16:20] = d.actuator_force  # ctrl as MuJoCo applied it (clamped to C_max)
-            row[20:24] = i_hold
-            row[24:28] = actuators.current
-            row[28:32] = actuators.voltage
-            row[32:36] = mdq()
-            row[36:40] = qv()
-            row[40] = gap
-            row[41] = step_us
             row[n_plant:n_plant + sig.size] = sig
             log.store_pose(d.xpos, d.xquat)
         if status != "ok" or k == n_samples:
@@ -295,13 +306,26 @@ def _simulate(scn: Scenario, progress) -> RunResult:
         # ---- physics substeps ----------------------------------------------------------
         for _ in range(n_sub):
             while pending and pending[0][0] <= k_phys:
-                i_hold = pending.pop(0)[1]
+                i_hold[:] = pending.pop(0)[1]
             contact_force(k_phys, out=F_knob)
-            ctrl[:] = actuators.step(i_hold, mdq(), dt)  # MuJoCo clamps ctrl to ctrlrange (= C_max)
+            actuators.step(i_hold, mdq(), dt, out=ctrl)  # MuJoCo clamps ctrl to ctrlrange (= C_max)
             mujoco.mj_step(m, d)
             k_phys += 1
         if progress is not None:
             progress(k + 1, n_samples)
     wall = time.perf_counter() - t_wall
-    log.data[: log.n, log.index["ict"]] = ict_series(log)
+    _fill_derived(log, x_ref, dt, controller.signal_names)
     return RunResult(status, reason, log, m, wall, log.column("t_s")[-1] if log.n else 0.0, motors)
+
+
+def _fill_derived(log: RunLog, x_ref: np.ndarray, dt: float, signal_names) -> None:
+    """The columns computed after the run from what the loop logged: the hand reference
+    (x_ref on the physics grid of step dt), the force error F_d - F_m (F_d = 0 for a
+    controller without one) and the ICT."""
+    col, data = log.index, log.data[: log.n]
+    k_phys = np.rint(data[:, col["t_s"]] / dt).astype(int)
+    data[:, [col[f"x_ref_{a}_m"] for a in AXES]] = x_ref[k_phys]
+    F_m = data[:, [col[f"F_m_{a}_N"] for a in AXES]]
+    F_d = data[:, [col[f"F_d_{a}_N"] for a in AXES]] if "F_d_x_N" in signal_names else 0.0
+    data[:, [col[f"F_err_{a}_N"] for a in AXES]] = F_d - F_m
+    data[:, col["ict"]] = ict_series(log)

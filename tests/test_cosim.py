@@ -92,7 +92,8 @@ def test_sampling_instants_and_zero_order_hold(monkeypatch, da, comp, shift):
     monkeypatch.setattr(cosim, "build_plant", build_plant)
     monkeypatch.setattr(cosim, "build_controller", lambda *a: probes[-1])
     real_step = CurrentLoop.step
-    monkeypatch.setattr(CurrentLoop, "step", lambda self, i, w, dt: (seen.append(i.copy()), real_step(self, i, w, dt))[1])
+    monkeypatch.setattr(CurrentLoop, "step",
+                        lambda self, i, w, dt, out=None: (seen.append(i.copy()), real_step(self, i, w, dt, out))[1])
     cosim.simulate(scn)
     probe = probes[-1]
     k = np.arange(len(probe.t))
@@ -159,6 +160,32 @@ def test_forced_divergence_exits_3_and_keeps_the_log(tmp_path):
     table = pq.read_table(out / "timeseries.parquet")
     assert table.num_rows == m["samples"] >= 2
     assert (out / "report.png").stat().st_size > 0
+
+
+def test_mujoco_reset_on_a_bad_state_stops_the_run_at_once(monkeypatch):
+    """MuJoCo answers a NaN velocity with a warning and a reset of mjData (time back to 0,
+    the keyframe lost): the loop must stop at the next sample, not log the reset plant."""
+    scn = scenario(duration=0.2)
+    real_build_plant = cosim.build_plant
+    real_step = mujoco.mj_step
+    box = {}
+
+    def build_plant(s):
+        box["pl"] = real_build_plant(s)
+        return box["pl"]
+
+    def mj_step(m, d, *a):
+        if abs(d.time - 0.1) < 1e-9:
+            d.qvel[0] = np.nan
+        real_step(m, d, *a)
+
+    monkeypatch.setattr(cosim, "build_plant", build_plant)
+    monkeypatch.setattr(cosim.mujoco, "mj_step", mj_step)
+    res = cosim.simulate(scn)
+    assert res.status == "diverged" and "0.1010" in res.reason, res.reason
+    t = res.log.column("t_s")
+    assert t[-1] == pytest.approx(0.101) and np.all(np.diff(t) > 0)
+    assert np.isfinite(res.log.column("P_z_m")[:-1]).all()
 
 
 def test_run_writes_the_four_outputs(tmp_path):

@@ -1,7 +1,7 @@
 """Gravity torques of the haptic interface at the joints q (thesis eq. 5.18-5.21).
 
-NumPy and numba (kernels.py), no MuJoCo. Q_g = dU/dq with U of eq. 5.18-5.21, the end-effector and median-base
-coordinates eliminated through the kinematics (dp_z/dtheta_1i and dp_z'/dtheta_m are
+NumPy and numba (kernels.py), no MuJoCo. Q_g = dU/dq with U of eq. 5.18-5.21, the
+end-effector and median-base coordinates eliminated through the kinematics (dp_z/dtheta_1i and dp_z'/dtheta_m are
 entries of J, eq. 4.28). Holding the device still takes motor torques
 tau = T_v^-T Q_g (virtual work, eq. 5.30-5.37).
 """
