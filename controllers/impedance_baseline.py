@@ -37,7 +37,8 @@ class ImpedanceBaseline:
                  Tf: float = 1e-3, discretisation: str = "tustin", feedforward: bool = True,
                  gravity_compensation: bool = True, theta_m_ref: float = np.radians(77.5),
                  theta_m_Kp: float = 2.0, theta_m_Kd: float = 0.05, velocity_filter_hz: float = 100.0,
-                 inverse_dynamics: bool = False, disturbance_observer: bool = False, dob_T_f: float = 1e-3,
+                 inverse_dynamics: bool = False, inverse_dynamics_inertia: float = 0.5,
+                 disturbance_observer: bool = False, dob_T_f: float = 1e-3,
                  i_max=None, params: HapticInterfaceParams = DEFAULT):
         self.Tc = Tc
         self.env = environment
@@ -52,6 +53,7 @@ class ImpedanceBaseline:
         # dq/dt from the resolvers: the second-order filter of eq. 8.30 (r = 0.7), Tustin (8.33)
         self.deriv = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin")
         self.id_ff = inverse_dynamics
+        self.id_alpha = float(inverse_dynamics_inertia)
         self.dob = TorqueDisturbanceObserver(dob_T_f, Tc, n=4) if disturbance_observer else None
         # d^2q/dt^2 from the same filter (s^2 F(s)), for the blocks that need the dynamics
         self.accel = (DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin", derivative=2)
@@ -67,7 +69,7 @@ class ImpedanceBaseline:
         # first time), so that the first sample is not slower than the others
         q = self._q
         if kern.controller_state(reading.theta_mot, self._c, q, self._P, self._J, self._Qg) != kern.OK:
-            raise K.KinematicsError(f"the first resolver angles {reading.theta_mot.tolist()} give no assembly")
+            raise K.KinematicsError(f"the first resolver angles {reading.theta_mot.tolist()} rad give no assembly")
         tr.motor_torques(self._Qg, q, self.p)
         kern.null_space_column(self._J, self._n4)
         if self.accel is not None:
@@ -89,8 +91,8 @@ class ImpedanceBaseline:
         # q, P (eq. 3.26), J (4.28) and Q_g (5.19-5.21) from the resolvers in one compiled call
         st = kern.controller_state(reading.theta_mot, self._c, q, P, self._J, self._Qg)
         if st != kern.OK:
-            raise K.KinematicsError(f"the resolver angles {reading.theta_mot.tolist()} give no assembly "
-                                    f"(kernels status {st})")
+            raise K.KinematicsError(f"the resolver angles {reading.theta_mot.tolist()} rad give no assembly: "
+                                    f"{kern.STATUS_TEXT[st]}")
         qd = self.deriv.step(q).tolist()
         J = self._J.tolist()
         v = np.array([r[0] * qd[0] + r[1] * qd[1] + r[2] * qd[2] + r[3] * qd[3] for r in J])
@@ -101,8 +103,9 @@ class ImpedanceBaseline:
         if self.accel is not None:
             dyn = D.terms(q, np.array(qd), p, pose=K.dk(q, p))
             qdd = self.accel.step(q)
-        if self.id_ff:  # tau_d: inverse dynamics of the estimated motion, gravity included (§8.1.1)
-            Q = [a + b for a, b in zip(Q, dyn.inverse_dynamics(qdd).tolist())]
+        if self.id_ff:  # tau_d: inverse dynamics of the estimated motion, gravity included (§8.1.1),
+            # with only the fraction alpha of the inertial part (scenario.py says why)
+            Q = [a + b for a, b in zip(Q, dyn.inverse_dynamics(self.id_alpha * qdd).tolist())]
         elif self.gravity:
             Q = [a + b for a, b in zip(Q, self._Qg.tolist())]
         # theta_m PD through N = I - J^T (J J^T)^-1 J: only N's last column is needed

@@ -127,6 +127,7 @@ def build_controller(scn: Scenario, environment, motors):
         discretisation=c.discretisation, feedforward=c.feedforward, gravity_compensation=c.gravity_compensation,
         theta_m_ref=c.theta_m_ref, theta_m_Kp=c.theta_m_Kp, theta_m_Kd=c.theta_m_Kd,
         velocity_filter_hz=c.velocity_filter_hz, inverse_dynamics=c.inverse_dynamics,
+        inverse_dynamics_inertia=c.inverse_dynamics_inertia,
         disturbance_observer=c.disturbance_observer, dob_T_f=c.dob_T_f, i_max=[m.i_peak for m in motors],
         params=HI_PARAMS)
 

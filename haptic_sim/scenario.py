@@ -361,10 +361,13 @@ class ImpedanceBaseline(_Model):
     theta_m_Kp: float = Field(60.0, ge=0, description="internal-motion stiffness at theta_m, N·m/rad (about "
                               "3 Hz on the ~0.16 kg·m² reflected at theta_m)")
     theta_m_Kd: float = Field(4.0, ge=0, description="internal-motion damping at theta_m, N·m·s/rad (zeta ~0.7)")
-    inverse_dynamics: bool = Field(False, description="tau_d: inverse-dynamics feedforward H qdd + C qd + G on "
-                                   "the estimated motion (§8.1.1, ch. 5); replaces gravity_compensation when on. "
-                                   "Measured: with qdd from the eq. 8.30 filter this positive acceleration feedback "
-                                   "destabilises the loop at the default gains (transparency diverges at 0.49 s)")
+    inverse_dynamics: bool = Field(False, description="tau_d: inverse-dynamics feedforward alpha H qdd + C qd + G "
+                                   "on the estimated motion (§8.1.1, ch. 5); replaces gravity_compensation when on")
+    inverse_dynamics_inertia: float = Field(
+        0.5, ge=0, le=1, description="alpha, the fraction of the device's inertia H qdd that tau_d cancels (not in "
+        "the thesis). qdd comes from the eq. 8.30 filter, a few ms late, so cancelling it is positive acceleration "
+        "feedback: measured on the transparency scenario, alpha = 1 diverges in 0.5 s, 0.75 rings (6.7 N), "
+        "0.5 leaves half the inertia and a margin (max |F_m| 1.29 -> 0.54 N)")
     disturbance_observer: bool = Field(False, description="tau_oss: torque disturbance observer of §8.1.4")
     dob_T_f: float = Field(1e-3, gt=0, description="time constant of the observer's filter Q(s) = 1/(1 + T_f s), s")
     velocity_filter_hz: float = Field(100.0, gt=0, description="natural frequency of the second-order "

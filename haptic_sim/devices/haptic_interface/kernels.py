@@ -25,6 +25,12 @@ import numpy as np
 from .params import HapticInterfaceParams, per_params
 
 OK, ROD_OPEN, SPHERES_ALIGNED, SPHERES_APART, SINGULAR = 0, 1, 2, 3, 4
+STATUS_TEXT = {
+    ROD_OPEN: "the rod of the crank lift cannot close (theta_m beyond the lower dead point)",
+    SPHERES_ALIGNED: "direct-kinematics singularity (the sphere centres are aligned)",
+    SPHERES_APART: "the three spheres of eq. 3.17 do not meet (arm angles out of reach)",
+    SINGULAR: "J_x is singular",
+}
 
 # indices into the constants vector
 (A, B, EC, K, M, N, D, L, CPHI, SPHI, TAU_12, TAU_34, TAU_56, THETA_M0, THETA_10, BETA_0,
