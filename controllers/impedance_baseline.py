@@ -38,7 +38,7 @@ class ImpedanceBaseline:
                  gravity_compensation: bool = True, theta_m_ref: float = np.radians(77.5),
                  theta_m_Kp: float = 2.0, theta_m_Kd: float = 0.05, velocity_filter_hz: float = 100.0,
                  inverse_dynamics: bool = False, inverse_dynamics_inertia: float = 0.5,
-                 disturbance_observer: bool = False, dob_T_f: float = 1e-3,
+                 disturbance_observer: bool = False, dob_T_f: float = 1e-3, dob_balance: str = "aligned",
                  i_max=None, params: HapticInterfaceParams = DEFAULT):
         self.Tc = Tc
         self.env = environment
@@ -58,6 +58,12 @@ class ImpedanceBaseline:
         # d^2q/dt^2 from the same filter (s^2 F(s)), for the blocks that need the dynamics
         self.accel = (DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin", derivative=2)
                       if self.id_ff or self.dob is not None else None)
+        if dob_balance not in ("aligned", "direct"):
+            raise ValueError(f"dob_balance must be 'aligned' or 'direct', got {dob_balance!r}")
+        self.dob_align = self.dob is not None and dob_balance == "aligned"
+        # F(s) of eq. 8.30 itself, for the torques the aligned balance weighs against s^2 F(s) q
+        self.align = (DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin", derivative=0)
+                      if self.dob_align else None)
         self._tau_prev = np.zeros(4)
         self._sig = np.zeros(len(self.signal_names))
         self._c = kern.consts(params)
@@ -81,6 +87,8 @@ class ImpedanceBaseline:
             self.accel.reset(q)
         if self.dob is not None:
             self.dob.reset()
+        if self.align is not None:
+            self.align.reset()
         self._tau_prev[:] = 0.0
 
     def step(self, reading: Reading) -> np.ndarray:
@@ -115,10 +123,18 @@ class ImpedanceBaseline:
         Q = [a + q4 * n for a, n in zip(Q, self._n4.tolist())]
         tau = tr.motor_torques(Q, ql, p)
         if self.dob is not None:
-            # tau_oss (§8.1.4): the model torque of the measured motion, with the operator's
-            # force -F_m on the end-effector, against the torque held over the last sample
-            Q_model = dyn.inverse_dynamics(qdd, F_ext=-reading.force)
-            tau += self.dob.step(tr.motor_torques(Q_model, ql, p), self._tau_prev)
+            # tau_oss (§8.1.4, eq. 8.4-8.5): the model torque of the measured motion, with the
+            # operator's force -F_m on the end-effector, against the torque held over the last
+            # sample. "aligned": the inertial torque comes from qdd = s^2 F(s) q, late by the
+            # filter F of eq. 8.30, so the torques it is balanced against pass through the same F
+            if self.dob_align:
+                tau_inert = tr.motor_torques(dyn.H @ qdd, ql, p)
+                tau_rest = tr.motor_torques(dyn.inverse_dynamics(np.zeros(4), F_ext=-reading.force), ql, p)
+                applied = self.align.step(self._tau_prev - tau_rest)
+                tau += self.dob.step(tau_inert, applied)
+            else:
+                Q_model = dyn.inverse_dynamics(qdd, F_ext=-reading.force)
+                tau += self.dob.step(tr.motor_torques(Q_model, ql, p), self._tau_prev)
         self._tau_prev[:] = tau
         i_ref = tau / self.Kt
         if self.i_max is not None:

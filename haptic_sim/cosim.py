@@ -128,8 +128,8 @@ def build_controller(scn: Scenario, environment, motors):
         theta_m_ref=c.theta_m_ref, theta_m_Kp=c.theta_m_Kp, theta_m_Kd=c.theta_m_Kd,
         velocity_filter_hz=c.velocity_filter_hz, inverse_dynamics=c.inverse_dynamics,
         inverse_dynamics_inertia=c.inverse_dynamics_inertia,
-        disturbance_observer=c.disturbance_observer, dob_T_f=c.dob_T_f, i_max=[m.i_peak for m in motors],
-        params=HI_PARAMS)
+        disturbance_observer=c.disturbance_observer, dob_T_f=c.dob_T_f, dob_balance=c.dob_balance,
+        i_max=[m.i_peak for m in motors], params=HI_PARAMS)
 
 
 PLANT_COLUMNS = (

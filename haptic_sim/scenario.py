@@ -370,6 +370,13 @@ class ImpedanceBaseline(_Model):
         "0.5 leaves half the inertia and a margin (max |F_m| 1.29 -> 0.54 N)")
     disturbance_observer: bool = Field(False, description="tau_oss: torque disturbance observer of §8.1.4")
     dob_T_f: float = Field(1e-3, gt=0, description="time constant of the observer's filter Q(s) = 1/(1 + T_f s), s")
+    dob_balance: Literal["aligned", "direct"] = Field(
+        "aligned", description="how tau_oss balances the model torque of the measured motion against the torque "
+        "applied (not in the thesis). 'direct': tau_m of the last sample as it was, the thesis' block diagram; "
+        "its inertial part H qdd comes from the eq. 8.30 filter, a few ms late, and the mismatch is fed back: "
+        "measured max |F_d - F_m| 37 N on spring_traj2, 40 N on damper_traj4. 'aligned': the applied torque "
+        "(minus the model's non-inertial part) passes through the same filter F(s) first: 1.7 and 1.4 N there; "
+        "it removes less friction (transparency, 0.05 N·m per pin: 2.23 -> 1.64 N, direct 1.26 N)")
     velocity_filter_hz: float = Field(100.0, gt=0, description="natural frequency of the second-order "
                                       "filter of eq. 8.30 (damping 0.7, Tustin) that estimates dq/dt from the "
                                       "resolvers, Hz (about ten times the control bandwidth, §8.1.8)")

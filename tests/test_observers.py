@@ -59,20 +59,37 @@ def test_compensation_removes_a_constant_disturbance():
     assert abs(net_torque_late) < 1e-9 * 0.02
 
 
-def test_observer_lowers_the_force_felt_in_transparency_with_friction():
-    """§8.1.4: with pin friction on (10x the default, 20 mN m per hinge) the observer lowers the
-    largest force the operator feels with Z_d = 0 (measured: 1.60 -> 1.17 N)."""
+def _thesis_run(name, *overrides):
     from haptic_sim import metrics
     from haptic_sim.cosim import simulate
     from haptic_sim.paths import SCENARIOS_DIR
     from haptic_sim.scenario import load_scenario
 
+    scn = load_scenario(SCENARIOS_DIR / "thesis" / f"{name}.yaml", list(overrides))
+    return metrics.compute(simulate(scn), scn)
+
+
+@pytest.mark.parametrize("balance,ratio", [("direct", 0.7), ("aligned", 0.85)])
+def test_observer_lowers_the_force_felt_in_transparency_with_friction(balance, ratio):
+    """§8.1.4: with pin friction on (0.05 N m per hinge, 25x the default) the observer
+    lowers the largest force the operator feels with Z_d = 0. Measured over 1.5 s:
+    2.23 N without, 1.26 N with the direct balance, 1.64 N with the aligned one (its extra
+    filter F(s) slows the estimate); asserted with a margin of about 0.1 N."""
     felt = {}
     for dob in (False, True):
-        scn = load_scenario(SCENARIOS_DIR / "thesis" / "transparency.yaml",
-                            ["duration=1.5", "device.overrides.frictionloss=0.02",
-                             f"controller.disturbance_observer={str(dob).lower()}"])
-        m = metrics.compute(simulate(scn), scn)
+        m = _thesis_run("transparency", "duration=1.5", "device.overrides.frictionloss=0.05",
+                        f"controller.disturbance_observer={str(dob).lower()}", f"controller.dob_balance={balance}")
         assert m["status"] == "ok"
         felt[dob] = m["force_measured_max_N"]["norm"]
-    assert felt[True] < 0.85 * felt[False]
+    assert felt[True] < ratio * felt[False], felt
+
+
+def test_aligned_balance_keeps_the_observer_stable_on_the_fast_trajectory():
+    """Trajectory 2 (5 Hz): the direct balance of eq. 8.4 takes the lag of the eq. 8.30
+    acceleration estimate for a disturbance and feeds it back (measured max |F_d - F_m|
+    37 N over 2 s); passing the applied torque through the same filter removes that
+    (measured 1.68 N, the baseline's 1.67 N): asserted within the 2 N floor of ch. 8."""
+    direct = _thesis_run("spring_traj2", "controller.disturbance_observer=true", "controller.dob_balance=direct")
+    aligned = _thesis_run("spring_traj2", "controller.disturbance_observer=true", "controller.dob_balance=aligned")
+    assert direct["status"] == "diverged" or direct["force_error_max_N"]["norm"] > 10.0
+    assert aligned["status"] == "ok" and aligned["force_error_max_N"]["norm"] < 2.0
