@@ -59,22 +59,22 @@ open loop by these torques for 0.2 s follows q(t) to 1e-5 rad (RK4; soft constra
 1.7e-3 rad (the shipped implicitfast at 0.5 ms, first order in dt); static holding torques
 (Fig. 5.3) to round-off.
 
-Cost on this machine (Python 3.11, one core, per call): :func:`terms` about 36 us (of
-which 7 us is ``kinematics.dk``), :func:`inverse_dynamics` about 42 us,
-:func:`motor_torques` about 45 us, :func:`motor_side` about 17 us on top of :func:`terms`,
-:func:`forward_dynamics` about 49 us; the thesis-form :func:`inverse_dynamics_multipliers`
-about 110 us and :func:`coriolis_matrix` about 150 us (checks; not needed in the loop).
+Cost on this machine (Python 3.11, one core, per call): :func:`terms` about 12 us (the
+model compiled in :func:`.kernels.dynamics_terms`, 6 us given the pose; ``kinematics.dk``
+3 us), :func:`inverse_dynamics` about 17 us, :func:`motor_torques` about 20 us,
+:func:`forward_dynamics` about 16 us; the thesis-form :func:`inverse_dynamics_multipliers`
+and :func:`coriolis_matrix` are interpreted (checks; not needed in the loop).
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
+from . import kernels as kern
 from . import kinematics as K
 from . import statics
 from . import transmission as tr
-from .lumped import Lumped, lumped
+from .lumped import lumped
 from .params import DEFAULT, DEG, HapticInterfaceParams
 
 __all__ = [
@@ -93,60 +93,6 @@ __all__ = [
     "motor_side",
     "static_torque_curve",
 ]
-
-
-def _lower(theta_m: float, p: HapticInterfaceParams) -> tuple[float, float, float, float]:
-    """(s, ds, bg, dbg): s = dp_z'/dtheta_m and bg = d beta/dtheta_m with their
-    theta_m-derivatives, from Gamma_4 (5.4): p_z' = d - m cos theta_m + h,
-    h = sqrt(n^2 - u^2), u = (l - r) - m sin theta_m = n cos beta (3.40)."""
-    sm, cm = math.sin(theta_m), math.cos(theta_m)
-    u = p.k - p.m * sm
-    h2 = p.n * p.n - u * u
-    if h2 <= 0.0:
-        raise K.KinematicsError(f"theta_m = {math.degrees(theta_m):.3f} deg is at or beyond the dead point")
-    h = math.sqrt(h2)
-    mc = p.m * cm
-    hp = u * mc / h  # dh/dtheta_m
-    s = p.m * sm + hp  # = J_base of eq. 4.25
-    hpp = (-mc * mc - u * p.m * sm) / h - hp * hp / h
-    ds = mc + hpp
-    bg = mc / h  # eq. 3.42, n sin beta = h
-    dbg = (-p.m * sm * h - mc * hp) / h2
-    return s, ds, bg, dbg
-
-
-def _delta(q, qd, pose: K.Pose, p: HapticInterfaceParams, c: Lumped):
-    """J_delta (3x3, nested floats), its rows j_i, d a_i/d theta_1i, the velocity of P
-    relative to O' and dJ_delta/dt theta_dot (eq. 4.16-4.18 and the second derivative of
-    the closure |p - e_i - a_i| = b, eq. 3.17):
-
-        J_x p_ddot = J_q theta_ddot + w,  w_i = j_i . a_i'' theta_dot_i^2 - |p_dot - a_i' theta_dot_i|^2 / b
-    """
-    px, py, pz = pose.p_rel.tolist()
-    a, b, ec = p.a, p.b, p.r - p.c
-    rows, jq, tang, sec = [], [], [], []
-    for i in range(3):
-        cf, sf, th = c.cphi[i], c.sphi[i], q[i]
-        ct, st = math.cos(th), math.sin(th)
-        rho = ec + a * ct
-        jx = ((px - rho * cf) / b, (py - rho * sf) / b, (pz - a * st) / b)
-        at = (-a * st * cf, -a * st * sf, a * ct)  # a_i'
-        rows.append(jx)
-        tang.append(at)
-        sec.append((-a * ct * cf, -a * ct * sf, -a * st))  # a_i''
-        jq.append(jx[0] * at[0] + jx[1] * at[1] + jx[2] * at[2])
-    inv = K.inv3_floats(rows)
-    Jd = [[inv[3 * r + k] * jq[k] for k in range(3)] for r in range(3)]
-    t0, t1, t2 = qd[0], qd[1], qd[2]
-    pdot = [Jd[r][0] * t0 + Jd[r][1] * t1 + Jd[r][2] * t2 for r in range(3)]
-    w = []
-    for i in range(3):
-        ti = qd[i]
-        jx, at, aa = rows[i], tang[i], sec[i]
-        vx, vy, vz = pdot[0] - at[0] * ti, pdot[1] - at[1] * ti, pdot[2] - at[2] * ti
-        w.append((jx[0] * aa[0] + jx[1] * aa[1] + jx[2] * aa[2]) * ti * ti - (vx * vx + vy * vy + vz * vz) / b)
-    acc = [inv[3 * r] * w[0] + inv[3 * r + 1] * w[1] + inv[3 * r + 2] * w[2] for r in range(3)]
-    return Jd, rows, tang, pdot, acc
 
 
 # --------------------------------------------------------------------------- terms
@@ -179,63 +125,22 @@ class DynamicsTerms:
 
 def terms(q, qd=None, p: HapticInterfaceParams = DEFAULT, payload_kg: float = 0.0,
           pose: K.Pose | None = None) -> DynamicsTerms:
-    """H(q), C(q, q_dot) q_dot, G(q) and the Jacobians at (q, q_dot) (eq. 5.6-5.25).
+    """H(q), C(q, q_dot) q_dot, G(q) and the Jacobians at (q, q_dot) (eq. 5.6-5.25;
+    compiled in :func:`.kernels.dynamics_terms`).
 
     ``payload_kg`` is a point mass carried by P (it enters m_P of H, c and G alike).
     """
     q = np.asarray(q, dtype=float)
-    qv = q.tolist()
-    qdv = [0.0] * 4 if qd is None else np.asarray(qd, dtype=float).tolist()
-    c = lumped(p)
+    qd = np.zeros(4) if qd is None else np.array(qd, dtype=float)
     pose = pose or K.dk(q, p)
-    Jd, _, _, _, acc = _delta(qv, qdv, pose, p, c)
-    s, ds, bg, dbg = _lower(qv[3], p)
-    tm = qdv[3]
-    tm2 = tm * tm
-    mP = c.m_P + payload_kg
-    # ---- everything that moves with P: m_P J^T J and m_P J^T (dJ/dt q_dot), P = p_rel + p_z' e_z
-    (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = Jd
-    cols = ((j00, j10, j20), (j01, j11, j21), (j02, j12, j22))
-    a0, a1, a2 = acc[0], acc[1], acc[2] + ds * tm2
-    H = [[0.0] * 4 for _ in range(4)]
-    cv = [0.0] * 4
-    for r in range(3):
-        u0, u1, u2 = cols[r]
-        for k in range(r, 3):
-            w0, w1, w2 = cols[k]
-            H[r][k] = H[k][r] = mP * (u0 * w0 + u1 * w1 + u2 * w2)
-        H[r][3] = mP * u2 * s
-        cv[r] = mP * (u0 * a0 + u1 * a1 + u2 * a2)
-    # ---- transmission (3.29-3.42): omega_mot_i = t_ii th_i + T_i4 th_m, omega_ing_i = th_i/tau_56 + g th_m
-    g_ing, dg_ing = bg * c.c56, dbg * c.c56
-    T_i4 = g_ing * c.inv34 + c.c34
-    dT_i4 = dg_ing * c.inv34
-    # ---- H_44 and c_4: P, the base-carried masses (p_z'), the constant crank-side inertia
-    H44 = (mP + c.m_z) * s * s + c.I_m
-    c4 = mP * s * a2 + c.m_z * s * ds * tm2
-    Jing, inv56, tii = c.J_ing, c.inv56, c.t_ii
-    I_ii = c.I_arm + Jing * inv56 * inv56
-    for i in range(3):
-        th, thd = qv[i], qdv[i]
-        psi = th - c.phase0
-        k = c.k_a * math.cos(th) + c.k_v * math.cos(psi)  # sum mu rho cos(alpha), eq. 5.7, 5.16
-        kp = c.k_a * math.sin(th) + c.k_v * math.sin(psi)
-        Jm = c.J_mot[i]
-        H[i][i] += I_ii + Jm * tii * tii
-        h_i4 = H[i][3] + s * k + Jing * inv56 * g_ing + Jm * tii * T_i4
-        H[i][3] = H[3][i] = h_i4
-        H44 += Jing * g_ing * g_ing + Jm * T_i4 * T_i4
-        cv[i] += (k * ds + Jing * inv56 * dg_ing + Jm * tii * dT_i4) * tm2
-        c4 += -s * kp * thd * thd + (Jing * g_ing * dg_ing + Jm * T_i4 * dT_i4) * tm2
-    H[3][3] = H44
-    cv[3] = c4
-    G = statics.gravity_torques_floats(qv, [j20, j21, j22, s], p, payload_kg)
-    t4 = 1.0 / p.tau_12
-    Tv = np.array([[tii, 0.0, 0.0, T_i4], [0.0, tii, 0.0, T_i4], [0.0, 0.0, tii, T_i4], [0.0, 0.0, 0.0, t4]])
-    J = np.array([[j00, j01, j02, 0.0], [j10, j11, j12, 0.0], [j20, j21, j22, s]])
-    b = dT_i4 * tm2
-    return DynamicsTerms(q, np.array(qdv), np.array(H), np.array(cv), np.array(G), J, np.array([a0, a1, a2]),
-                         Tv, np.array([b, b, b, 0.0]), (ds, dg_ing, dT_i4))
+    px, py, pz = pose.p_rel.tolist()
+    H, cv, G, J, acc, Tv, rates = (np.empty((4, 4)), np.empty(4), np.empty(4), np.empty((3, 4)), np.empty(3),
+                                   np.empty((4, 4)), np.empty(3))
+    st = kern.dynamics_terms(q, qd, px, py, pz, float(payload_kg), kern.consts(p), H, cv, G, J, acc, Tv, rates)
+    if st != kern.OK:
+        raise K.KinematicsError(f"dynamics at q = {q.tolist()}: {kern.STATUS_TEXT[st]}")
+    b = rates[2] * qd[3] * qd[3]
+    return DynamicsTerms(q, qd, H, cv, G, J, acc, Tv, np.array([b, b, b, 0.0]), tuple(rates.tolist()))
 
 
 def mass_matrix(q, p: HapticInterfaceParams = DEFAULT, payload_kg: float = 0.0) -> np.ndarray:
