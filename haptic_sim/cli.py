@@ -71,15 +71,22 @@ def cmd_report(args) -> int:
     from .results import DEFAULT_OUT, build_results
     from .scenario import ScenarioError
 
+    if args.workers is not None and args.workers < 1:
+        return _bad_input(f"--workers {args.workers}: give 1 or more worker processes")
     out = Path(args.out) if args.out else DEFAULT_OUT
     try:
-        rows = build_results(out, Path(args.runs), args.set or ())
+        runs = build_results(out, Path(args.runs), args.set or (), workers=args.workers)
     except ScenarioError as e:
         return _bad_input(str(e))
-    for m in rows:
-        print(f"{m['scenario']:>22}: {m['status']}, max |F_d - F_m| = {m['force_error_max_N']['norm']:.3f} N")
+    ok = True
+    for name, by_config in runs.items():
+        for config, row in by_config.items():
+            ok &= row["status"] == "ok"
+            err = row["metrics"].get("force_error_max_N.norm")
+            print(f"{name:>20} {config:>16}: {row['status']}, max |F_d - F_m| = "
+                  f"{'-' if err is None else f'{err:.3f}'} N")
     print(f"wrote {out}")
-    return EXIT_OK if all(m["status"] == "ok" for m in rows) else EXIT_DIVERGED
+    return EXIT_OK if ok else EXIT_DIVERGED
 
 
 def cmd_schema(args) -> int:
@@ -152,9 +159,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-rrd", action="store_true", help="do not write run.rrd")
     r.set_defaults(func=cmd_run)
 
-    rp = sub.add_parser("report", help="run the thesis scenarios and write docs/results.md")
+    rp = sub.add_parser("report", help="run the thesis scenarios (full controller and ablations) and write "
+                        "docs/results.md")
     rp.add_argument("--out", help="results page (default docs/results.md)")
-    rp.add_argument("--runs", default="out/thesis", help="folder for the runs' outputs")
+    rp.add_argument("--runs", default="out/results", help="folder for the runs (resumable sweep rows and outputs)")
+    rp.add_argument("--workers", type=int, help="worker processes (default: every core)")
     rp.add_argument("--set", action="append", metavar="PATH=VALUE", help="override applied to every scenario")
     rp.set_defaults(func=cmd_report)
 

@@ -1,18 +1,27 @@
-"""``haptic-sim report``: runs the thesis scenarios of §8.3 and writes a results page.
+"""``haptic-sim report``: runs the thesis scenarios of §8.3 with the full controller and its
+ablations, and writes a results page.
 
-The page (default ``docs/results.md``) has one table (force errors per axis, CRMS/CMAX per
-motor against the nominal/peak torques of Fig. 2.10, WMAX against the rated speeds, ICT)
-next to the thesis' own statements, and one report figure per scenario.
+The full controller is eq. 8.2, tau_m = tau_f + tau_d + tau_oss + tau_n (Fig. 8.4-8.5); each
+ablation switches one of tau_d, tau_oss, tau_n off, and the baseline keeps only tau_f with
+gravity compensation and the theta_m PD. The runs go through the sweep machinery
+(``haptic_sim.sweep``: one zipped axis per scenario, a process pool on every core, rows
+resumable under RUNS_DIR). The page (default ``docs/results.md``) has the full
+controller's table (force errors per axis, CRMS/CMAX per motor against the nominal/peak
+torques of Fig. 2.10, WMAX against the rated speeds, ICT, controller step time) next to the
+thesis' own statements, the ablation table, and the full controller's report figure per
+scenario.
 """
 from __future__ import annotations
 
 import datetime
+import shutil
 from pathlib import Path
+
+import yaml
 
 from .files import write_text_atomic
 from .paths import REPO_ROOT, SCENARIOS_DIR
-from .run import run_scenario
-from .scenario import load_scenario
+from .scenario import ScenarioError, apply_overrides
 
 THESIS_SAYS = {
     "spring_traj1": "Fig. 8.30/8.32: error smaller than on trajectory 2",
@@ -23,48 +32,138 @@ THESIS_SAYS = {
     "transparency": "Fig. 8.40: measured force close to zero with F_d = 0",
 }
 
+#: the switches of the blocks of eq. 8.2 beyond tau_f, in the scenario's dotted paths
+BLOCKS = {"tau_d": "controller.inverse_dynamics", "tau_oss": "controller.disturbance_observer",
+          "tau_n": "controller.internal_motion"}
+#: configuration name -> the blocks it switches on
+CONFIGS = {
+    "full": ("tau_d", "tau_oss", "tau_n"),
+    "without tau_d": ("tau_oss", "tau_n"),
+    "without tau_oss": ("tau_d", "tau_n"),
+    "without tau_n": ("tau_d", "tau_oss"),
+    "baseline": (),
+}
+
+DEFAULT_OUT = REPO_ROOT / "docs" / "results.md"
+DEFAULT_RUNS = REPO_ROOT / "out" / "results"
+
 
 def _fmt(x, nd=3):
     return "–" if x is None else f"{x:.{nd}f}"
 
 
-def build_results(out_md: Path, runs_dir: Path, overrides=()) -> list[dict]:
-    paths = sorted((SCENARIOS_DIR / "thesis").glob("*.yaml"))
-    rows = []
+def _sweep_spec(path: Path, overrides) -> dict:
+    """The sweep of one thesis scenario: its file with the overrides, one run per configuration."""
+    data = yaml.safe_load(path.read_text())
+    base = apply_overrides(data, overrides) if overrides else data
+    zipped = {p: [b in CONFIGS[c] for c in CONFIGS] for b, p in BLOCKS.items()}
+    return {"name": path.stem, "base": base, "axes": {"zip": [zipped]}}
+
+
+def _config_of(values: dict) -> str:
+    on = tuple(b for b, p in BLOCKS.items() if values.get(p))
+    return next(c for c, blocks in CONFIGS.items() if blocks == on)
+
+
+def run_configurations(runs_dir: Path, overrides=(), workers: int | None = None) -> dict[str, dict[str, dict]]:
+    """{scenario: {configuration: row}} for the six thesis scenarios (rows as
+    :func:`haptic_sim.sweep.read_rows` gives them: status, reason, flat metrics); each run's
+    files (report.png, metrics.json, timeseries.parquet) under RUNS_DIR/<scenario>/runs/<id>/."""
+    from .sweep import ProcessPoolBackend, SweepError, plan_sweep, read_rows, run_sweep
+
+    backend = ProcessPoolBackend(workers)
+    out: dict[str, dict[str, dict]] = {}
+    try:
+        for path in sorted((SCENARIOS_DIR / "thesis").glob("*.yaml")):
+            try:
+                plan = plan_sweep(_sweep_spec(path, list(overrides)), source=str(path))
+            except SweepError as exc:
+                raise ScenarioError(str(exc)) from None
+            run_sweep(plan, runs_dir / path.stem, backend=backend, artifacts=True, progress=False,
+                      log=lambda msg: None)
+            rows = read_rows(runs_dir / path.stem)
+            out[path.stem] = {_config_of(rows[r.run_id]["values"]): rows[r.run_id] for r in plan.runs}
+    finally:
+        backend.close()
+    return out
+
+
+def _table_full(rows: dict[str, dict]) -> list[str]:
+    lines = [
+        "| scenario | status | max \\|F_d−F_m\\| x / y / z / norm | RMS norm | max \\|F_m\\| | CRMS 1–3 / 4 | "
+        "CMAX 1–3 / 4 | WMAX 1–3 / 4 | ICT mean / min | step p50 / p99 [µs] | thesis |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, row in rows.items():
+        m = row["metrics"]
+        e = [m.get(f"force_error_max_N.{a}") for a in ("x", "y", "z", "norm")]
+        crms = [m.get(f"motor_torque_rms_Nm.{k}") for k in range(4)]
+        cmax = [m.get(f"motor_torque_max_Nm.{k}") for k in range(4)]
+        wmax = [m.get(f"motor_speed_max_rpm.{k}") for k in range(4)]
+        lines.append(
+            f"| {name} | {row['status']} | {_fmt(e[0], 2)} / {_fmt(e[1], 2)} / {_fmt(e[2], 2)} / **{_fmt(e[3], 2)}** | "
+            f"{_fmt(m.get('force_error_rms_N.norm'), 2)} | {_fmt(m.get('force_measured_max_N.norm'), 1)} | "
+            f"{_fmt(max(crms[:3]))} / {_fmt(crms[3])} | {_fmt(max(cmax[:3]))} / {_fmt(cmax[3])} | "
+            f"{max(wmax[:3]):.0f} / {wmax[3]:.0f} | {_fmt(m.get('ict_mean'), 2)} / {_fmt(m.get('ict_min'), 2)} | "
+            f"{_fmt(m.get('controller_step_us.p50'), 0)} / {_fmt(m.get('controller_step_us.p99'), 0)} | "
+            f"{THESIS_SAYS.get(name, '')} |")
+    return lines
+
+
+def _table_ablations(runs: dict[str, dict[str, dict]]) -> list[str]:
+    lines = [
+        "| scenario | configuration | status | max \\|F_d−F_m\\| | RMS \\|F_d−F_m\\| | max \\|F_m\\| | CRMS 1–3 / 4 | "
+        "ICT mean / min |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, by_config in runs.items():
+        for config in CONFIGS:
+            row = by_config[config]
+            m = row["metrics"]
+            crms = [m.get(f"motor_torque_rms_Nm.{k}") for k in range(4)]
+            reason = f" ({row['reason']})" if row["status"] != "ok" else ""
+            lines.append(
+                f"| {name} | {config} | {row['status']}{reason} | {_fmt(m.get('force_error_max_N.norm'), 2)} | "
+                f"{_fmt(m.get('force_error_rms_N.norm'), 2)} | {_fmt(m.get('force_measured_max_N.norm'), 2)} | "
+                f"{_fmt(max(crms[:3]) if crms[0] is not None else None)} / {_fmt(crms[3])} | "
+                f"{_fmt(m.get('ict_mean'), 2)} / {_fmt(m.get('ict_min'), 2)} |")
+    return lines
+
+
+def build_results(out_md: Path, runs_dir: Path = DEFAULT_RUNS, overrides=(), workers: int | None = None
+                  ) -> dict[str, dict[str, dict]]:
+    """Run every configuration of every thesis scenario and write the page; returns the rows."""
+    runs = run_configurations(runs_dir, overrides, workers)
     fig_dir = out_md.parent / "results"
     fig_dir.mkdir(parents=True, exist_ok=True)
-    for path in paths:
-        scn = load_scenario(path, overrides)
-        m = run_scenario(scn, runs_dir / scn.name, rrd=False)
-        (fig_dir / f"{scn.name}.png").write_bytes((runs_dir / scn.name / "report.png").read_bytes())
-        rows.append(m)
+    full = {name: by_config["full"] for name, by_config in runs.items()}
+    for name, row in full.items():
+        shutil.copyfile(runs_dir / name / "runs" / row["run_id"] / "report.png", fig_dir / f"{name}.png")
     lines = [
         "# Results: the thesis' ch. 8 scenarios",
         "",
-        f"Generated by `haptic-sim report` on {datetime.date.today().isoformat()} "
-        f"(controller: `{load_scenario(paths[0], overrides).controller.type}`; every scenario file is in "
-        "`scenarios/thesis/`). Forces in N, torques in N·m, speeds in rpm. CRMS / CMAX per motor are "
-        "the RMS / max of the motor torque against the nominal (0.311 / 0.386 N·m) and peak "
-        "(1.99 / 2.85 N·m) torques of Fig. 2.10; WMAX against 6230 / 3570 rpm.",
+        f"Generated by `haptic-sim report` on {datetime.date.today().isoformat()} from the scenario files in "
+        "`scenarios/thesis/`" + (f" with `{' '.join(overrides)}`" if overrides else "") + ". Forces in N, torques "
+        "in N·m, speeds in rpm. CRMS / CMAX per motor are the RMS / max of the motor torque against the nominal "
+        "(0.311 / 0.386 N·m) and peak (1.99 / 2.85 N·m) torques of Fig. 2.10; WMAX against 6230 / 3570 rpm; the "
+        "controller step is its wall time per sample on the machine that generated the page.",
         "",
-        "| scenario | status | max \\|F_d−F_m\\| x / y / z / norm | RMS norm | max \\|F_m\\| | CRMS 1–3 / 4 | "
-        "CMAX 1–3 / 4 | WMAX 1–3 / 4 | ICT mean / min | thesis |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "## Full controller (eq. 8.2: tau_f + tau_d + tau_oss + tau_n)",
+        "",
+        *_table_full(full),
+        "",
+        "## Ablations",
+        "",
+        "Each of tau_d (inverse-dynamics feedforward, §8.1.1), tau_oss (disturbance observer, §8.1.4) and "
+        "tau_n (internal-motion control, §8.1.6) switched off in turn; `baseline` is tau_f with gravity "
+        "compensation and the theta_m PD only. In transparency max |F_m| is the force the operator feels.",
+        "",
+        *_table_ablations(runs),
+        "",
+        "## Figures (full controller)",
+        "",
     ]
-    for m in rows:
-        e, r, fm = m["force_error_max_N"], m["force_error_rms_N"], m["force_measured_max_N"]
-        crms, cmax, wmax = m["motor_torque_rms_Nm"], m["motor_torque_max_Nm"], m["motor_speed_max_rpm"]
-        lines.append(
-            f"| {m['scenario']} | {m['status']} | {_fmt(e['x'], 2)} / {_fmt(e['y'], 2)} / {_fmt(e['z'], 2)} / "
-            f"**{_fmt(e['norm'], 2)}** | {_fmt(r['norm'], 2)} | {_fmt(fm['norm'], 1)} | "
-            f"{_fmt(max(crms[:3]))} / {_fmt(crms[3])} | {_fmt(max(cmax[:3]))} / {_fmt(cmax[3])} | "
-            f"{max(wmax[:3]):.0f} / {wmax[3]:.0f} | {_fmt(m['ict_mean'], 2)} / {_fmt(m['ict_min'], 2)} | "
-            f"{THESIS_SAYS.get(m['scenario'], '')} |")
-    lines += ["", "## Figures", ""]
-    for m in rows:
-        lines += [f"### {m['scenario']}", "", f"![{m['scenario']}](results/{m['scenario']}.png)", ""]
+    for name in full:
+        lines += [f"### {name}", "", f"![{name}](results/{name}.png)", ""]
     write_text_atomic(out_md, "\n".join(lines) + "\n")
-    return rows
-
-
-DEFAULT_OUT = REPO_ROOT / "docs" / "results.md"
+    return runs
