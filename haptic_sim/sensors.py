@@ -70,6 +70,7 @@ class ForceSensor:
             self.filter = DiscreteLTI.lowpass1(tau, Tc, self.n_axes, method)
         self._noise = np.zeros(self.n_axes)
         self._out = np.zeros(self.n_axes)
+        self._noisy = bool(np.any(self.noise_std != 0.0))
         self.reset()
 
     def reset(self, f0=None):
@@ -82,8 +83,9 @@ class ForceSensor:
     def read(self, f_true):
         """Measured force [N], shape (n_axes,), for the true force f_true at this sample."""
         f = f_true if self.filter is None else self.filter.step(f_true)
-        self._rng.standard_normal(out=self._noise)
-        np.multiply(self._noise, self.noise_std, out=self._noise)
         np.add(f, self.bias, out=self._out)
-        np.add(self._out, self._noise, out=self._out)
+        if self._noisy:  # an ideal sensor draws nothing (the same numbers either way)
+            self._rng.standard_normal(out=self._noise)
+            np.multiply(self._noise, self.noise_std, out=self._noise)
+            np.add(self._out, self._noise, out=self._out)
         return self._out
