@@ -445,14 +445,24 @@ class ImpedanceBaseline(_Model):
     theta_m_Kp: float = Field(60.0, ge=0, description="internal-motion stiffness at theta_m, N·m/rad (about "
                               "3 Hz on the ~0.16 kg·m² reflected at theta_m)")
     theta_m_Kd: float = Field(4.0, ge=0, description="internal-motion damping at theta_m, N·m·s/rad (zeta ~0.7)")
-    inverse_dynamics: bool = Field(False, description="tau_d: inverse-dynamics feedforward H qdd + C qd + G on "
-                                   "the estimated motion (§8.1.1, ch. 5); replaces gravity_compensation when on. "
-                                   "Measured: with qdd from the eq. 8.30 filter this positive acceleration feedback "
-                                   "destabilises the loop at the default gains (transparency diverges at 0.49 s)")
+    inverse_dynamics: bool = Field(False, description="tau_d: inverse-dynamics feedforward alpha H qdd + C qd + G "
+                                   "on the estimated motion (§8.1.1, ch. 5); replaces gravity_compensation when on")
+    inverse_dynamics_inertia: float = Field(
+        0.5, ge=0, le=1, description="alpha, the fraction of the device's inertia H qdd that tau_d cancels (not in "
+        "the thesis). qdd comes from the eq. 8.30 filter, a few ms late, so cancelling it is positive acceleration "
+        "feedback: measured on the transparency scenario, alpha = 1 diverges in 0.5 s, 0.75 rings (6.7 N), "
+        "0.5 leaves half the inertia and a margin (max |F_m| 1.29 -> 0.54 N)")
     force_control: bool = Field(True, description="tau_f: the impedance PID with F_d feedforward (eq. 8.3); "
                                 "false: tau_f = 0")
     disturbance_observer: bool = Field(False, description="tau_oss: torque disturbance observer of §8.1.4")
     dob_T_f: float = Field(1e-3, gt=0, description="time constant of the observer's filter Q(s) = 1/(1 + T_f s), s")
+    dob_balance: Literal["aligned", "direct"] = Field(
+        "aligned", description="how tau_oss balances the model torque of the measured motion against the torque "
+        "applied (not in the thesis). 'direct': tau_m of the last sample as it was, the thesis' block diagram; "
+        "its inertial part H qdd comes from the eq. 8.30 filter, a few ms late, and the mismatch is fed back: "
+        "measured max |F_d - F_m| 37 N on spring_traj2, 40 N on damper_traj4. 'aligned': the applied torque "
+        "(minus the model's non-inertial part) passes through the same filter F(s) first: 1.7 and 1.4 N there; "
+        "it removes less friction (transparency, 0.05 N·m per pin: 2.23 -> 1.64 N, direct 1.26 N)")
     internal_motion: bool = Field(False, description="tau_n: internal-motion control of §8.1.6 with method 9 "
                                   "(internal_motion_params); false: the theta_m PD above, projected through "
                                   "N = I - J^T (J J^T)^-1 J")
