@@ -186,11 +186,11 @@ class InternalMotionControl:
             G1 = max(G1_of(f0, g.f_cambio), G1_of(f1, g.f_cambio), G1_of(f2, g.f_cambio))
         else:
             G1 = g.G1
-        w4 = R.ict_floats(J)
+        w4 = R.ict_floats(dyn.J)
         G2 = G2_of(w4, g.w4_min, g.w4_max)
         G3 = G1 * G2
         # ---- null direction n, H n, n^T n and n^T H n
-        n = R.null_vector(J)
+        n = R.null_vector(dyn.J)
         nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + 1.0
         Hn_arr = dyn.H @ np.array(n)
         Hn = Hn_arr.tolist()

@@ -1,7 +1,7 @@
 """Redundancy of the haptic interface: pseudoinverses, null space and the indices that
 method 9 optimises (thesis §4.3, §4.6, §8.1.6).
 
-NumPy only, no MuJoCo. The Jacobian J (3x4, eq. 4.28) has a one-dimensional null space,
+NumPy and numba (kernels.py), no MuJoCo. The Jacobian J (3x4, eq. 4.28) has a one-dimensional null space,
 the self-motion of the median base: with J = [J_delta  J_base e_z],
 
     n = [-J_base J_delta^-1 e_z ; 1]    (J n = 0, normalised to n_4 = 1: a unit rate of theta_m)
@@ -23,8 +23,8 @@ import math
 
 import numpy as np
 
+from . import kernels as kern
 from . import kinematics as K
-from . import statics
 from . import transmission as tr
 from .params import DEFAULT, HapticInterfaceParams
 
@@ -53,14 +53,15 @@ def null_projector(J: np.ndarray, J_pinv: np.ndarray) -> np.ndarray:
 
 # --------------------------------------------------------------------------- null vector
 def null_vector(J_rows) -> list[float]:
-    """n with J n = 0 and n_4 = 1 (J as the three rows of :func:`kinematics.jacobian_rows`).
+    """n with J n = 0 and n_4 = 1 (J as 3x4 rows or array; :func:`.kernels.null_vector`).
 
     J = [J_delta, J_base e_z] (eq. 4.28), so n_1..3 = -J_base J_delta^-1 e_z: the arm rates
     that keep P still while theta_m turns at 1 rad/s.
     """
-    inv = K.inv3_floats([r[:3] for r in J_rows])
-    jb = J_rows[2][3]
-    return [-jb * inv[2], -jb * inv[5], -jb * inv[8], 1.0]
+    out = np.empty(4)
+    if not kern.null_vector(np.asarray(J_rows, dtype=float), out):
+        raise K.KinematicsError("J_delta is singular: no null vector with n_4 = 1")
+    return out.tolist()
 
 
 def projector_along(n, H: np.ndarray | None = None) -> np.ndarray:
@@ -77,31 +78,10 @@ def projector_along(n, H: np.ndarray | None = None) -> np.ndarray:
 # --------------------------------------------------------------------------- ICT
 def ict_floats(J_rows) -> float:
     """ICT = sigma_min/sigma_max of J (eq. 4.34, A.27), from the eigenvalues of the symmetric
-    3x3 J J^T in closed form (trigonometric solution of the characteristic cubic); the
-    same value as :func:`kinematics.ict` without an SVD (the controller calls it at 1 kHz), to
-    1e-9 where two singular values are equal (the double root of the cubic costs digits) and
-    to round-off elsewhere."""
-    (a0, a1, a2, a3), (b0, b1, b2, b3), (c0, c1, c2, c3) = J_rows
-    s00 = a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3
-    s11 = b0 * b0 + b1 * b1 + b2 * b2 + b3 * b3
-    s22 = c0 * c0 + c1 * c1 + c2 * c2 + c3 * c3
-    s01 = a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3
-    s02 = a0 * c0 + a1 * c1 + a2 * c2 + a3 * c3
-    s12 = b0 * c0 + b1 * c1 + b2 * c2 + b3 * c3
-    mean = (s00 + s11 + s22) / 3.0
-    d0, d1, d2 = s00 - mean, s11 - mean, s22 - mean
-    off = s01 * s01 + s02 * s02 + s12 * s12
-    p2 = (d0 * d0 + d1 * d1 + d2 * d2 + 2.0 * off) / 6.0
-    if p2 <= 1e-30 * mean * mean:
-        return 1.0  # J J^T = mean I: isotropic
-    p = math.sqrt(p2)
-    # det((A - mean I)/p) / 2 = cos(3 phi)
-    det = d0 * (d1 * d2 - s12 * s12) - s01 * (s01 * d2 - s12 * s02) + s02 * (s01 * s12 - d1 * s02)
-    r = max(-1.0, min(1.0, det / (2.0 * p2 * p)))
-    phi = math.acos(r) / 3.0
-    lam_max = mean + 2.0 * p * math.cos(phi)
-    lam_min = mean + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
-    return math.sqrt(max(lam_min, 0.0) / lam_max)
+    3x3 J J^T in closed form (:func:`.kernels.ict`); the same value as :func:`kinematics.ict`
+    without an SVD (the controller calls it at 1 kHz), to 1e-9 where two singular values
+    are equal (the double root of the cubic costs digits) and to round-off elsewhere."""
+    return kern.ict(np.asarray(J_rows, dtype=float))
 
 
 def ict_at(q, p: HapticInterfaceParams = DEFAULT) -> float:
@@ -111,14 +91,10 @@ def ict_at(q, p: HapticInterfaceParams = DEFAULT) -> float:
 
 def rest_torque_norm(q, J_rows, F_ext=None, p: HapticInterfaceParams = DEFAULT) -> float:
     """w_1 of eq. 4.62 at rest (q_dot = q_ddot = 0): |T^-1 (G(q) - J^T F_ext)|, the motor torques
-    that hold the interface at q against gravity (5.19-5.21) and the force F_ext on P."""
-    Q = statics.gravity_torques_floats(q, J_rows[2], p)
-    if F_ext is not None:
-        fx, fy, fz = F_ext
-        r0, r1, r2 = J_rows
-        Q = [Q[c] - (r0[c] * fx + r1[c] * fy + r2[c] * fz) for c in range(4)]
-    t0, t1, t2, t3 = tr.motor_torques(Q, q, p).tolist()
-    return math.sqrt(t0 * t0 + t1 * t1 + t2 * t2 + t3 * t3)
+    that hold the interface at q against gravity (5.19-5.21) and the force F_ext on P
+    (:func:`.kernels.rest_torque_norm`)."""
+    F = np.zeros(3) if F_ext is None else np.asarray(F_ext, dtype=float)
+    return kern.rest_torque_norm(np.asarray(q, dtype=float), np.asarray(J_rows, dtype=float), F, kern.consts(p))
 
 
 def self_motion_slopes(q, n, F_ext=None, p: HapticInterfaceParams = DEFAULT,
@@ -127,17 +103,14 @@ def self_motion_slopes(q, n, F_ext=None, p: HapticInterfaceParams = DEFAULT,
     (w(q + h n) - w(q - h n)) / 2h: the derivatives of the ICT (4.58) and of the holding
     torque (:func:`rest_torque_norm`) along the self-motion, per rad of theta_m (n_4 = 1).
     They are all that the Moore-Penrose projection P grad w = n (n . grad w) / n^T n needs:
-    two evaluations of the analytic kinematics instead of the eight of a full gradient."""
-    F = None if F_ext is None else tuple(float(f) for f in F_ext)
-    q0, q1, q2, q3 = q
-    n0, n1, n2, n3 = n
-    w4, w1 = [], []
-    for d in (h, -h):
-        qs = [q0 + d * n0, q1 + d * n1, q2 + d * n2, q3 + d * n3]
-        J = K.jacobian_rows(K.dk(qs, p), p)
-        w4.append(ict_floats(J))
-        w1.append(rest_torque_norm(qs, J, F, p))
-    return (w4[0] - w4[1]) / (2.0 * h), (w1[0] - w1[1]) / (2.0 * h)
+    two evaluations of the analytic kinematics instead of the eight of a full gradient
+    (:func:`.kernels.self_motion_slopes`)."""
+    F = np.zeros(3) if F_ext is None else np.asarray(F_ext, dtype=float)
+    st, s_ict, s_w1 = kern.self_motion_slopes(np.asarray(q, dtype=float), np.asarray(n, dtype=float), F, float(h),
+                                              kern.consts(p))
+    if st != kern.OK:
+        raise K.KinematicsError(f"self-motion slopes at q = {list(q)}: {kern.STATUS_TEXT[st]}")
+    return s_ict, s_w1
 
 
 # --------------------------------------------------------------------------- motor torques
