@@ -75,7 +75,7 @@ def cmd_report(args) -> int:
         return _bad_input(f"--workers {args.workers}: give 1 or more worker processes")
     out = Path(args.out) if args.out else DEFAULT_OUT
     try:
-        runs = build_results(out, Path(args.runs), args.set or (), workers=args.workers)
+        runs = build_results(out, Path(args.runs), args.set or (), workers=args.workers, resume=args.resume)
     except ScenarioError as e:
         return _bad_input(str(e))
     ok = True
@@ -164,6 +164,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", help="results page (default docs/results.md)")
     rp.add_argument("--runs", default="out/results", help="folder for the runs (resumable sweep rows and outputs)")
     rp.add_argument("--workers", type=int, help="worker processes (default: every core)")
+    rp.add_argument("--resume", action="store_true", help="keep the rows of an interrupted report (same code)")
     rp.add_argument("--set", action="append", metavar="PATH=VALUE", help="override applied to every scenario")
     rp.set_defaults(func=cmd_report)
 

@@ -7,9 +7,10 @@ gravity compensation and the theta_m PD. The runs go through the sweep machinery
 (``haptic_sim.sweep``: one zipped axis per scenario, a process pool on every core, rows
 resumable under RUNS_DIR). The page (default ``docs/results.md``) has the full
 controller's table (force errors per axis, CRMS/CMAX per motor against the nominal/peak
-torques of Fig. 2.10, WMAX against the rated speeds, ICT, controller step time) next to the
-thesis' own statements, the ablation table, and the full controller's report figure per
-scenario.
+torques of Fig. 2.10, WMAX against the rated speeds, ICT) next to the thesis' own
+statements, a reading of it computed from the runs, the ablation table, and the full
+controller's report figure per scenario. Speed is not here: the runs share the cores,
+``haptic-sim bench`` measures it.
 """
 from __future__ import annotations
 
@@ -52,11 +53,11 @@ def _fmt(x, nd=3):
     return "–" if x is None else f"{x:.{nd}f}"
 
 
-def _sweep_spec(path: Path, overrides) -> dict:
+def _sweep_spec(path: Path, overrides, configs) -> dict:
     """The sweep of one thesis scenario: its file with the overrides, one run per configuration."""
     data = yaml.safe_load(path.read_text())
     base = apply_overrides(data, overrides) if overrides else data
-    zipped = {p: [b in CONFIGS[c] for c in CONFIGS] for b, p in BLOCKS.items()}
+    zipped = {p: [b in CONFIGS[c] for c in configs] for b, p in BLOCKS.items()}
     return {"name": path.stem, "base": base, "axes": {"zip": [zipped]}}
 
 
@@ -65,24 +66,38 @@ def _config_of(values: dict) -> str:
     return next(c for c, blocks in CONFIGS.items() if blocks == on)
 
 
-def run_configurations(runs_dir: Path, overrides=(), workers: int | None = None) -> dict[str, dict[str, dict]]:
+def run_configurations(runs_dir: Path, overrides=(), workers: int | None = None, resume: bool = False,
+                       scenarios=None) -> dict[str, dict[str, dict]]:
     """{scenario: {configuration: row}} for the six thesis scenarios (rows as
     :func:`haptic_sim.sweep.read_rows` gives them: status, reason, flat metrics); each run's
-    files (report.png, metrics.json, timeseries.parquet) under RUNS_DIR/<scenario>/runs/<id>/."""
+    files (report.png, metrics.json, timeseries.parquet) under RUNS_DIR/<scenario>/runs/<id>/.
+
+    A row is keyed by its resolved scenario, not by the code that ran it, so earlier rows are
+    removed first unless ``resume`` (continue an interrupted report of the same code).
+    ``scenarios``: a subset of the scenario names (default: all six)."""
     from .sweep import ProcessPoolBackend, SweepError, plan_sweep, read_rows, run_sweep
 
     backend = ProcessPoolBackend(workers)
     out: dict[str, dict[str, dict]] = {}
+    # the full controller with its files (the page shows its report.png), the others without
+    groups = ((["full"], True), ([c for c in CONFIGS if c != "full"], False))
     try:
         for path in sorted((SCENARIOS_DIR / "thesis").glob("*.yaml")):
-            try:
-                plan = plan_sweep(_sweep_spec(path, list(overrides)), source=str(path))
-            except SweepError as exc:
-                raise ScenarioError(str(exc)) from None
-            run_sweep(plan, runs_dir / path.stem, backend=backend, artifacts=True, progress=False,
-                      log=lambda msg: None)
-            rows = read_rows(runs_dir / path.stem)
-            out[path.stem] = {_config_of(rows[r.run_id]["values"]): rows[r.run_id] for r in plan.runs}
+            if scenarios is not None and path.stem not in scenarios:
+                continue
+            if not resume:
+                shutil.rmtree(runs_dir / path.stem, ignore_errors=True)
+            out[path.stem] = {}
+            for configs, artifacts in groups:
+                try:
+                    plan = plan_sweep(_sweep_spec(path, list(overrides), configs), source=str(path))
+                except SweepError as exc:
+                    raise ScenarioError(str(exc)) from None
+                run_sweep(plan, runs_dir / path.stem, backend=backend, artifacts=artifacts, progress=False,
+                          log=lambda msg: None)
+                rows = read_rows(runs_dir / path.stem)
+                out[path.stem].update({_config_of(rows[r.run_id]["values"]): rows[r.run_id] for r in plan.runs})
+            out[path.stem] = {c: out[path.stem][c] for c in CONFIGS}
     finally:
         backend.close()
     return out
@@ -91,8 +106,8 @@ def run_configurations(runs_dir: Path, overrides=(), workers: int | None = None)
 def _table_full(rows: dict[str, dict]) -> list[str]:
     lines = [
         "| scenario | status | max \\|F_d−F_m\\| x / y / z / norm | RMS norm | max \\|F_m\\| | CRMS 1–3 / 4 | "
-        "CMAX 1–3 / 4 | WMAX 1–3 / 4 | ICT mean / min | step p50 / p99 [µs] | thesis |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "CMAX 1–3 / 4 | WMAX 1–3 / 4 | ICT mean / min | thesis |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, row in rows.items():
         m = row["metrics"]
@@ -105,7 +120,6 @@ def _table_full(rows: dict[str, dict]) -> list[str]:
             f"{_fmt(m.get('force_error_rms_N.norm'), 2)} | {_fmt(m.get('force_measured_max_N.norm'), 1)} | "
             f"{_fmt(max(crms[:3]))} / {_fmt(crms[3])} | {_fmt(max(cmax[:3]))} / {_fmt(cmax[3])} | "
             f"{max(wmax[:3]):.0f} / {wmax[3]:.0f} | {_fmt(m.get('ict_mean'), 2)} / {_fmt(m.get('ict_min'), 2)} | "
-            f"{_fmt(m.get('controller_step_us.p50'), 0)} / {_fmt(m.get('controller_step_us.p99'), 0)} | "
             f"{THESIS_SAYS.get(name, '')} |")
     return lines
 
@@ -130,10 +144,49 @@ def _table_ablations(runs: dict[str, dict[str, dict]]) -> list[str]:
     return lines
 
 
-def build_results(out_md: Path, runs_dir: Path = DEFAULT_RUNS, overrides=(), workers: int | None = None
-                  ) -> dict[str, dict[str, dict]]:
-    """Run every configuration of every thesis scenario and write the page; returns the rows."""
-    runs = run_configurations(runs_dir, overrides, workers)
+def _reading(full: dict[str, dict], runs: dict[str, dict[str, dict]]) -> list[str]:
+    """Statements computed from the runs: the floors of ch. 8, the ratings, CRMS against the
+    nominal torques, and what each block does on average."""
+    def m(name, config, key):
+        return runs[name][config]["metrics"].get(key)
+
+    err = {n: r["metrics"]["force_error_max_N.norm"] for n, r in full.items()}
+    worst = max(err, key=err.get)
+    felt = full["transparency"]["metrics"]["force_measured_max_N.norm"] if "transparency" in full else None
+    crms13 = {n: max(r["metrics"][f"motor_torque_rms_Nm.{k}"] for k in range(3)) for n, r in full.items()}
+    crms4 = {n: r["metrics"]["motor_torque_rms_Nm.3"] for n, r in full.items()}
+    peak_ok = all(r["metrics"][f"motor_torque_max_Nm.{k}"] <= r["metrics"][f"motor_torque_peak_Nm.{k}"]
+                  and r["metrics"][f"motor_speed_max_rpm.{k}"] <= r["metrics"][f"motor_speed_rated_rpm.{k}"]
+                  for r in full.values() for k in range(4))
+    nominal = [next(iter(full.values()))["metrics"][f"motor_torque_nominal_Nm.{k}"] for k in (0, 3)]
+    over = sorted(n for n in full if crms13[n] > nominal[0] or crms4[n] > nominal[1])
+    over_text = [f"{n} (max |F_m| {full[n]['metrics']['force_measured_max_N.norm']:.0f} N)" for n in over]
+    lines = [
+        f"- Largest max |F_d − F_m| with the full controller: **{err[worst]:.2f} N** ({worst}); the thesis "
+        "reports about 2 N (5 % of 40 N) on trajectory 2. Floor: ≤ 2 N on every scenario — "
+        + ("met." if max(err.values()) <= 2.0 else "**not met**."),
+        f"- Transparency (Z_d = 0): max |F_m| = **{_fmt(felt, 2)} N** (floor ≤ 2 N).",
+        "- Every motor within its peak torque and rated speed (Fig. 2.10): " + ("yes." if peak_ok else "**no**."),
+        f"- CRMS against the nominal torques ({nominal[0]} N·m motors 1–3, {nominal[1]} N·m motor 4): highest "
+        f"{max(crms13.values()):.3f} N·m ({max(crms13, key=crms13.get)}) and {max(crms4.values()):.3f} N·m "
+        f"({max(crms4, key=crms4.get)}). The design specification is 20 N continuous within the nominal torque: "
+        "the spring scenarios (operator RMS force about 20 N by construction) stay below nominal"
+        + (f"; above nominal: {', '.join(over_text)}, whose forces exceed the 20 N continuous specification for "
+           "about a second — nominal is a thermal, continuous rating, the peak is the limit that matters there."
+           if over else "."),
+    ]
+    for block, config in (("tau_d", "without tau_d"), ("tau_oss", "without tau_oss"), ("tau_n", "without tau_n")):
+        gain = [m(n, config, "force_error_max_N.norm") - m(n, "full", "force_error_max_N.norm") for n in full]
+        lines.append(f"- Switching {block} off changes max |F_d − F_m| by {min(gain):+.2f} to {max(gain):+.2f} N "
+                     f"(mean {sum(gain) / len(gain):+.2f} N) over the six scenarios.")
+    return lines
+
+
+def build_results(out_md: Path, runs_dir: Path = DEFAULT_RUNS, overrides=(), workers: int | None = None,
+                  resume: bool = False, scenarios=None) -> dict[str, dict[str, dict]]:
+    """Run every configuration of every thesis scenario (or of ``scenarios``) and write the
+    page; returns the rows."""
+    runs = run_configurations(runs_dir, overrides, workers, resume, scenarios)
     fig_dir = out_md.parent / "results"
     fig_dir.mkdir(parents=True, exist_ok=True)
     full = {name: by_config["full"] for name, by_config in runs.items()}
@@ -151,6 +204,10 @@ def build_results(out_md: Path, runs_dir: Path = DEFAULT_RUNS, overrides=(), wor
         "## Full controller (eq. 8.2: tau_f + tau_d + tau_oss + tau_n)",
         "",
         *_table_full(full),
+        "",
+        "## Reading",
+        "",
+        *_reading(full, runs),
         "",
         "## Ablations",
         "",
