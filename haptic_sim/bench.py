@@ -76,7 +76,7 @@ def bench_scenario(scenario_path: str | Path, repeats: int = 3, overrides=()) ->
     ratios = [w / b for w, b in zip(walls, bare)]
     wall, bare_s = statistics.median(walls), statistics.median(bare)
     return {
-        "scenario": str(scenario_path), "sim_time_s": scn.duration, "dt_s": scn.rates.dt, "Tc_s": scn.rates.Tc,
+        "scenario": str(scenario_path), "overrides": list(overrides), "sim_time_s": scn.duration, "dt_s": scn.rates.dt, "Tc_s": scn.rates.Tc,
         "wall_time_s": wall, "realtime_factor": scn.duration / wall,
         "bare_mj_step_s": bare_s, "bare_realtime_factor": scn.duration / bare_s,
         "loop_over_bare_physics": statistics.median(ratios),
@@ -107,8 +107,8 @@ def profile_scenario(scenario_path: str | Path, top: int = 15, overrides=()) -> 
 def format_scenario(res: dict) -> str:
     c = res["controller_step_us"]
     return "\n".join([
-        f"{res['scenario']}: {res['sim_time_s']:g} s simulated, dt = {res['dt_s']:g} s, Tc = {res['Tc_s']:g} s "
-        f"(median of {res['repeats']})",
+        f"{res['scenario']}{(' with ' + ' '.join(res['overrides'])) if res['overrides'] else ''}: "
+        f"{res['sim_time_s']:g} s simulated, dt = {res['dt_s']:g} s, Tc = {res['Tc_s']:g} s (median of {res['repeats']})",
         f"  co-simulation      {res['wall_time_s']:.3f} s   realtime x{res['realtime_factor']:.2f}",
         f"  bare mj_step       {res['bare_mj_step_s']:.3f} s   realtime x{res['bare_realtime_factor']:.2f}",
         f"  loop / bare        {res['loop_over_bare_physics']:.2f}",

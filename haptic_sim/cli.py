@@ -42,11 +42,14 @@ def cmd_bench(args) -> int:
         res = bench.bench_physics(_existing_file(args.model, "model"), repeats=args.repeats)
         print(json.dumps(res, indent=2) if args.json else bench.format_physics(res))
         return EXIT_OK
+    from .scenario import full_controller_overrides
+
     scenario = _existing_file(args.scenario, "scenario")
-    res = bench.bench_scenario(scenario, repeats=args.repeats, overrides=args.set or ())
+    overrides = [*(full_controller_overrides() if args.full_controller else ()), *(args.set or ())]
+    res = bench.bench_scenario(scenario, repeats=args.repeats, overrides=overrides)
     print(json.dumps(res, indent=2) if args.json else bench.format_scenario(res))
     if args.profile:
-        print(bench.profile_scenario(scenario, overrides=args.set or ()))
+        print(bench.profile_scenario(scenario, overrides=overrides))
     return EXIT_OK
 
 
@@ -179,6 +182,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--scenario", default=str(SCENARIOS_DIR / "default.yaml"))
     b.add_argument("--repeats", type=int, default=3)
     b.add_argument("--profile", action="store_true", help="also print where the time goes (cProfile)")
+    b.add_argument("--full-controller", action="store_true",
+                   help="switch every block of eq. 8.2 on (tau_d, tau_oss, tau_n), whatever the scenario says")
     b.add_argument("--set", action="append", metavar="PATH=VALUE", help="scenario override, e.g. rates.dt=2.5e-4")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)

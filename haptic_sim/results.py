@@ -22,7 +22,7 @@ import yaml
 
 from .files import write_text_atomic
 from .paths import REPO_ROOT, SCENARIOS_DIR
-from .scenario import ScenarioError, apply_overrides
+from .scenario import CONTROLLER_BLOCKS, ScenarioError, apply_overrides
 
 THESIS_SAYS = {
     "spring_traj1": "Fig. 8.30/8.32: error smaller than on trajectory 2",
@@ -33,9 +33,7 @@ THESIS_SAYS = {
     "transparency": "Fig. 8.40: measured force close to zero with F_d = 0",
 }
 
-#: the switches of the blocks of eq. 8.2 beyond tau_f, in the scenario's dotted paths
-BLOCKS = {"tau_d": "controller.inverse_dynamics", "tau_oss": "controller.disturbance_observer",
-          "tau_n": "controller.internal_motion"}
+BLOCKS = CONTROLLER_BLOCKS
 #: configuration name -> the blocks it switches on
 CONFIGS = {
     "full": ("tau_d", "tau_oss", "tau_n"),

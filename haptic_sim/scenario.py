@@ -472,6 +472,16 @@ class ImpedanceBaseline(_Model):
                                       "resolvers, Hz (about ten times the control bandwidth, §8.1.8)")
 
 
+#: the switches of the blocks of eq. 8.2 beyond tau_f (Fig. 8.4-8.5), as scenario paths
+CONTROLLER_BLOCKS = {"tau_d": "controller.inverse_dynamics", "tau_oss": "controller.disturbance_observer",
+                     "tau_n": "controller.internal_motion"}
+
+
+def full_controller_overrides() -> list[str]:
+    """--set overrides that switch every block of eq. 8.2 on (the thesis' full controller)."""
+    return [f"{path}=true" for path in CONTROLLER_BLOCKS.values()]
+
+
 # ----------------------------------------------------------------------------- top level
 class Divergence(_Model):
     """When a run is stopped and reported as diverged."""
