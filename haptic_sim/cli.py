@@ -42,11 +42,14 @@ def cmd_bench(args) -> int:
         res = bench.bench_physics(_existing_file(args.model, "model"), repeats=args.repeats)
         print(json.dumps(res, indent=2) if args.json else bench.format_physics(res))
         return EXIT_OK
+    from .scenario import full_controller_overrides
+
     scenario = _existing_file(args.scenario, "scenario")
-    res = bench.bench_scenario(scenario, repeats=args.repeats, overrides=args.set or ())
+    overrides = [*(full_controller_overrides() if args.full_controller else ()), *(args.set or ())]
+    res = bench.bench_scenario(scenario, repeats=args.repeats, overrides=overrides)
     print(json.dumps(res, indent=2) if args.json else bench.format_scenario(res))
     if args.profile:
-        print(bench.profile_scenario(scenario, overrides=args.set or ()))
+        print(bench.profile_scenario(scenario, overrides=overrides))
     return EXIT_OK
 
 
@@ -72,15 +75,22 @@ def cmd_report(args) -> int:
     from .results import DEFAULT_OUT, build_results
     from .scenario import ScenarioError
 
+    if args.workers is not None and args.workers < 1:
+        return _bad_input(f"--workers {args.workers}: give 1 or more worker processes")
     out = Path(args.out) if args.out else DEFAULT_OUT
     try:
-        rows = build_results(out, Path(args.runs), args.set or ())
+        runs = build_results(out, Path(args.runs), args.set or (), workers=args.workers, resume=args.resume)
     except ScenarioError as e:
         return _bad_input(str(e))
-    for m in rows:
-        print(f"{m['scenario']:>22}: {m['status']}, max |F_d - F_m| = {m['force_error_max_N']['norm']:.3f} N")
+    ok = True
+    for name, by_config in runs.items():
+        for config, row in by_config.items():
+            ok &= row["status"] == "ok"
+            err = row["metrics"].get("force_error_max_N.norm")
+            print(f"{name:>20} {config:>16}: {row['status']}, max |F_d - F_m| = "
+                  f"{'-' if err is None else f'{err:.3f}'} N")
     print(f"wrote {out}")
-    return EXIT_OK if all(m["status"] == "ok" for m in rows) else EXIT_DIVERGED
+    return EXIT_OK if ok else EXIT_DIVERGED
 
 
 def cmd_schema(args) -> int:
@@ -194,9 +204,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-rrd", action="store_true", help="do not write run.rrd")
     r.set_defaults(func=cmd_run)
 
-    rp = sub.add_parser("report", help="run the thesis scenarios and write docs/results.md")
+    rp = sub.add_parser("report", help="run the thesis scenarios (full controller and ablations) and write "
+                        "docs/results.md")
     rp.add_argument("--out", help="results page (default docs/results.md)")
-    rp.add_argument("--runs", default="out/thesis", help="folder for the runs' outputs")
+    rp.add_argument("--runs", default="out/results", help="folder for the runs (resumable sweep rows and outputs)")
+    rp.add_argument("--workers", type=int, help="worker processes (default: every core)")
+    rp.add_argument("--resume", action="store_true", help="keep the rows of an interrupted report (same code)")
     rp.add_argument("--set", action="append", metavar="PATH=VALUE", help="override applied to every scenario")
     rp.set_defaults(func=cmd_report)
 
@@ -211,6 +224,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--scenario", default=str(SCENARIOS_DIR / "default.yaml"))
     b.add_argument("--repeats", type=int, default=3)
     b.add_argument("--profile", action="store_true", help="also print where the time goes (cProfile)")
+    b.add_argument("--full-controller", action="store_true",
+                   help="switch every block of eq. 8.2 on (tau_d, tau_oss, tau_n), whatever the scenario says")
     b.add_argument("--set", action="append", metavar="PATH=VALUE", help="scenario override, e.g. rates.dt=2.5e-4")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)

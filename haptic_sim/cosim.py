@@ -15,6 +15,7 @@ import time
 from dataclasses import dataclass, field
 
 import mujoco
+import numba
 import numpy as np
 
 from controllers.base import Reading
@@ -52,9 +53,9 @@ class IdealActuators:
         self.current = np.zeros(len(motors))
         self.voltage = np.zeros(len(motors))
 
-    def step(self, i_ref, omega, dt):
+    def step(self, i_ref, omega, dt, out=None):
         self.current = np.clip(i_ref, -self.i_peak, self.i_peak)
-        return self.Kt * self.current
+        return np.multiply(self.Kt, self.current, out=out)
 
 
 def build_actuators(scn: Scenario, pl: SimulatedDevice):
@@ -75,23 +76,36 @@ def build_controller(scn: Scenario, environment, pl: SimulatedDevice):
         discretisation=c.discretisation, feedforward=c.feedforward, gravity_compensation=c.gravity_compensation,
         theta_m_ref=c.theta_m_ref, theta_m_Kp=c.theta_m_Kp, theta_m_Kd=c.theta_m_Kd,
         velocity_filter_hz=c.velocity_filter_hz, inverse_dynamics=c.inverse_dynamics,
-        disturbance_observer=c.disturbance_observer, dob_T_f=c.dob_T_f, i_max=[m.i_peak for m in motors],
-        params=pl.params)
+        inverse_dynamics_inertia=c.inverse_dynamics_inertia,
+        disturbance_observer=c.disturbance_observer, dob_T_f=c.dob_T_f, dob_balance=c.dob_balance,
+        force_control=c.force_control,
+        internal_motion=c.internal_motion_params.gains() if c.internal_motion else None,
+        i_max=[m.i_peak for m in motors], params=pl.params)
 
 
 def plant_columns(pl: SimulatedDevice) -> tuple[str, ...]:
-    """The loop's log columns for a device: hand, knob and forces per axis, five per motor,
-    the device's own columns, the constraint gap, the controller step time, and the
-    device's post-run columns."""
+    """The loop's log columns for a device: time and hand reference; the block the loop
+    copies in one call per sample (knob, forces, five per motor, the device's own columns);
+    the constraint gap and the controller step time; the columns filled after the run
+    (force error, the device's post-run columns)."""
     ks = range(1, len(pl.motors) + 1)
     return (
-        "t_s",
-        *(f"x_ref_{a}_m" for a in AXES), *(f"P_{a}_m" for a in AXES),
-        *(f"F_op_{a}_N" for a in AXES), *(f"F_m_{a}_N" for a in AXES), *(f"F_err_{a}_N" for a in AXES),
+        "t_s", *(f"x_ref_{a}_m" for a in AXES),
+        *(f"P_{a}_m" for a in AXES), *(f"F_op_{a}_N" for a in AXES), *(f"F_m_{a}_N" for a in AXES),
         *(f"tau_m_{k}_Nm" for k in ks), *(f"i_ref_{k}_A" for k in ks), *(f"i_{k}_A" for k in ks),
         *(f"v_{k}_V" for k in ks), *(f"omega_mot_{k}_rad_s" for k in ks),
-        *pl.columns, "eq_gap_m", "controller_step_us", *pl.post_columns,
+        *pl.columns,
+        "eq_gap_m", "controller_step_us",
+        *(f"F_err_{a}_N" for a in AXES), *pl.post_columns,
     )
+
+
+@numba.njit(cache=True, nogil=True)
+def _contact_force(F_hand, k, P, V, K_T, R_T, out):
+    """out = F_hand[k] - K_T P - R_T V: the operator contact of eq. 8.6 with the hand's part
+    F_hand = K_T x_ref + R_T v_ref precomputed on the physics grid (k its step)."""
+    for a in range(3):
+        out[a] = F_hand[k, a] - K_T * P[a] - R_T * V[a]
 
 
 @dataclass
@@ -154,10 +168,7 @@ def _simulate(scn: Scenario, progress) -> RunResult:
     decim = scn.logging.decimation
     log = RunLog(columns, n_samples // decim + 1, m.nbody, [m.body(b).name for b in range(m.nbody)])
     n_plant, nm = len(plant), len(motors)
-    # motor columns from 16: tau_m, i_ref, i, v, omega_mot; then the device's, gap, step time
-    s_tau, s_iref, s_i, s_v, s_w = (slice(16 + j * nm, 16 + (j + 1) * nm) for j in range(5))
-    s_dev = slice(16 + 5 * nm, 16 + 5 * nm + len(pl.columns))
-    i_gap = s_dev.stop
+    per_sample = slice(plant.index("P_x_m"), plant.index("eq_gap_m"))  # the block copied in one call
 
     # readers of MuJoCo's buffers (qpos, qvel, ctrl, xfrc_applied keep their memory)
     P_now, V_now = pl.P, pl.V
@@ -171,16 +182,18 @@ def _simulate(scn: Scenario, progress) -> RunResult:
 
     # F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5), with the hand's part precomputed
     F_hand = K_T * x_ref + R_T * v_ref if scn.operator is not None else np.zeros_like(v_ref)
-
-    def contact_force(k, out=None):
-        return np.subtract(F_hand[k], K_T * P_now() + R_T * V_now(), out=out)
-
     F_op = np.zeros(3)
+
+    def contact_force(k, out):
+        _contact_force(F_hand, k, P_now(), V_now(), K_T, R_T, out)
+
+    contact_force(0, out=F_knob)  # loads the compiled kernel before the clock starts
 
     def read(t):
         # the force sensor measures what the knob applies on the hand: -F_op (§8.1.5);
         # the sensors' output buffers are reused, so the reading keeps copies
-        return Reading(t, resolver.read(mq()).copy(), force_sensor.read(-F_op).copy() if force_sensor else NO_FORCE)
+        return Reading(t, resolver.read(mq()).copy(),
+                       force_sensor.read(np.negative(F_op)).copy() if force_sensor else NO_FORCE)
 
     contact_force(0, out=F_op)
     reading = read(0.0)
@@ -195,20 +208,26 @@ def _simulate(scn: Scenario, progress) -> RunResult:
     pending: list[tuple[int, np.ndarray]] = []
     status, reason = "ok", ""
     gap_bound = scn.divergence.max_constraint_violation_m
+    i_gap, i_us = log.index["eq_gap_m"], log.index["controller_step_us"]
+    # MuJoCo answers a bad state (NaN, huge qacc) by a warning and a reset of mjData, which
+    # sets its time back to zero: a time behind the schedule flags it at once, the warning
+    # counters (1 us each to read) name it
+    t_reset_flag = 0.5 * dt
     t_wall = time.perf_counter()
     k_phys = 0
     for k in range(n_samples + 1):
         t = k * Tc
         # ---- divergence of the plant ------------------------------------------------
         gap = pl.gap()
-        if not math.isfinite(float(d.qpos.sum()) + float(d.qvel.sum())):  # NaN or Inf anywhere
-            status, reason = "diverged", f"non-finite state at t = {t:.4f} s"
+        if not math.isfinite(gap) or d.time < k_phys * dt - t_reset_flag:
+            status, reason = "diverged", f"non-finite or reset state at t = {t:.4f} s"
         elif gap > gap_bound:
             status, reason = "diverged", f"constraint violation {gap:.3e} m > {gap_bound:g} m at t = {t:.4f} s"
-        elif k % WARNING_CHECK_EVERY == 0 or k == n_samples:
+        if status != "ok" or k % WARNING_CHECK_EVERY == 0 or k == n_samples:
             for i, n0 in zip(bad, warn0):
                 if d.warning[i].number > n0:
                     status, reason = "diverged", f"MuJoCo warning {mujoco.mjtWarning(i).name} at t = {t:.4f} s"
+                    break
         # ---- sample and control (at t = k Tc) --------------------------------------
         step_us = float("nan")
         if status == "ok":
@@ -223,27 +242,18 @@ def _simulate(scn: Scenario, progress) -> RunResult:
                 i_new = i_hold
             step_us = (time.perf_counter() - t0) * 1e6
             if delay_steps:
-                pending.append((k_phys + delay_steps, i_new))
+                pending.append((k_phys + delay_steps, i_new.copy()))
             else:
-                i_hold = i_new
+                i_hold[:] = i_new
         # ---- log ---------------------------------------------------------------------
         if k % decim == 0 or status != "ok":
             row = log.next_row()
             row[0] = t
-            row[1:4] = x_ref[k_phys]
-            row[4:7] = P_now()
-            row[7:10] = F_op
-            row[10:13] = reading.force
-            sig = controller.signals()
-            row[13:16] = (sig[0:3] if sig.size else 0.0) - reading.force
-            row[s_tau] = d.actuator_force  # ctrl as MuJoCo applied it (clamped to C_max)
-            row[s_iref] = i_hold
-            row[s_i] = actuators.current
-            row[s_v] = actuators.voltage
-            row[s_w] = mdq()
-            row[s_dev] = qv()
+            np.concatenate((P_now(), F_op, reading.force, d.actuator_force, i_hold, actuators.current,
+                            actuators.voltage, mdq(), qv()), out=row[per_sample])
             row[i_gap] = gap
-            row[i_gap + 1] = step_us
+            row[i_us] = step_us
+            sig = controller.signals()
             row[n_plant:n_plant + sig.size] = sig
             log.store_pose(d.xpos, d.xquat)
         if status != "ok" or k == n_samples:
@@ -251,13 +261,26 @@ def _simulate(scn: Scenario, progress) -> RunResult:
         # ---- physics substeps ----------------------------------------------------------
         for _ in range(n_sub):
             while pending and pending[0][0] <= k_phys:
-                i_hold = pending.pop(0)[1]
+                i_hold[:] = pending.pop(0)[1]
             contact_force(k_phys, out=F_knob)
-            ctrl[:] = actuators.step(i_hold, mdq(), dt)  # MuJoCo clamps ctrl to ctrlrange (= C_max)
+            actuators.step(i_hold, mdq(), dt, out=ctrl)  # MuJoCo clamps ctrl to ctrlrange (= C_max)
             mujoco.mj_step(m, d)
             k_phys += 1
         if progress is not None:
             progress(k + 1, n_samples)
     wall = time.perf_counter() - t_wall
+    _fill_derived(log, x_ref, dt, controller.signal_names)
     pl.finish(log)
     return RunResult(status, reason, log, m, wall, log.column("t_s")[-1] if log.n else 0.0, motors)
+
+
+def _fill_derived(log: RunLog, x_ref: np.ndarray, dt: float, signal_names) -> None:
+    """The columns computed after the run from what the loop logged: the hand reference
+    (x_ref on the physics grid of step dt) and the force error F_d - F_m (F_d = 0 for a
+    controller without one); the device fills its own (SimulatedDevice.finish)."""
+    col, data = log.index, log.data[: log.n]
+    k_phys = np.rint(data[:, col["t_s"]] / dt).astype(int)
+    data[:, [col[f"x_ref_{a}_m"] for a in AXES]] = x_ref[k_phys]
+    F_m = data[:, [col[f"F_m_{a}_N"] for a in AXES]]
+    F_d = data[:, [col[f"F_d_{a}_N"] for a in AXES]] if "F_d_x_N" in signal_names else 0.0
+    data[:, [col[f"F_err_{a}_N"] for a in AXES]] = F_d - F_m

@@ -1,0 +1,496 @@
+"""Compiled scalar kernels of the kinematics, transmission and statics (numba).
+
+The one implementation of the formulas the controller evaluates at 1 kHz: the lower
+mechanism (eq. 3.4-3.11), the Delta's direct kinematics (3.15-3.26), its Jacobian parts
+(4.16-4.17) and J (4.18-4.28), the transmission backwards (3.30, 3.35, 3.38, 3.40) and
+T_v (3.29, 3.33, 3.37, 3.42), the gravity torques (5.19-5.21). kinematics.py,
+transmission.py and statics.py wrap them (NamedTuples, arrays, errors with their
+values); :func:`controller_state` chains them for one controller sample in one call.
+
+Why compiled: at this size the cost is Python's, not the arithmetic's (about 50 ns per
+float operation, 20 us per controller sample interpreted; a call here costs about
+0.5 us). numba keeps the formulas in Python syntax; ``cache=True`` compiles once per
+machine. The parameters travel as one float vector (:func:`consts`, indices below).
+
+Kernels report failure by a status code (0 = ok) rather than raising: the wrappers
+raise :class:`~.kinematics.KinematicsError` with the offending values.
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .params import HapticInterfaceParams, per_params
+
+OK, ROD_OPEN, SPHERES_ALIGNED, SPHERES_APART, SINGULAR = 0, 1, 2, 3, 4
+STATUS_TEXT = {
+    ROD_OPEN: "the rod of the crank lift cannot close (theta_m beyond the lower dead point)",
+    SPHERES_ALIGNED: "direct-kinematics singularity (the sphere centres are aligned)",
+    SPHERES_APART: "the three spheres of eq. 3.17 do not meet (arm angles out of reach)",
+    SINGULAR: "J_x is singular",
+}
+
+# indices into the constants vector
+(A, B, EC, K, M, N, D, L, CPHI, SPHI, TAU_12, TAU_34, TAU_56, THETA_M0, THETA_10, BETA_0,
+ G, K_A, K_V, M_P, M_Z, M_CRANK, PHASE0) = (0, 1, 2, 3, 4, 5, 6, 7, 8, 11, 14, 15, 16, 17, 18, 19,
+                                            20, 21, 22, 23, 24, 25, 26)
+# the inertias of ch. 5 (lumped.py)
+I_ARM, I_M, J_ING, J_MOT = 27, 28, 29, 30  # J_MOT: motors 1-3
+N_CONSTS = 33
+
+_jit = numba.njit(cache=True, nogil=True)
+
+
+@_jit
+def beta(theta_m, k, m, n):
+    """Rod angle, eq. 3.40."""
+    return math.acos((k - m * math.sin(theta_m)) / n)
+
+
+@per_params
+def consts(p: HapticInterfaceParams) -> np.ndarray:
+    """The parameter vector the kernels read, once per params object."""
+    from .lumped import lumped  # lumped needs transmission, which needs this module
+
+    lu = lumped(p)
+    c = np.zeros(N_CONSTS)
+    c[A], c[B], c[EC], c[K], c[M], c[N], c[D], c[L] = p.a, p.b, p.r - p.c, p.k, p.m, p.n, p.d, p.l
+    c[CPHI : CPHI + 3] = np.cos(np.asarray(p.phi))
+    c[SPHI : SPHI + 3] = np.sin(np.asarray(p.phi))
+    c[TAU_12], c[TAU_34], c[TAU_56] = p.tau_12, p.tau_34, p.tau_56
+    c[THETA_M0], c[THETA_10] = p.theta_m0, p.theta_10
+    c[BETA_0] = beta(p.theta_m0, p.k, p.m, p.n)
+    c[G], c[K_A], c[K_V], c[M_P], c[M_Z] = p.gravity, lu.k_a, lu.k_v, lu.m_P, lu.m_z
+    c[M_CRANK] = 3 * (p.m_m / 2 + p.m_ing + p.m_n / 2)
+    c[PHASE0] = lu.phase0
+    c[I_ARM], c[I_M], c[J_ING] = lu.I_arm, lu.I_m, lu.J_ing
+    c[J_MOT : J_MOT + 3] = lu.J_mot
+    c.setflags(write=False)
+    return c
+
+
+# --------------------------------------------------------------------------- kinematics
+@_jit
+def lower_dk(theta_m, c):
+    """Crank lift, eq. 3.4-3.11 in the form of Gamma_4 (5.4): with s = (l - r) - m sin
+    theta_m, p_z' = d - m cos theta_m + sqrt(n^2 - s^2) (the '+' root of 3.9).
+    Returns (status, theta_n, beta, p_z', N_radius, N_height)."""
+    s = c[K] - c[M] * math.sin(theta_m)
+    if abs(s) > c[N]:
+        return ROD_OPEN, math.nan, math.nan, math.nan, math.nan, math.nan
+    h = math.sqrt(c[N] * c[N] - s * s)
+    cm = c[M] * math.cos(theta_m)
+    # theta_m + theta_n: n sin = s, n cos = -h (eq. 3.10), continuous in (pi/2, 3pi/2)
+    phi_rod = math.pi - math.asin(s / c[N])
+    return OK, phi_rod - theta_m, phi_rod - math.pi / 2, c[D] - cm + h, c[L] - c[M] * math.sin(theta_m), c[D] - cm
+
+
+@_jit
+def _cross(u0, u1, u2, v0, v1, v2):
+    return u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0
+
+
+@_jit
+def delta_dk(t1, t2, t3, c):
+    """P relative to O' from the arm angles (eq. 3.15-3.22): the intersection of the three
+    spheres |p - (e_i + a_i)| = b (3.17) by trilateration (the planes 3.18 and the line
+    3.20, without the divisions by m_2 of the closed form), '+' root of 3.22 (P above the
+    arms). Returns (status, px, py, pz)."""
+    a, ec = c[A], c[EC]
+    r1, r2, r3 = ec + a * math.cos(t1), ec + a * math.cos(t2), ec + a * math.cos(t3)
+    s10, s11, s12 = r1 * c[CPHI], r1 * c[SPHI], a * math.sin(t1)
+    s20, s21, s22 = r2 * c[CPHI + 1], r2 * c[SPHI + 1], a * math.sin(t2)
+    s30, s31, s32 = r3 * c[CPHI + 2], r3 * c[SPHI + 2], a * math.sin(t3)
+    # planes: 2 (S_i - S_3) . x = |S_i|^2 - |S_3|^2   (3.18)
+    n3 = s30 * s30 + s31 * s31 + s32 * s32
+    a00, a01, a02 = 2 * (s10 - s30), 2 * (s11 - s31), 2 * (s12 - s32)
+    a10, a11, a12 = 2 * (s20 - s30), 2 * (s21 - s31), 2 * (s22 - s32)
+    rr0 = s10 * s10 + s11 * s11 + s12 * s12 - n3
+    rr1 = s20 * s20 + s21 * s21 + s22 * s22 - n3
+    u0, u1, u2 = _cross(a00, a01, a02, a10, a11, a12)  # direction of the line (3.20)
+    uu = u0 * u0 + u1 * u1 + u2 * u2
+    if uu < 1e-18:
+        return SPHERES_ALIGNED, math.nan, math.nan, math.nan
+    c10, c11, c12 = _cross(a10, a11, a12, u0, u1, u2)
+    c20, c21, c22 = _cross(u0, u1, u2, a00, a01, a02)
+    x0, x1, x2 = (rr0 * c10 + rr1 * c20) / uu, (rr0 * c11 + rr1 * c21) / uu, (rr0 * c12 + rr1 * c22) / uu
+    # |x0 + t u - S_3|^2 = b^2    (3.21)
+    w0, w1, w2 = x0 - s30, x1 - s31, x2 - s32
+    qb = 2 * (u0 * w0 + u1 * w1 + u2 * w2)
+    qc = w0 * w0 + w1 * w1 + w2 * w2 - c[B] * c[B]
+    disc = qb * qb - 4 * uu * qc
+    if disc < 0:
+        return SPHERES_APART, math.nan, math.nan, math.nan
+    sq = math.sqrt(disc)
+    t = (-qb + sq) / (2 * uu) if u2 >= 0 else (-qb - sq) / (2 * uu)
+    return OK, x0 + t * u0, x1 + t * u1, x2 + t * u2
+
+
+@_jit
+def delta_parts(px, py, pz, t1, t2, t3, c, out):
+    """Rows j_i of J_x and the diagonal of J_q (eq. 4.16-4.17) into out[0:9], out[9:12]:
+    j_i = (C_i - B_i)/b = (p - e_i - a_i)/b (3.16), the unit vector B_i -> C_i, and
+    J_q,ii = j_i . d a_i/d theta_1i (= a sin theta_2i sin theta_3i of 4.17)."""
+    a, b, ec = c[A], c[B], c[EC]
+    for i in range(3):
+        th = t1 if i == 0 else (t2 if i == 1 else t3)
+        cf, sf = c[CPHI + i], c[SPHI + i]
+        ct, st = math.cos(th), math.sin(th)
+        jx0 = (px - (ec + a * ct) * cf) / b
+        jx1 = (py - (ec + a * ct) * sf) / b
+        jx2 = (pz - a * st) / b
+        out[3 * i], out[3 * i + 1], out[3 * i + 2] = jx0, jx1, jx2
+        out[9 + i] = a * (-(jx0 * cf + jx1 * sf) * st + jx2 * ct)
+
+
+@_jit
+def inv3(m, out):
+    """Inverse of the 3x3 matrix m (9 floats, row-major) by cofactors into out[0:9] (what
+    App. B writes as J_cx / det J_x); returns False if it is singular."""
+    a, b, cc, d, e, f, g, h, i = m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8]
+    c0, c1, c2 = e * i - f * h, cc * h - b * i, b * f - cc * e
+    c3, c4, c5 = f * g - d * i, a * i - cc * g, cc * d - a * f
+    c6, c7, c8 = d * h - e * g, b * g - a * h, a * e - b * d
+    det = a * c0 + b * c3 + cc * c6
+    if det == 0.0:
+        return False
+    out[0], out[1], out[2] = c0 / det, c1 / det, c2 / det
+    out[3], out[4], out[5] = c3 / det, c4 / det, c5 / det
+    out[6], out[7], out[8] = c6 / det, c7 / det, c8 / det
+    return True
+
+
+@_jit
+def lower_jacobian_parts(theta_m, theta_n, c):
+    """J_x = n cos(theta_m + theta_n), J_q = -m n sin theta_n (eq. 4.24-4.25)."""
+    return c[N] * math.cos(theta_m + theta_n), -c[M] * c[N] * math.sin(theta_n)
+
+
+@_jit
+def jacobian(px, py, pz, q, theta_n, c, out):
+    """J = [J_delta  J_base] (eq. 4.18, 4.26, 4.28) into out (3x4): J_delta = J_x^-1 J_q,
+    J_base = J_q/J_x of the lower mechanism (4.25-4.26); p is P relative to O'."""
+    parts = np.empty(12)
+    inv = np.empty(9)
+    delta_parts(px, py, pz, q[0], q[1], q[2], c, parts)
+    if not inv3(parts, inv):
+        return SINGULAR
+    jx, jq = lower_jacobian_parts(q[3], theta_n, c)
+    for r in range(3):
+        for k in range(3):
+            out[r, k] = inv[3 * r + k] * parts[9 + k]
+        out[r, 3] = 0.0
+    out[2, 3] = jq / jx
+    return OK
+
+
+@_jit
+def null_space_column(J, out):
+    """Last column of the projector N = I - J^T (J J^T)^-1 J into out (4): the joint
+    torque direction that moves theta_m without a force at P (J is 3x4, eq. 4.28, with
+    J[:, 3] = (0, 0, J_base), so N e_4 = e_4 - J^T (J J^T)^-1 e_3 J_base). Returns False
+    if J J^T is singular."""
+    JJ = np.empty(9)
+    inv = np.empty(9)
+    for r in range(3):
+        for k in range(3):
+            JJ[3 * r + k] = J[r, 0] * J[k, 0] + J[r, 1] * J[k, 1] + J[r, 2] * J[k, 2] + J[r, 3] * J[k, 3]
+    if not inv3(JJ, inv):
+        return False
+    jb = J[2, 3]
+    w0, w1, w2 = inv[2] * jb, inv[5] * jb, inv[8] * jb
+    for k in range(4):
+        out[k] = -(J[0, k] * w0 + J[1, k] * w1 + J[2, k] * w2)
+    out[3] += 1.0
+    return True
+
+
+# --------------------------------------------------------------------------- transmission
+@_jit
+def joint_angles(theta_mot, c, out):
+    """q from the motor angles into out (4): eq. 3.30, 3.35 and 3.38 solved backwards."""
+    dm = c[TAU_12] * theta_mot[3]
+    theta_m = c[THETA_M0] + dm
+    off = dm * (1 - 1 / c[TAU_34])
+    db = (beta(theta_m, c[K], c[M], c[N]) - c[BETA_0]) * (1 + 1 / c[TAU_56])
+    for i in range(3):
+        out[i] = c[THETA_10] + c[TAU_56] * (c[TAU_34] * (theta_mot[i] - off) - db)
+    out[3] = theta_m
+
+
+@_jit
+def beta_dot_gain(theta_m, c):
+    """d beta / d theta_m = m cos theta_m / (n sin beta), eq. 3.42."""
+    return c[M] * math.cos(theta_m) / (c[N] * math.sin(beta(theta_m, c[K], c[M], c[N])))
+
+
+@_jit
+def tv_entries(theta_m, c):
+    """The three distinct entries of T_v: (d theta_mot_i/d theta_1i, d theta_mot_i/d theta_m,
+    d theta_mot4/d theta_m), eq. 3.29, 3.33, 3.37 with d beta/d theta_m of 3.42."""
+    dbeta = beta_dot_gain(theta_m, c)
+    t_ii = 1 / (c[TAU_56] * c[TAU_34])
+    t_i3 = dbeta * (1 + 1 / c[TAU_56]) / c[TAU_34] + (1 - 1 / c[TAU_34])
+    return t_ii, t_i3, 1 / c[TAU_12]
+
+
+@_jit
+def motor_torques(Q, theta_m, c, out):
+    """Motor torques that produce the joint torques Q into out (4): T_v^T tau = Q (virtual
+    work, eq. 5.30-5.37), in closed form since only theta_m couples the motors."""
+    t_ii, t_i3, t_44 = tv_entries(theta_m, c)
+    a, b, cc = Q[0] / t_ii, Q[1] / t_ii, Q[2] / t_ii
+    out[0], out[1], out[2] = a, b, cc
+    out[3] = (Q[3] - t_i3 * (a + b + cc)) / t_44
+
+
+# --------------------------------------------------------------------------- statics
+@_jit
+def gravity_torques(q, Jz, payload_kg, c, out):
+    """dU/dq of eq. 5.19-5.21 into out (4), Jz the z row of J: arm, sector 6 and B-ends of b
+    turn about A_i (first moments k_a, k_v; the sector angle of 5.15 is theta_1i - phase0);
+    what moves with P rises with J[2, i]; what the median base carries rises with
+    dp_z'/dtheta_m = J[2, 3]; crank centres, wheels 4-5 and N-ends of n with m sin theta_m."""
+    g, m_P = c[G], c[M_P] + payload_kg
+    for i in range(3):
+        out[i] = g * (c[K_A] * math.cos(q[i]) + c[K_V] * math.cos(q[i] - c[PHASE0]) + m_P * Jz[i])
+    out[3] = g * ((c[M_Z] + m_P) * Jz[3] + c[M_CRANK] * c[M] * math.sin(q[3]))
+
+
+# --------------------------------------------------------------------------- dynamics
+@_jit
+def lower_rates(theta_m, c):
+    """(status, s, ds, bg, dbg): s = dp_z'/dtheta_m and bg = d beta/dtheta_m with their
+    theta_m-derivatives, from Gamma_4 (5.4): p_z' = d - m cos theta_m + h,
+    h = sqrt(n^2 - u^2), u = (l - r) - m sin theta_m = n cos beta (3.40)."""
+    sm, cm = math.sin(theta_m), math.cos(theta_m)
+    u = c[K] - c[M] * sm
+    h2 = c[N] * c[N] - u * u
+    if h2 <= 0.0:
+        return ROD_OPEN, math.nan, math.nan, math.nan, math.nan
+    h = math.sqrt(h2)
+    mc = c[M] * cm
+    hp = u * mc / h  # dh/dtheta_m
+    s = c[M] * sm + hp  # = J_base of eq. 4.25
+    hpp = (-mc * mc - u * c[M] * sm) / h - hp * hp / h
+    bg = mc / h  # eq. 3.42, n sin beta = h
+    return OK, s, mc + hpp, bg, (-c[M] * sm * h - mc * hp) / h2
+
+
+@_jit
+def delta_rates(q, qd, px, py, pz, c, Jd, acc):
+    """J_delta (3x3) into Jd and dJ_delta/dt theta_dot into acc (3) (eq. 4.16-4.18 and the
+    second derivative of the closure |p - e_i - a_i| = b, eq. 3.17):
+    J_x p_ddot = J_q theta_ddot + w, w_i = j_i . a_i'' theta_dot_i^2 - |p_dot - a_i' theta_dot_i|^2 / b.
+    Returns a status code."""
+    a, b, ec = c[A], c[B], c[EC]
+    rows = np.empty(9)
+    tang = np.empty(9)
+    sec = np.empty(9)
+    jq = np.empty(3)
+    for i in range(3):
+        cf, sf = c[CPHI + i], c[SPHI + i]
+        ct, st = math.cos(q[i]), math.sin(q[i])
+        rho = ec + a * ct
+        rows[3 * i], rows[3 * i + 1], rows[3 * i + 2] = (px - rho * cf) / b, (py - rho * sf) / b, (pz - a * st) / b
+        tang[3 * i], tang[3 * i + 1], tang[3 * i + 2] = -a * st * cf, -a * st * sf, a * ct  # a_i'
+        sec[3 * i], sec[3 * i + 1], sec[3 * i + 2] = -a * ct * cf, -a * ct * sf, -a * st  # a_i''
+        jq[i] = rows[3 * i] * tang[3 * i] + rows[3 * i + 1] * tang[3 * i + 1] + rows[3 * i + 2] * tang[3 * i + 2]
+    inv = np.empty(9)
+    if not inv3(rows, inv):
+        return SINGULAR
+    for r in range(3):
+        for k in range(3):
+            Jd[r, k] = inv[3 * r + k] * jq[k]
+    pdot = np.empty(3)
+    for r in range(3):
+        pdot[r] = Jd[r, 0] * qd[0] + Jd[r, 1] * qd[1] + Jd[r, 2] * qd[2]
+    w = np.empty(3)
+    for i in range(3):
+        ti = qd[i]
+        vx = pdot[0] - tang[3 * i] * ti
+        vy = pdot[1] - tang[3 * i + 1] * ti
+        vz = pdot[2] - tang[3 * i + 2] * ti
+        ja = rows[3 * i] * sec[3 * i] + rows[3 * i + 1] * sec[3 * i + 1] + rows[3 * i + 2] * sec[3 * i + 2]
+        w[i] = ja * ti * ti - (vx * vx + vy * vy + vz * vz) / b
+    for r in range(3):
+        acc[r] = inv[3 * r] * w[0] + inv[3 * r + 1] * w[1] + inv[3 * r + 2] * w[2]
+    return OK
+
+
+@_jit
+def dynamics_terms(q, qd, px, py, pz, payload_kg, c, H, cv, Gv, J, acc, Tv, rates):
+    """H(q) (4x4), C(q, q_dot) q_dot (4), G(q) (4), J (3x4), dJ/dt q_dot (3), T_v (4x4) and
+    (d^2 p_z'/dtheta_m^2, d omega_ing/dtheta_m_dot / dtheta_m, dT_v[i, 3]/dtheta_m) (3)
+    at (q, q_dot), p = (px, py, pz) the position of P relative to O' (eq. 5.6-5.25; the
+    model is described in dynamics.py). Returns a status code."""
+    Jd = np.empty((3, 3))
+    st = delta_rates(q, qd, px, py, pz, c, Jd, acc)
+    if st != OK:
+        return st
+    st, s, ds, bg, dbg = lower_rates(q[3], c)
+    if st != OK:
+        return st
+    tm = qd[3]
+    tm2 = tm * tm
+    mP = c[M_P] + payload_kg
+    # ---- everything that moves with P: m_P J^T J and m_P J^T (dJ/dt q_dot), P = p_rel + p_z' e_z
+    acc[2] += ds * tm2
+    for r in range(4):
+        for k in range(4):
+            H[r, k] = 0.0
+    for r in range(3):
+        for k in range(r, 3):
+            H[r, k] = H[k, r] = mP * (Jd[0, r] * Jd[0, k] + Jd[1, r] * Jd[1, k] + Jd[2, r] * Jd[2, k])
+        H[r, 3] = mP * Jd[2, r] * s
+        cv[r] = mP * (Jd[0, r] * acc[0] + Jd[1, r] * acc[1] + Jd[2, r] * acc[2])
+    # ---- transmission (3.29-3.42): omega_mot_i = t_ii th_i + T_i4 th_m, omega_ing_i = th_i/tau_56 + g th_m
+    c56, c34 = 1.0 + 1.0 / c[TAU_56], 1.0 - 1.0 / c[TAU_34]
+    inv34, inv56 = 1.0 / c[TAU_34], 1.0 / c[TAU_56]
+    tii = inv34 * inv56
+    g_ing, dg_ing = bg * c56, dbg * c56
+    T_i4 = g_ing * inv34 + c34
+    dT_i4 = dg_ing * inv34
+    # ---- H_44 and c_4: P, the base-carried masses (p_z'), the constant crank-side inertia
+    H44 = (mP + c[M_Z]) * s * s + c[I_M]
+    c4 = mP * s * acc[2] + c[M_Z] * s * ds * tm2
+    Jing = c[J_ING]
+    I_ii = c[I_ARM] + Jing * inv56 * inv56
+    for i in range(3):
+        th, thd = q[i], qd[i]
+        psi = th - c[PHASE0]
+        k = c[K_A] * math.cos(th) + c[K_V] * math.cos(psi)  # sum mu rho cos(alpha), eq. 5.7, 5.16
+        kp = c[K_A] * math.sin(th) + c[K_V] * math.sin(psi)
+        Jm = c[J_MOT + i]
+        H[i, i] += I_ii + Jm * tii * tii
+        h_i4 = H[i, 3] + s * k + Jing * inv56 * g_ing + Jm * tii * T_i4
+        H[i, 3] = h_i4
+        H[3, i] = h_i4
+        H44 += Jing * g_ing * g_ing + Jm * T_i4 * T_i4
+        cv[i] += (k * ds + Jing * inv56 * dg_ing + Jm * tii * dT_i4) * tm2
+        c4 += -s * kp * thd * thd + (Jing * g_ing * dg_ing + Jm * T_i4 * dT_i4) * tm2
+    H[3, 3] = H44
+    cv[3] = c4
+    for r in range(3):
+        for k in range(3):
+            J[r, k] = Jd[r, k]
+        J[r, 3] = 0.0
+    J[2, 3] = s
+    gravity_torques(q, J[2], payload_kg, c, Gv)
+    for r in range(4):
+        for k in range(4):
+            Tv[r, k] = 0.0
+    for i in range(3):
+        Tv[i, i] = tii
+        Tv[i, 3] = T_i4
+    Tv[3, 3] = 1.0 / c[TAU_12]
+    rates[0], rates[1], rates[2] = ds, dg_ing, dT_i4
+    return OK
+
+
+# --------------------------------------------------------------------------- redundancy
+@_jit
+def ict(J):
+    """ICT = sigma_min/sigma_max of J (3x4; eq. 4.34, A.27) from the eigenvalues of the
+    symmetric 3x3 J J^T in closed form (trigonometric solution of the characteristic cubic);
+    redundancy.py says why sigma_min/sigma_max."""
+    s00 = J[0, 0] * J[0, 0] + J[0, 1] * J[0, 1] + J[0, 2] * J[0, 2] + J[0, 3] * J[0, 3]
+    s11 = J[1, 0] * J[1, 0] + J[1, 1] * J[1, 1] + J[1, 2] * J[1, 2] + J[1, 3] * J[1, 3]
+    s22 = J[2, 0] * J[2, 0] + J[2, 1] * J[2, 1] + J[2, 2] * J[2, 2] + J[2, 3] * J[2, 3]
+    s01 = J[0, 0] * J[1, 0] + J[0, 1] * J[1, 1] + J[0, 2] * J[1, 2] + J[0, 3] * J[1, 3]
+    s02 = J[0, 0] * J[2, 0] + J[0, 1] * J[2, 1] + J[0, 2] * J[2, 2] + J[0, 3] * J[2, 3]
+    s12 = J[1, 0] * J[2, 0] + J[1, 1] * J[2, 1] + J[1, 2] * J[2, 2] + J[1, 3] * J[2, 3]
+    mean = (s00 + s11 + s22) / 3.0
+    d0, d1, d2 = s00 - mean, s11 - mean, s22 - mean
+    off = s01 * s01 + s02 * s02 + s12 * s12
+    p2 = (d0 * d0 + d1 * d1 + d2 * d2 + 2.0 * off) / 6.0
+    if p2 <= 1e-30 * mean * mean:
+        return 1.0  # J J^T = mean I: isotropic
+    pp = math.sqrt(p2)
+    # det((A - mean I)/p) / 2 = cos(3 phi)
+    det = d0 * (d1 * d2 - s12 * s12) - s01 * (s01 * d2 - s12 * s02) + s02 * (s01 * s12 - d1 * s02)
+    r = max(-1.0, min(1.0, det / (2.0 * p2 * pp)))
+    phi = math.acos(r) / 3.0
+    lam_max = mean + 2.0 * pp * math.cos(phi)
+    lam_min = mean + 2.0 * pp * math.cos(phi + 2.0 * math.pi / 3.0)
+    return math.sqrt(max(lam_min, 0.0) / lam_max)
+
+
+@_jit
+def null_vector(J, out):
+    """n with J n = 0 and n_4 = 1 into out (4): J = [J_delta, J_base e_z] (eq. 4.28), so
+    n_1..3 = -J_base J_delta^-1 e_z, the arm rates that keep P still while theta_m turns at
+    1 rad/s. Returns False if J_delta is singular."""
+    m = np.empty(9)
+    inv = np.empty(9)
+    for r in range(3):
+        for k in range(3):
+            m[3 * r + k] = J[r, k]
+    if not inv3(m, inv):
+        return False
+    jb = J[2, 3]
+    out[0], out[1], out[2], out[3] = -jb * inv[2], -jb * inv[5], -jb * inv[8], 1.0
+    return True
+
+
+@_jit
+def rest_torque_norm(q, J, F_ext, c):
+    """w_1 of eq. 4.62 at rest (q_dot = q_ddot = 0): |T^-1 (G(q) - J^T F_ext)|, the motor torques
+    that hold the interface at q against gravity (5.19-5.21) and the force F_ext on P."""
+    Q = np.empty(4)
+    gravity_torques(q, J[2], 0.0, c, Q)
+    for k in range(4):
+        Q[k] -= J[0, k] * F_ext[0] + J[1, k] * F_ext[1] + J[2, k] * F_ext[2]
+    tau = np.empty(4)
+    motor_torques(Q, q[3], c, tau)
+    return math.sqrt(tau[0] * tau[0] + tau[1] * tau[1] + tau[2] * tau[2] + tau[3] * tau[3])
+
+
+@_jit
+def self_motion_slopes(q, n, F_ext, h, c):
+    """(status, n . grad w_4, n . grad w_1,rest) at q by the centred difference of eq. 4.44
+    along n, (w(q + h n) - w(q - h n)) / 2h: the slopes of the ICT (4.58) and of the
+    holding torque (:func:`rest_torque_norm`) along the self-motion, per rad of theta_m."""
+    qs = np.empty(4)
+    J = np.empty((3, 4))
+    w4 = np.empty(2)
+    w1 = np.empty(2)
+    for side in range(2):
+        d = h if side == 0 else -h
+        for k in range(4):
+            qs[k] = q[k] + d * n[k]
+        st, theta_n, _, _, _, _ = lower_dk(qs[3], c)
+        if st != OK:
+            return st, math.nan, math.nan
+        st, px, py, pz = delta_dk(qs[0], qs[1], qs[2], c)
+        if st != OK:
+            return st, math.nan, math.nan
+        st = jacobian(px, py, pz, qs, theta_n, c, J)
+        if st != OK:
+            return st, math.nan, math.nan
+        w4[side] = ict(J)
+        w1[side] = rest_torque_norm(qs, J, F_ext, c)
+    return OK, (w4[0] - w4[1]) / (2.0 * h), (w1[0] - w1[1]) / (2.0 * h)
+
+
+# --------------------------------------------------------------------------- one sample
+@_jit
+def controller_state(theta_mot, c, q, P, J, Qg):
+    """Everything the controller needs from the resolvers at one sample: q (joint_angles),
+    P (eq. 3.26: p_ztot = p_z' + p_z), J (eq. 4.28) and the gravity torques Q_g (5.19-5.21),
+    written into q (4), P (3), J (3x4), Qg (4). Returns a status code."""
+    joint_angles(theta_mot, c, q)
+    st, theta_n, _, pz_base, _, _ = lower_dk(q[3], c)
+    if st != OK:
+        return st
+    st, px, py, pz = delta_dk(q[0], q[1], q[2], c)
+    if st != OK:
+        return st
+    st = jacobian(px, py, pz, q, theta_n, c, J)
+    if st != OK:
+        return st
+    P[0], P[1], P[2] = px, py, pz + pz_base
+    gravity_torques(q, J[2], 0.0, c, Qg)
+    return OK
