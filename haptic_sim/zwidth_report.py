@@ -174,6 +174,19 @@ def _page(results: dict, hi: list[tuple[str, dict]], conv: list[tuple[float, dic
         f"the D/A delay Tc/2 at 1 ms {_pct(k['Tc = 1 ms, D/A delay Tc/2'], k['Tc = 1 ms'])}, at 2 ms "
         f"{_pct(k['Tc = 2 ms, D/A delay Tc/2'], k['Tc = 2 ms'])} (relative to the same Tc without it).",
         "",
+    ]
+    # the small-T form K_max = c / (T/2 + delay + tau_0) fitted on Tc = 1 and 2 ms (no delay)
+    k1, k2 = k["Tc = 1 ms"], k["Tc = 2 ms"]
+    tau0 = (k2 * 1e-3 - k1 * 0.5e-3) / (k1 - k2)
+    c = k1 * (0.5e-3 + tau0)
+    pred = {label: c / (doc["sample_period_s"] / 2 + doc["delay_s"] + tau0) for label, doc in hi}
+    lines += [
+        "Read as the small-T form of the 1-DOF theory, K_max = c / (T/2 + delay + tau_0) with a fixed lag "
+        f"tau_0 of the rest of the loop: Tc = 1 and 2 ms give tau_0 = {tau0 * 1e3:.2f} ms (of the order of the 500 Hz "
+        "current loops' low-frequency lag L/K_p = 0.45 ms), which predicts "
+        + ", ".join(f"{_fmt(pred[label])} N/m for {label} (simulated {_fmt(k[label])})"
+                    for label, _ in hi if label not in ("Tc = 1 ms", "Tc = 2 ms")) + ".",
+        "",
         "![haptic interface Z-width per variant](zwidth/haptic_interface.png)",
         "",
         "Grid verdicts and bisection brackets at Tc = 1 ms:",

@@ -1,6 +1,6 @@
 # Variant of wall.yaml (read it first): the thesis' current loop (amplifier tau_v = 250 us,
 # 500 Hz closed-loop bandwidth, haptic_sim/actuators.py) instead of the 20 kHz one: the
-# loop's lag (about 0.36 ms at low frequency) acts like extra delay. Theory with the loop
+# loop's lag (L/K_p = 0.45 ms at low frequency) acts like extra delay. Theory with the loop
 # and its back-EMF (CurrentLoop.state_space): K_max = 2211.6 N/m at B = 0.
 name: one_dof_wall_slow_actuator
 description: The wall of wall.yaml with the thesis' 500 Hz current loop (tau_v = 250 us).
