@@ -143,12 +143,12 @@ def one_dof_theory(scn, pl, B_values, m: float, b: float) -> dict | None:
         return None
     T, delay = scn.rates.Tc, loop_delay(scn)
     ideal = th.SampledWall(m, b, T, delay)
-    rows = []
     loop = None
     if scn.actuators.enabled:  # the current loop in force units: i_ref = F r / K_t, omega = v / r, F = K_t i / r
         cl, r, Kt = build_actuators(scn, pl), pl.params.capstan_radius_m, pl.motors[0].Kt
         A, Bw, C = cl.state_space(0)
         loop = th.SampledWall(m, b, T, delay, th.Actuator(A, Bw[:, :1] * (r / Kt), Bw[:, 1:] / r, C * (Kt / r)))
+
     def row(B):
         out = {"B": B, "K_max_exact": th.k_max_exact(ideal, B), **th.closed_form_bounds(b, T, B, delay)}
         if loop is not None:
