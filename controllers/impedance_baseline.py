@@ -87,17 +87,18 @@ class ImpedanceBaseline:
         self._c = kern.consts(params)
         self._q, self._P, self._J, self._Qg = np.zeros(4), np.zeros(3), np.zeros((3, 4)), np.zeros(4)
         self._n4 = np.zeros(4)
+        self._p_rel = np.zeros(3)
 
     def reset(self, reading: Reading) -> None:
         # the first reading's state; this also loads the compiled kernels (a few ms the
         # first time), so that the first sample is not slower than the others
         q = self._q
-        if kern.controller_state(reading.theta_mot, self._c, q, self._P, self._J, self._Qg) != kern.OK:
+        if kern.controller_state(reading.theta_mot, self._c, q, self._P, self._p_rel, self._J, self._Qg) != kern.OK:
             raise K.KinematicsError(f"the first resolver angles {reading.theta_mot.tolist()} rad give no assembly")
         tr.motor_torques(self._Qg, q, self.p)
         kern.null_space_column(self._J, self._n4)
         if self.accel is not None:
-            D.terms(q, np.zeros(4), self.p, pose=K.dk(q, self.p)).inverse_dynamics(np.zeros(4))
+            D.terms_at(q, np.zeros(4), self._p_rel, self.p).inverse_dynamics(np.zeros(4))
         q = q.copy()
         self.pid.reset()
         self.deriv.reset(q)  # at rest at q: the steady state of the filter for a constant input
@@ -117,7 +118,7 @@ class ImpedanceBaseline:
         p = self.p
         q, P = self._q, self._P
         # q, P (eq. 3.26), J (4.28) and Q_g (5.19-5.21) from the resolvers in one compiled call
-        st = kern.controller_state(reading.theta_mot, self._c, q, P, self._J, self._Qg)
+        st = kern.controller_state(reading.theta_mot, self._c, q, P, self._p_rel, self._J, self._Qg)
         if st != kern.OK:
             raise K.KinematicsError(f"the resolver angles {reading.theta_mot.tolist()} rad give no assembly: "
                                     f"{kern.STATUS_TEXT[st]}")
@@ -135,7 +136,7 @@ class ImpedanceBaseline:
         # ---- tau_d: inverse dynamics of the estimated motion, gravity included (§8.1.1), with
         # only the fraction alpha of the inertial part (scenario.py says why); or gravity alone
         if self.accel is not None:
-            dyn = D.terms(q, np.array(qd), p, pose=K.dk(q, p))
+            dyn = D.terms_at(q, qd, self._p_rel, p)
             qdd = self.accel.step(q)
         if self.id_ff:
             Q_d = dyn.inverse_dynamics(self.id_alpha * qdd)

@@ -80,6 +80,7 @@ from .params import DEFAULT, DEG, HapticInterfaceParams
 __all__ = [
     "DynamicsTerms",
     "terms",
+    "terms_at",
     "mass_matrix",
     "coriolis_vector",
     "coriolis_matrix",
@@ -131,9 +132,16 @@ def terms(q, qd=None, p: HapticInterfaceParams = DEFAULT, payload_kg: float = 0.
     ``payload_kg`` is a point mass carried by P (it enters m_P of H, c and G alike).
     """
     q = np.asarray(q, dtype=float)
-    qd = np.zeros(4) if qd is None else np.array(qd, dtype=float)
     pose = pose or K.dk(q, p)
-    px, py, pz = pose.p_rel.tolist()
+    return terms_at(q, np.zeros(4) if qd is None else qd, pose.p_rel, p, payload_kg)
+
+
+def terms_at(q, qd, p_rel, p: HapticInterfaceParams = DEFAULT, payload_kg: float = 0.0) -> DynamicsTerms:
+    """:func:`terms` given p_rel, the position of P relative to O' (what the direct
+    kinematics gives with q: a controller has it already)."""
+    q = np.asarray(q, dtype=float)
+    qd = np.array(qd, dtype=float)
+    px, py, pz = p_rel.tolist() if isinstance(p_rel, np.ndarray) else p_rel
     H, cv, G, J, acc, Tv, rates = (np.empty((4, 4)), np.empty(4), np.empty(4), np.empty((3, 4)), np.empty(3),
                                    np.empty((4, 4)), np.empty(3))
     st = kern.dynamics_terms(q, qd, px, py, pz, float(payload_kg), kern.consts(p), H, cv, G, J, acc, Tv, rates)

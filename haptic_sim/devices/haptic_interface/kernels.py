@@ -477,10 +477,11 @@ def self_motion_slopes(q, n, F_ext, h, c):
 
 # --------------------------------------------------------------------------- one sample
 @_jit
-def controller_state(theta_mot, c, q, P, J, Qg):
+def controller_state(theta_mot, c, q, P, p_rel, J, Qg):
     """Everything the controller needs from the resolvers at one sample: q (joint_angles),
-    P (eq. 3.26: p_ztot = p_z' + p_z), J (eq. 4.28) and the gravity torques Q_g (5.19-5.21),
-    written into q (4), P (3), J (3x4), Qg (4). Returns a status code."""
+    P (eq. 3.26: p_ztot = p_z' + p_z) and P relative to O', J (eq. 4.28) and the gravity
+    torques Q_g (5.19-5.21), written into q (4), P (3), p_rel (3), J (3x4), Qg (4). Returns a
+    status code."""
     joint_angles(theta_mot, c, q)
     st, theta_n, _, pz_base, _, _ = lower_dk(q[3], c)
     if st != OK:
@@ -492,5 +493,6 @@ def controller_state(theta_mot, c, q, P, J, Qg):
     if st != OK:
         return st
     P[0], P[1], P[2] = px, py, pz + pz_base
+    p_rel[0], p_rel[1], p_rel[2] = px, py, pz
     gravity_torques(q, J[2], 0.0, c, Qg)
     return OK
