@@ -87,20 +87,6 @@ def _frame(p: HapticInterfaceParams) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return cphi, sphi, e
 
 
-def inv3_floats(rows) -> tuple[float, ...]:
-    """Inverse of a 3x3 matrix (rows of floats) by cofactors, row-major: what App. B writes
-    as J_cx / det J_x (:func:`.kernels.inv3`)."""
-    out = np.empty(9)
-    if not kern.inv3(np.array(rows, dtype=float).reshape(9), out):
-        raise KinematicsError("singular 3x3 matrix")
-    return tuple(out.tolist())
-
-
-def inv3(A: np.ndarray) -> np.ndarray:
-    """Inverse of a 3x3 array by cofactors (faster than numpy.linalg for one small matrix)."""
-    return np.array(inv3_floats(A)).reshape(3, 3)
-
-
 def delta_dk(theta_1, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
     """Position p of P relative to O' from the arm angles (eq. 3.15-3.22), by
     trilateration, '+' root of 3.22 (:func:`.kernels.delta_dk`)."""

@@ -17,19 +17,14 @@ from .params import DEFAULT, HapticInterfaceParams
 
 def gravity_torques(q, p: HapticInterfaceParams = DEFAULT, pose: Pose | None = None, J=None,
                     payload_kg: float = 0.0) -> np.ndarray:
-    """dU/dq [N m] for q = [theta_11, theta_12, theta_13, theta_m] (derivatives of 5.19, 5.21)."""
+    """dU/dq [N m] for q = [theta_11, theta_12, theta_13, theta_m] (derivatives of 5.19, 5.21;
+    :func:`.kernels.gravity_torques`): arm, sector 6 and B-ends of b turn about A_i (first
+    moments k_a, k_v; the sector angle of eq. 5.15 is theta_1i - phase0); what moves with P
+    rises with J[2, i]; what the median base carries rises with dp_z'/dtheta_m = J[2, 3];
+    crank centres, wheels 4-5 and N-ends of n rise with m sin theta_m."""
     q = np.asarray(q, dtype=float)
     pose = pose or dk(q, p)
-    J = jacobian(q, p, pose) if J is None else J
-    return np.array(gravity_torques_floats(q.tolist(), list(J[2]), p, payload_kg))
-
-
-def gravity_torques_floats(q, Jz, p: HapticInterfaceParams = DEFAULT, payload_kg: float = 0.0) -> list[float]:
-    """:func:`gravity_torques` on floats, with Jz the z row of J (:func:`.kernels.gravity_torques`):
-    arm, sector 6 and B-ends of b turn about A_i (first moments k_a, k_v; the sector angle
-    of eq. 5.15 is theta_1i - phase0); what moves with P rises with J[2, i]; what the median
-    base carries rises with dp_z'/dtheta_m = J[2, 3]; crank centres, wheels 4-5 and N-ends
-    of n rise with m sin theta_m."""
+    J = jacobian(q, p, pose) if J is None else np.asarray(J, dtype=float)
     out = np.empty(4)
-    kern.gravity_torques(np.asarray(q, dtype=float), np.asarray(Jz, dtype=float), float(payload_kg), consts(p), out)
-    return out.tolist()
+    kern.gravity_torques(q, np.ascontiguousarray(J[2]), float(payload_kg), consts(p), out)
+    return out
