@@ -19,19 +19,73 @@ Two things the thesis leaves open, chosen here:
   centroid is high; each axis' centroid is therefore weighted by its share of power above
   a floor, f_bar_j * a_j^2 / (a_j^2 + a_floor^2), a_j the RMS acceleration over the window,
   so that noise of RMS well below ``a_floor`` reads as a slow motion (f_bar -> 0).
+
+Cost: the controller needs the centroids at every sample. The spectrum is kept by a
+sliding DFT (each new sample updates every bin of the rectangular-window DFT of the
+segment in O(n_p): X_m <- (X_m + x_new - x_oldest) e^{+j 2 pi m / n_p}), the Hann window is
+applied in the frequency domain (periodic Hann: X_h,m = X_m/2 - (X_{m-1} + X_{m+1})/4, exact),
+and the moments of 4.70 come from X_h: one compiled pass for the three axes, about 5 us,
+instead of an FFT of n_p points per axis. The recursion's round-off is cleared by a fresh
+FFT of the segment once per n_p samples. :meth:`centroids` computes the same numbers from a
+fresh FFT (the reference the tests compare against).
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 import scipy.fft as sfft
+
+
+@numba.njit(cache=True, nogil=True)
+def _push(buf, k, n_p, a, X, tw, slide):
+    """Write sample a (3) at k and k + n_p of the doubled buffer and, if slide, take the
+    sliding-DFT step X_m <- (X_m + x_new - x_oldest) tw_m for the three axes."""
+    for j in range(X.shape[0]):
+        d = a[j] - buf[j, k]  # the newest sample replaces the oldest
+        buf[j, k] = a[j]
+        buf[j, k + n_p] = a[j]
+        if slide:
+            for m in range(X.shape[1]):
+                X[j, m] = (X[j, m] + d) * tw[m]
+
+
+@numba.njit(cache=True, nogil=True)
+def _centroids(X, f, n_p, a_floor, ms_scale, out):
+    """f_bar_j of eq. 4.70 into out (3) from the rectangular-window DFT bins X (3, n_p/2 + 1)
+    of the segment: Hann-weighted bins X_h (periodic Hann in the frequency domain, with
+    X_-1 = conj X_1 and X_{n_p/2+1} = conj X_{n_p/2-1} for a real signal), PSD ~ |X_h|^2 over
+    bins 0 .. n_p/2 - 1 (the scale cancels in the ratio), and the power floor with the mean
+    square of the Hann-weighted segment by Parseval."""
+    half = n_p // 2
+    for j in range(X.shape[0]):
+        num = 0.0
+        den = 0.0
+        total = 0.0
+        for m in range(half + 1):
+            lo = np.conj(X[j, 1]) if m == 0 else X[j, m - 1]
+            hi = np.conj(X[j, half - 1]) if m == half else X[j, m + 1]
+            xh = 0.5 * X[j, m] - 0.25 * (lo + hi)
+            pw = xh.real * xh.real + xh.imag * xh.imag
+            if m < half:
+                num += f[m] * pw
+                den += pw
+            total += pw if (m == 0 or m == half) else 2.0 * pw
+        if den <= 0.0:
+            out[j] = 0.0
+            continue
+        fbar = num / den
+        if a_floor > 0.0:
+            ms = total / n_p * ms_scale  # sum_n (w_n x_n)^2 = sum over all bins |X_h|^2 / n_p
+            fbar *= ms / (ms + a_floor * a_floor)
+        out[j] = fbar
 
 
 class AccelerationSpectrum:
     """Sliding window of n_p samples of a 3-axis signal and its PSD centroids (eq. 4.67-4.70).
 
-    ``push(a)`` adds one sample; ``centroids()`` returns f_bar_j [Hz] for the last n_p samples
-    (the window starts full of zeros), ``update()`` refreshes one axis per call (the
-    controller's way: one real FFT of n_p points per sample). Preallocated.
+    ``push(a)`` adds one sample (and slides the DFT); ``update()`` returns f_bar_j [Hz] for the
+    last n_p samples from the sliding DFT (the controller's way, every sample),
+    ``centroids()`` the same from a fresh FFT (the window starts full of zeros). Preallocated.
     """
 
     def __init__(self, n_p: int = 512, Tc: float = 1e-3, a_floor: float = 0.0):
@@ -46,29 +100,28 @@ class AccelerationSpectrum:
         # each sample is written twice, at k and k + n_p, so that _buf[:, k+1 : k+1+n_p] is
         # always the window in time order without a copy
         self._buf = np.zeros((3, 2 * self.n_p))
-        self._seg = np.zeros(self.n_p)
         self._k = 0
-        self._axis = 0
         self._fbar = np.zeros(3)
-        # (f_i, 1) for the re and im parts of bins i = 1 .. n_p/2, 0 for the Nyquist bin
-        self._f1 = np.zeros((self.n_p + 2, 2))
-        self._f1[: self.n_p, 0] = np.repeat(self.f, 2)
-        self._f1[: self.n_p, 1] = 1.0
-        self._pow = np.zeros(self.n_p + 2)
         self._ms_scale = 1.0 / float(self.window @ self.window)
+        # sliding DFT: the bins 0 .. n_p/2 of the segment (rectangular window), their twiddles
+        self._X = np.zeros((3, self.n_p // 2 + 1), dtype=complex)
+        self._tw = np.exp(2j * np.pi * np.arange(self.n_p // 2 + 1) / self.n_p)
+        self._f_ext = np.append(self.f, 0.0)  # f of bins 0 .. n_p/2 (the Nyquist bin is not counted)
 
     def reset(self) -> None:
         self._buf[:] = 0.0
         self._k = 0
-        self._axis = 0
         self._fbar[:] = 0.0
+        self._X[:] = 0.0
 
     def push(self, a) -> None:
-        """Append the sample a = (a_x, a_y, a_z) [m/s^2]."""
+        """Append the sample a = (a_x, a_y, a_z) [m/s^2] and slide the DFT of the segment."""
         k = self._k
-        self._buf[:, k] = a
-        self._buf[:, k + self.n_p] = a
         self._k = (k + 1) % self.n_p
+        # once per window a fresh DFT instead of the step clears the recursion's round-off
+        _push(self._buf, k, self.n_p, np.asarray(a, dtype=float), self._X, self._tw, self._k != 0)
+        if self._k == 0:
+            self._X[:] = sfft.rfft(self.segment(), axis=1)
 
     def segment(self) -> np.ndarray:
         """The last n_p samples, oldest first, (3, n_p) (a view)."""
@@ -82,32 +135,15 @@ class AccelerationSpectrum:
         X = sfft.rfft(self.segment() * self.window, axis=1)[:, : self.n_p // 2]
         return (X.real**2 + X.imag**2) * self._scale
 
-    def centroid(self, j: int) -> float:
-        """f_bar_j (eq. 4.70) of axis j (0, 1, 2 = x, y, z) [Hz], with the power floor of the
-        module note: sum_i f_i PSD_i / sum_i PSD_i from one real FFT of the segment."""
-        k = self._k
-        seg = np.multiply(self._buf[j, k: k + self.n_p], self.window, out=self._seg)
-        V = sfft.rfft(seg).view(float)  # (re, im) pairs of bins 0 .. n_p/2
-        np.multiply(V, V, out=self._pow)
-        num, den = (self._pow @ self._f1).tolist()  # (sum f_i PSD_i, sum PSD_i): the scale cancels
-        if den <= 0.0:
-            return 0.0
-        fbar = num / den
-        if self.a_floor > 0.0:
-            ms = float(seg @ seg) * self._ms_scale  # a_j^2 of the Hann-weighted segment
-            fbar *= ms / (ms + self.a_floor**2)
-        return fbar
-
     def update(self) -> np.ndarray:
-        """Refresh the centroid of one axis per call, x, y, z in turn (one FFT per sample
-        instead of three; each f_bar_j is at most 3 samples old), and return all three."""
-        j = self._axis
-        self._fbar[j] = self.centroid(j)
-        self._axis = (j + 1) % 3
+        """f_bar_j (eq. 4.70) for j = x, y, z [Hz] from the sliding DFT (the controller's way,
+        every sample); an array owned by the spectrum, overwritten by the next call."""
+        _centroids(self._X, self._f_ext, self.n_p, self.a_floor, self._ms_scale, self._fbar)
         return self._fbar
 
     def centroids(self) -> np.ndarray:
-        """f_bar_j (eq. 4.70) for j = x, y, z [Hz], all three now."""
-        for j in range(3):
-            self._fbar[j] = self.centroid(j)
+        """f_bar_j (eq. 4.70) for j = x, y, z [Hz] from a fresh FFT of the segment (the same
+        numbers as :meth:`update` but for the sliding DFT's round-off)."""
+        _centroids(sfft.rfft(self.segment(), axis=1), self._f_ext, self.n_p, self.a_floor, self._ms_scale,
+                   self._fbar)
         return self._fbar

@@ -111,14 +111,21 @@ def test_still_window_reads_as_low_frequency():
     np.testing.assert_allclose(s.centroids(), 5.0 * 12.5 / (12.5 + 0.25), rtol=0.01)
 
 
-def test_update_refreshes_one_axis_per_call():
-    """update() recomputes x, y, z in turn; after three calls all equal centroids()."""
-    s = AccelerationSpectrum(256, Tc)
-    _fill(s, 300, lambda t: [np.sin(2 * np.pi * 20 * t), np.sin(2 * np.pi * 40 * t), np.sin(2 * np.pi * 80 * t)])
-    first = s.update().copy()
-    assert first[0] > 0 and first[1] == 0 and first[2] == 0
-    s.update()
-    np.testing.assert_allclose(s.update(), s.centroids(), rtol=1e-12)
+@pytest.mark.parametrize("n_push", [300, 511, 512, 513, 1000, 2047])
+def test_sliding_dft_gives_the_fft_centroids(n_push):
+    """update() (sliding DFT, Hann applied in the frequency domain, resynchronised by an FFT
+    once per window) equals centroids() (a fresh FFT of the Hann-weighted segment) to 1e-9
+    relative, just before, at and after a resynchronisation and in mid-window; with the
+    power floor on (its mean square comes from Parseval on the same bins)."""
+    rng = np.random.default_rng(2)
+    s = AccelerationSpectrum(512, Tc, a_floor=0.3)
+    for k in range(n_push):
+        t = k * Tc
+        s.push([np.sin(2 * np.pi * 20 * t), 0.5 * np.sin(2 * np.pi * 40 * t) + 0.1 * rng.normal(),
+                np.sin(2 * np.pi * 80 * t + 1.0)])
+    online = s.update().copy()
+    assert np.all(online > 0)
+    np.testing.assert_allclose(online, s.centroids(), rtol=1e-9)
 
 
 # ------------------------------------------------------------------ tau_n (8.25-8.27)
