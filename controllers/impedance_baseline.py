@@ -88,6 +88,8 @@ class ImpedanceBaseline:
         self._q, self._P, self._J, self._Qg = np.zeros(4), np.zeros(3), np.zeros((3, 4)), np.zeros(4)
         self._n4 = np.zeros(4)
         self._p_rel = np.zeros(3)
+        self._dyn = D.DynamicsTerms.empty()
+        self._tau_inert, self._tau_rest, self._F_op = np.zeros(4), np.zeros(4), np.zeros(3)
 
     def reset(self, reading: Reading) -> None:
         # the first reading's state; this also loads the compiled kernels (a few ms the
@@ -98,7 +100,9 @@ class ImpedanceBaseline:
         tr.motor_torques(self._Qg, q, self.p)
         kern.null_space_column(self._J, self._n4)
         if self.accel is not None:
-            D.terms_at(q, np.zeros(4), self._p_rel, self.p).inverse_dynamics(np.zeros(4))
+            D.terms_at(q, np.zeros(4), self._p_rel, self.p, out=self._dyn).inverse_dynamics(np.zeros(4))
+            kern.motor_side_split(q[3], self._dyn.H, np.zeros(4), self._dyn.c, self._dyn.G, self._dyn.J, np.zeros(3),
+                                  self._c, self._tau_inert, self._tau_rest)
         q = q.copy()
         self.pid.reset()
         self.deriv.reset(q)  # at rest at q: the steady state of the filter for a constant input
@@ -136,7 +140,7 @@ class ImpedanceBaseline:
         # ---- tau_d: inverse dynamics of the estimated motion, gravity included (§8.1.1), with
         # only the fraction alpha of the inertial part (scenario.py says why); or gravity alone
         if self.accel is not None:
-            dyn = D.terms_at(q, qd, self._p_rel, p)
+            dyn = D.terms_at(q, qd, self._p_rel, p, out=self._dyn)
             qdd = self.accel.step(q)
         if self.id_ff:
             Q_d = dyn.inverse_dynamics(self.id_alpha * qdd)
@@ -163,8 +167,9 @@ class ImpedanceBaseline:
             # sample. "aligned": the inertial torque comes from qdd = s^2 F(s) q, late by the
             # filter F of eq. 8.30, so the torques it is balanced against pass through the same F
             if self.dob_align:
-                tau_inert = tr.motor_torques(dyn.H @ qdd, ql, p)
-                tau_rest = tr.motor_torques(dyn.inverse_dynamics(np.zeros(4), F_ext=-reading.force), ql, p)
+                tau_inert, tau_rest = self._tau_inert, self._tau_rest
+                np.negative(reading.force, out=self._F_op)  # the operator's force on the end-effector
+                kern.motor_side_split(ql[3], dyn.H, qdd, dyn.c, dyn.G, dyn.J, self._F_op, self._c, tau_inert, tau_rest)
                 applied = self.align.step(self._tau_prev - tau_rest)
                 tau_oss[:] = self.dob.step(tau_inert, applied)
             else:

@@ -107,12 +107,19 @@ class DynamicsTerms:
     equation of motion is H q_ddot + c + G = Q + J^T F_ext, with Q = T_v^T tau_mot.
     """
 
-    __slots__ = ("q", "qd", "H", "c", "G", "J", "Jdot_qd", "Tv", "Tv_dot_qd", "lower_rates")
+    __slots__ = ("q", "qd", "H", "c", "G", "J", "Jdot_qd", "Tv", "Tv_dot_qd", "lower_rates", "_rates")
 
     def __init__(self, q, qd, H, c, G, J, Jdot_qd, Tv, Tv_dot_qd, lower_rates):
         self.q, self.qd, self.H, self.c, self.G = q, qd, H, c, G
         self.J, self.Jdot_qd, self.Tv, self.Tv_dot_qd = J, Jdot_qd, Tv, Tv_dot_qd
         self.lower_rates = lower_rates
+        self._rates = np.array(lower_rates, dtype=float)
+
+    @classmethod
+    def empty(cls) -> "DynamicsTerms":
+        """Arrays of the right shapes, for :func:`terms_at` to fill."""
+        return cls(np.zeros(4), np.zeros(4), np.zeros((4, 4)), np.zeros(4), np.zeros(4), np.zeros((3, 4)),
+                   np.zeros(3), np.zeros((4, 4)), np.zeros(4), (0.0, 0.0, 0.0))
 
     def inverse_dynamics(self, qdd, F_ext=None, f_base: float = 0.0) -> np.ndarray:
         """Q = H q_ddot + C q_dot + G - J^T F_ext - (dp_z'/dtheta_m) f_z' e_4 (eq. 5.26-5.29)."""
@@ -136,19 +143,23 @@ def terms(q, qd=None, p: HapticInterfaceParams = DEFAULT, payload_kg: float = 0.
     return terms_at(q, np.zeros(4) if qd is None else qd, pose.p_rel, p, payload_kg)
 
 
-def terms_at(q, qd, p_rel, p: HapticInterfaceParams = DEFAULT, payload_kg: float = 0.0) -> DynamicsTerms:
+def terms_at(q, qd, p_rel, p: HapticInterfaceParams = DEFAULT, payload_kg: float = 0.0,
+             out: DynamicsTerms | None = None) -> DynamicsTerms:
     """:func:`terms` given p_rel, the position of P relative to O' (what the direct
-    kinematics gives with q: a controller has it already)."""
-    q = np.asarray(q, dtype=float)
-    qd = np.array(qd, dtype=float)
+    kinematics gives with q: a controller has it already). ``out``: a DynamicsTerms from
+    :meth:`DynamicsTerms.empty` whose arrays are overwritten (no allocation per sample)."""
+    t = DynamicsTerms.empty() if out is None else out
+    t.q[:] = q
+    t.qd[:] = qd
     px, py, pz = p_rel.tolist() if isinstance(p_rel, np.ndarray) else p_rel
-    H, cv, G, J, acc, Tv, rates = (np.empty((4, 4)), np.empty(4), np.empty(4), np.empty((3, 4)), np.empty(3),
-                                   np.empty((4, 4)), np.empty(3))
-    st = kern.dynamics_terms(q, qd, px, py, pz, float(payload_kg), kern.consts(p), H, cv, G, J, acc, Tv, rates)
+    st = kern.dynamics_terms(t.q, t.qd, px, py, pz, float(payload_kg), kern.consts(p), t.H, t.c, t.G, t.J,
+                             t.Jdot_qd, t.Tv, t._rates)
     if st != kern.OK:
-        raise K.KinematicsError(f"dynamics at q = {q.tolist()}: {kern.STATUS_TEXT[st]}")
-    b = rates[2] * qd[3] * qd[3]
-    return DynamicsTerms(q, qd, H, cv, G, J, acc, Tv, np.array([b, b, b, 0.0]), tuple(rates.tolist()))
+        raise K.KinematicsError(f"dynamics at q = {t.q.tolist()}: {kern.STATUS_TEXT[st]}")
+    ds, dg_ing, dT_i4 = t._rates.tolist()
+    t.Tv_dot_qd[:3] = dT_i4 * t.qd[3] * t.qd[3]
+    t.lower_rates = (ds, dg_ing, dT_i4)
+    return t
 
 
 def mass_matrix(q, p: HapticInterfaceParams = DEFAULT, payload_kg: float = 0.0) -> np.ndarray:

@@ -390,6 +390,19 @@ def dynamics_terms(q, qd, px, py, pz, payload_kg, c, H, cv, Gv, J, acc, Tv, rate
     return OK
 
 
+@_jit
+def motor_side_split(theta_m, H, qdd, cv, Gv, J, F_ext, c, tau_inert, tau_rest):
+    """The motor torques of the inverse dynamics (eq. 5.26-5.37) in two parts, into
+    tau_inert (4) = T^-1 H q_ddot and tau_rest (4) = T^-1 (C q_dot + G - J^T F_ext)."""
+    Qi = np.empty(4)
+    Qr = np.empty(4)
+    for r in range(4):
+        Qi[r] = H[r, 0] * qdd[0] + H[r, 1] * qdd[1] + H[r, 2] * qdd[2] + H[r, 3] * qdd[3]
+        Qr[r] = cv[r] + Gv[r] - (J[0, r] * F_ext[0] + J[1, r] * F_ext[1] + J[2, r] * F_ext[2])
+    motor_torques(Qi, theta_m, c, tau_inert)
+    motor_torques(Qr, theta_m, c, tau_rest)
+
+
 # --------------------------------------------------------------------------- redundancy
 @_jit
 def ict(J):
