@@ -78,15 +78,21 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
+from haptic_sim.devices.haptic_interface import kernels as kern
+from haptic_sim.devices.haptic_interface import kinematics as K
 from haptic_sim.devices.haptic_interface import redundancy as R
 from haptic_sim.devices.haptic_interface import transmission as tr
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
 
 from .acceleration_spectrum import AccelerationSpectrum
 
+_jit = numba.njit(cache=True, nogil=True)
 
+
+@_jit
 def G1_of(f_bar: float, f_cambio: float) -> float:
     """G_1j of eq. 4.71: the cubic a f^3 + b f^2 with a = -2/f_c^3, b = 3/f_c^2 (through the
     origin, 1 at f_cambio, zero slope at both ends; the thesis' a = 1/[(1 - 3/2) f_c^3],
@@ -99,6 +105,7 @@ def G1_of(f_bar: float, f_cambio: float) -> float:
     return x * x * (3.0 - 2.0 * x)
 
 
+@_jit
 def G2_of(w4: float, w4_min: float, w4_max: float) -> float:
     """G_2 of eq. 4.73: 0 below w_4,min, 1 above w_4,max, between them the cubic
     a_2 w^3 + b_2 w^2 + c_2 w + d_2 of footnote 13 (value 0 and slope 0 at w_4,min, value 1 and
@@ -145,6 +152,97 @@ class InternalMotionGains:
     ict_h: float = 1e-4  #: rad, step of the centred differences (4.44)
 
 
+# the scalar gains the compiled core reads, in this order (G1 = -1: from the spectrum)
+_GAINS = ("f_cambio", "G1", "w4_min", "w4_max", "k1", "k2", "alpha", "k01", "k02", "k_molla", "r_smorz",
+          "theta_m_bar", "k03", "D_n", "qdd0_max", "theta_m_lo", "theta_m_hi", "range_band", "theta_1_lo",
+          "theta_1_hi", "theta_1_band", "k_range", "ict_h", "configuration")
+
+
+def _gain_vector(g: InternalMotionGains) -> np.ndarray:
+    values = {**{f: getattr(g, f) for f in _GAINS if hasattr(g, f)},
+              "G1": -1.0 if g.G1 is None else g.G1, "theta_m_lo": g.theta_m_range[0], "theta_m_hi": g.theta_m_range[1],
+              "theta_1_lo": g.theta_1_range[0], "theta_1_hi": g.theta_1_range[1],
+              "configuration": 1.0 if g.torque_gradient == "configuration" else 0.0}
+    return np.array([float(values[f]) for f in _GAINS])
+
+
+@_jit
+def _keep_in_range(s, q, n, gv):
+    """The working ranges on s_0. The self-motion moves joint j at the rate n_j s_0: where
+    that drives a joint towards an end of its range, s_0 fades linearly to 0 over the
+    joint's band inside that end (so an ascent that ends there comes to rest at the end,
+    with no switching); beyond an end of theta_m's range a spring k_range pulls it back."""
+    factor = 1.0
+    for j in range(4):
+        lo, hi, band = (gv[15], gv[16], gv[17]) if j == 3 else (gv[18], gv[19], gv[20])
+        rate = n[j] * s
+        d = q[j] - lo if rate < 0.0 else (hi - q[j] if rate > 0.0 else band)
+        if d < band:
+            factor = min(factor, max(d, 0.0) / band)
+    s *= factor
+    if q[3] < gv[15]:
+        s += gv[21] * (gv[15] - q[3])
+    elif q[3] > gv[16]:
+        s += gv[21] * (gv[16] - q[3])
+    return s
+
+
+@_jit
+def _tau_n_core(q, qd, J, H, F_ext, fbar, gv, c, s011_acc, n, Qn, sig):
+    """Eq. 4.71-4.77 and 8.25-8.27 on the one-dimensional null space (module docstring):
+    G1, G2, G3, the null vector n (into n), s_0 = n . q_ddot_0 / n^T n with the working
+    ranges and the saturation, nu = n . H q_dot / n^T H n and Q_n = H n (s_0 - D_n nu) into
+    Qn; (G1, G2, G3, fbar, w4, s_0, nu) into sig. s011_acc: the torque term of the
+    'acceleration' gradient (computed by the caller), ignored for 'configuration'.
+    Returns a status code."""
+    if gv[1] < 0.0:
+        G1 = max(G1_of(fbar[0], gv[0]), max(G1_of(fbar[1], gv[0]), G1_of(fbar[2], gv[0])))
+    else:
+        G1 = gv[1]
+    w4 = kern.ict(J)
+    G2 = G2_of(w4, gv[2], gv[3])
+    G3 = G1 * G2
+    if not kern.null_vector(J, n):
+        return kern.SINGULAR
+    nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3]
+    Hn = np.empty(4)
+    for r in range(4):
+        Hn[r] = H[r, 0] * n[0] + H[r, 1] * n[1] + H[r, 2] * n[2] + H[r, 3] * n[3]
+    mn = Hn[0] * n[0] + Hn[1] * n[1] + Hn[2] * n[2] + Hn[3] * n[3]
+    w01, w02 = gv[4] * G3, gv[5] * (1.0 - G3)
+    alpha = gv[6]
+    torque_on = w01 != 0.0 and alpha != 0.0
+    configuration = gv[23] != 0.0
+    ict_slope = 0.0
+    w1_slope = 0.0
+    if w02 != 0.0 or (torque_on and configuration):
+        st, ict_slope, w1_slope = kern.self_motion_slopes(q, n, F_ext, gv[22], c)
+        if st != kern.OK:
+            return st
+    s = 0.0
+    if w01 != 0.0:
+        s011 = 0.0
+        if torque_on and configuration:  # -k01 n . grad_q w1 at rest
+            s011 = -gv[7] * w1_slope
+        elif torque_on:
+            s011 = s011_acc
+        s012 = -gv[8] * (gv[9] * (q[3] - gv[11]) + gv[10] * qd[3])  # n . e_4 = 1
+        s += w01 * (alpha * s011 + (1.0 - alpha) * s012)
+    if w02 != 0.0:
+        s += w02 * gv[12] * ict_slope
+    s /= nn  # P q_ddot_0 = n (n . q_ddot_0) / n^T n
+    s = _keep_in_range(s, q, n, gv)
+    s = max(-gv[14], min(gv[14], s))
+    # null-space controller (8.25, q_dot_0 = 0, K_n = D_n H) and tau_n = H q_ddot_n (8.27)
+    nu = (Hn[0] * qd[0] + Hn[1] * qd[1] + Hn[2] * qd[2] + Hn[3] * qd[3]) / mn
+    for r in range(4):
+        Qn[r] = Hn[r] * (s - gv[13] * nu)
+    sig[0], sig[1], sig[2] = G1, G2, G3
+    sig[3], sig[4], sig[5] = fbar[0], fbar[1], fbar[2]
+    sig[6], sig[7], sig[8] = w4, s, nu
+    return kern.OK
+
+
 class InternalMotionControl:
     """tau_n of eq. 8.27 (joint side) from the sampled state, one call per controller sample.
 
@@ -171,83 +269,35 @@ class InternalMotionControl:
         self.spectrum = AccelerationSpectrum(g.n_p, Tc, g.a_floor)
         self._sig = np.zeros(len(self.signal_names))
         self._Qn = np.zeros(4)
+        self._n = np.zeros(4)
+        self._F_ext = np.zeros(3)
+        self._gv = _gain_vector(g)
+        self._c = kern.consts(params)
 
     def reset(self) -> None:
         self.spectrum.reset()
         self._sig[:] = 0.0
 
     def step(self, q, qd, qdd: np.ndarray, J, dyn, force: np.ndarray) -> np.ndarray:
-        g, p = self.g, self.p
+        g = self.g
         # ---- end-effector acceleration d/dt (J q_dot) and its spectrum (4.67-4.72)
         self.spectrum.push(dyn.J @ qdd + dyn.Jdot_qd)
         fbar = self.spectrum.update()
-        if g.G1 is None:
-            f0, f1, f2 = fbar.tolist()
-            G1 = max(G1_of(f0, g.f_cambio), G1_of(f1, g.f_cambio), G1_of(f2, g.f_cambio))
-        else:
-            G1 = g.G1
-        w4 = R.ict_floats(dyn.J)
-        G2 = G2_of(w4, g.w4_min, g.w4_max)
-        G3 = G1 * G2
-        # ---- null direction n, H n, n^T n and n^T H n
-        n = R.null_vector(dyn.J)
-        nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + 1.0
-        Hn_arr = dyn.H @ np.array(n)
-        Hn = Hn_arr.tolist()
-        mn = Hn[0] * n[0] + Hn[1] * n[1] + Hn[2] * n[2] + Hn[3]
-        # ---- n . q_ddot_0 (4.75-4.77)
-        w01, w02 = g.k1 * G3, g.k2 * (1.0 - G3)
-        torque_on = w01 != 0.0 and g.alpha != 0.0
-        configuration = g.torque_gradient == "configuration"
-        if w02 != 0.0 or (torque_on and configuration):
-            ict_slope, w1_slope = R.self_motion_slopes(q, n, -force, p, g.ict_h)
-        s = 0.0
-        if w01 != 0.0:
-            s011 = 0.0
-            if torque_on and configuration:  # -k01 n . grad_q w1 at rest
-                s011 = -g.k01 * w1_slope
-            elif torque_on:  # -k01 n . grad_qdd w1 (4.63-4.64) at the task part of qdd (4.61)
-                qdd_task = qdd - np.array(n) * (float(Hn_arr @ qdd) / mn)
-                w1, C_m = R.motor_torque_norm(dyn, qdd_task, -force, p)
-                if w1 > 0.0:  # n . H T_v^-1 C_m = (T_v^-T H n) . C_m
-                    s011 = -g.k01 * float(tr.motor_torques(Hn, q, p) @ C_m) / w1
-            s012 = -g.k02 * (g.k_molla * (q[3] - g.theta_m_bar) + g.r_smorz * qd[3])  # n . e_4 = 1
-            s += w01 * (g.alpha * s011 + (1.0 - g.alpha) * s012)
-        if w02 != 0.0:
-            s += w02 * g.k03 * ict_slope
-        s /= nn  # P q_ddot_0 = n (n . q_ddot_0) / n^T n
-        s = self._keep_in_range(s, q, n)
-        s = max(-g.qdd0_max, min(g.qdd0_max, s))
-        # ---- null-space controller (8.25, q_dot_0 = 0, K_n = D_n H) and tau_n = H q_ddot_n (8.27)
-        nu = (Hn[0] * qd[0] + Hn[1] * qd[1] + Hn[2] * qd[2] + Hn[3] * qd[3]) / mn
-        np.multiply(Hn_arr, s - g.D_n * nu, out=self._Qn)
-        sig = self._sig
-        sig[0], sig[1], sig[2] = G1, G2, G3
-        sig[3:6] = fbar
-        sig[6], sig[7], sig[8] = w4, s, nu
+        np.negative(force, out=self._F_ext)  # the operator's force on the end-effector
+        s011 = math.nan
+        if g.torque_gradient == "acceleration" and g.alpha != 0.0:
+            # -k01 n . grad_qdd w1 (4.63-4.64) at the task part of qdd (4.61), interpreted
+            n = np.array(R.null_vector(dyn.J))
+            Hn = dyn.H @ n
+            qdd_task = qdd - n * (float(Hn @ qdd) / float(n @ Hn))
+            w1, C_m = R.motor_torque_norm(dyn, qdd_task, self._F_ext, self.p)
+            # n . H T_v^-1 C_m = (T_v^-T H n) . C_m
+            s011 = -g.k01 * float(tr.motor_torques(Hn, dyn.q, self.p) @ C_m) / w1 if w1 > 0.0 else 0.0
+        st = _tau_n_core(dyn.q, dyn.qd, dyn.J, dyn.H, self._F_ext, fbar, self._gv, self._c, s011, self._n,
+                         self._Qn, self._sig)
+        if st != kern.OK:
+            raise K.KinematicsError(f"internal motion at q = {dyn.q.tolist()}: {kern.STATUS_TEXT[st]}")
         return self._Qn
-
-    def _keep_in_range(self, s: float, q, n) -> float:
-        """The working ranges on s_0. The self-motion moves joint j at the rate n_j s_0: where
-        that drives a joint towards an end of its range, s_0 fades linearly to 0 over the
-        joint's band inside that end (so an ascent that ends there comes to rest at the end,
-        with no switching); beyond an end of theta_m's range a spring k_range pulls it back."""
-        g = self.g
-        factor = 1.0
-        for j in range(4):
-            lo, hi = g.theta_m_range if j == 3 else g.theta_1_range
-            band = g.range_band if j == 3 else g.theta_1_band
-            rate = n[j] * s
-            d = q[j] - lo if rate < 0.0 else hi - q[j] if rate > 0.0 else band
-            if d < band:
-                factor = min(factor, max(d, 0.0) / band)
-        s *= factor
-        lo, hi = g.theta_m_range
-        if q[3] < lo:
-            s += g.k_range * (lo - q[3])
-        elif q[3] > hi:
-            s += g.k_range * (hi - q[3])
-        return s
 
     def signals(self) -> np.ndarray:
         return self._sig
