@@ -6,13 +6,32 @@ by zero-order hold ("zoh") or by Tustin's bilinear rule s = 2/Tc (z-1)/(z+1)
 ("tustin" or "bilinear", eq. 8.32; eq. 8.33 is the resulting second-order filter).
 
 A block is single-input single-output and filters ``n`` independent channels at once:
-the state is an array of shape (n_states, n) and one ``step`` costs three preallocated
-NumPy operations, with no allocation, so it can run at 1 kHz for every joint.
+the state is an array of shape (n_states, n) and one ``step`` is one compiled pass over
+preallocated arrays, with no allocation, so it can run at 1 kHz for every joint.
 """
 
+import numba
 import numpy as np
 from scipy.linalg import block_diag
 from scipy.signal import cont2discrete, tf2ss
+
+
+@numba.njit(cache=True, nogil=True)
+def _advance(M, z, w, u):
+    """[x+; y] = M [x; u] for every channel (columns of z), then x <- x+: one compiled pass
+    (at these sizes NumPy's per-call overhead is most of the cost)."""
+    ns = z.shape[0] - 1
+    for j in range(z.shape[1]):
+        z[ns, j] = u[j]
+    for r in range(M.shape[0]):
+        for j in range(z.shape[1]):
+            acc = 0.0
+            for k in range(M.shape[1]):
+                acc += M[r, k] * z[k, j]
+            w[r, j] = acc
+    for r in range(ns):
+        for j in range(z.shape[1]):
+            z[r, j] = w[r, j]
 
 _METHODS = {"zoh": "zoh", "tustin": "bilinear", "bilinear": "bilinear"}
 
@@ -51,6 +70,7 @@ class DiscreteLTI:
         self._w = np.zeros((ns + 1, self.n))  # [x+; y]
         self.x = self._z[:ns]
         self._y = self._w[ns]
+        self._shape = (self.n,)
 
     @property
     def n_states(self):
@@ -124,8 +144,7 @@ class DiscreteLTI:
 
     def step(self, u):
         """Advance one period with input u (shape (n,)) and return y[k] (shape (n,))."""
-        z = self._z
-        z[-1] = u
-        np.matmul(self._M, z, out=self._w)
-        z[:-1] = self._w[:-1]
+        if type(u) is not np.ndarray or u.shape != self._shape or u.dtype != np.float64:
+            u = np.broadcast_to(np.asarray(u, dtype=float), self._shape)
+        _advance(self._M, self._z, self._w, u)
         return self._y
