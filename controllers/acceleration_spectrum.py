@@ -119,7 +119,8 @@ class AccelerationSpectrum:
         k = self._k
         self._k = (k + 1) % self.n_p
         # once per window a fresh DFT instead of the step clears the recursion's round-off
-        _push(self._buf, k, self.n_p, np.asarray(a, dtype=float), self._X, self._tw, self._k != 0)
+        _push(self._buf, k, self.n_p, a if type(a) is np.ndarray else np.asarray(a, dtype=float), self._X, self._tw,
+              self._k != 0)
         if self._k == 0:
             self._X[:] = sfft.rfft(self.segment(), axis=1)
 

@@ -270,6 +270,7 @@ class InternalMotionControl:
         self._sig = np.zeros(len(self.signal_names))
         self._Qn = np.zeros(4)
         self._n = np.zeros(4)
+        self._a = np.zeros(3)
         self._F_ext = np.zeros(3)
         self._gv = _gain_vector(g)
         self._c = kern.consts(params)
@@ -280,8 +281,10 @@ class InternalMotionControl:
 
     def step(self, q, qd, qdd: np.ndarray, J, dyn, force: np.ndarray) -> np.ndarray:
         g = self.g
-        # ---- end-effector acceleration d/dt (J q_dot) and its spectrum (4.67-4.72)
-        self.spectrum.push(dyn.J @ qdd + dyn.Jdot_qd)
+        # ---- end-effector acceleration d/dt (J q_dot) = J q_ddot + dJ/dt q_dot and its spectrum (4.67-4.72)
+        np.matmul(dyn.J, qdd, out=self._a)
+        np.add(self._a, dyn.Jdot_qd, out=self._a)
+        self.spectrum.push(self._a)
         fbar = self.spectrum.update()
         np.negative(force, out=self._F_ext)  # the operator's force on the end-effector
         s011 = math.nan
