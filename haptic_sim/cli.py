@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -44,6 +45,11 @@ def cmd_bench(args) -> int:
         return EXIT_OK
     from .scenario import full_controller_overrides
 
+    if args.cpu is not None:
+        cpus = sorted(os.sched_getaffinity(0))
+        if args.cpu not in cpus:
+            return _bad_input(f"--cpu {args.cpu}: this process may run on cores {cpus}")
+        os.sched_setaffinity(0, {args.cpu})  # one core: no migrations between samples
     scenario = _existing_file(args.scenario, "scenario")
     overrides = [*(full_controller_overrides() if args.full_controller else ()), *(args.set or ())]
     res = bench.bench_scenario(scenario, repeats=args.repeats, overrides=overrides)
@@ -224,6 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--scenario", default=str(SCENARIOS_DIR / "default.yaml"))
     b.add_argument("--repeats", type=int, default=3)
     b.add_argument("--profile", action="store_true", help="also print where the time goes (cProfile)")
+    b.add_argument("--cpu", type=int, metavar="N", help="pin the benchmark to core N (one core, no migrations)")
     b.add_argument("--full-controller", action="store_true",
                    help="switch every block of eq. 8.2 on (tau_d, tau_oss, tau_n), whatever the scenario says")
     b.add_argument("--set", action="append", metavar="PATH=VALUE", help="scenario override, e.g. rates.dt=2.5e-4")
