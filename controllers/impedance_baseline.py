@@ -64,8 +64,8 @@ class ImpedanceBaseline:
         self.id_ff = inverse_dynamics
         self.id_alpha = float(inverse_dynamics_inertia)
         self.dob = TorqueDisturbanceObserver(dob_T_f, Tc, n=4) if disturbance_observer else None
-        # d^2q/dt^2 from the same filter (s^2 F(s)), for the blocks that need the dynamics
         self.im = None if internal_motion is None else InternalMotionControl(internal_motion, Tc, params)
+        # d^2q/dt^2 from the same filter (s^2 F(s)), for the blocks that need the dynamics
         self.accel = (DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin", derivative=2)
                       if self.id_ff or self.dob is not None or self.im is not None else None)
         if dob_balance not in ("aligned", "direct"):
