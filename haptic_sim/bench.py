@@ -49,10 +49,14 @@ def format_physics(res: dict) -> str:
     return "\n".join(lines)
 
 
-def bench_scenario(scenario_path: str | Path, repeats: int = 3, overrides=()) -> dict:
+def bench_scenario(scenario_path: str | Path, repeats: int = 5, overrides=()) -> dict:
     """Realtime factor of a scenario's co-simulation (no recording written), the bare
     ``mj_step`` cost at the same dt over the same simulated time, their ratio, and the
-    controller step time. Median over ``repeats`` runs."""
+    controller step time (p50, p99 of one run's samples), over ``repeats`` interleaved runs.
+
+    The headline figures are the best run's (the least disturbed: on a shared machine
+    every other process only adds time, so the minimum estimates the cost itself, as
+    ``timeit`` advises); the medians over the runs are reported beside them."""
     import numpy as np
 
     from .cosim import build_plant, simulate
@@ -74,13 +78,17 @@ def bench_scenario(scenario_path: str | Path, repeats: int = 3, overrides=()) ->
         mujoco.mj_step(pl.model, pl.data, n)
         bare.append(time.perf_counter() - t0)
     ratios = [w / b for w, b in zip(walls, bare)]
-    wall, bare_s = statistics.median(walls), statistics.median(bare)
+    wall, bare_s = min(walls), min(bare)
     return {
-        "scenario": str(scenario_path), "overrides": list(overrides), "sim_time_s": scn.duration, "dt_s": scn.rates.dt, "Tc_s": scn.rates.Tc,
+        "scenario": str(scenario_path), "overrides": list(overrides), "sim_time_s": scn.duration,
+        "dt_s": scn.rates.dt, "Tc_s": scn.rates.Tc,
         "wall_time_s": wall, "realtime_factor": scn.duration / wall,
         "bare_mj_step_s": bare_s, "bare_realtime_factor": scn.duration / bare_s,
-        "loop_over_bare_physics": statistics.median(ratios),
-        "controller_step_us": {"p50": statistics.median(p50), "p99": statistics.median(p99)},
+        "loop_over_bare_physics": wall / bare_s,
+        "controller_step_us": {"p50": min(p50), "p99": min(p99)},
+        "median": {"realtime_factor": scn.duration / statistics.median(walls),
+                   "loop_over_bare_physics": statistics.median(ratios),
+                   "controller_step_us": {"p50": statistics.median(p50), "p99": statistics.median(p99)}},
         "repeats": repeats,
     }
 
@@ -105,12 +113,16 @@ def profile_scenario(scenario_path: str | Path, top: int = 15, overrides=()) -> 
 
 
 def format_scenario(res: dict) -> str:
-    c = res["controller_step_us"]
+    c, med = res["controller_step_us"], res["median"]
+    mc = med["controller_step_us"]
     return "\n".join([
         f"{res['scenario']}{(' with ' + ' '.join(res['overrides'])) if res['overrides'] else ''}: "
-        f"{res['sim_time_s']:g} s simulated, dt = {res['dt_s']:g} s, Tc = {res['Tc_s']:g} s (median of {res['repeats']})",
-        f"  co-simulation      {res['wall_time_s']:.3f} s   realtime x{res['realtime_factor']:.2f}",
+        f"{res['sim_time_s']:g} s simulated, dt = {res['dt_s']:g} s, Tc = {res['Tc_s']:g} s "
+        f"(best of {res['repeats']} runs; median in brackets)",
+        f"  co-simulation      {res['wall_time_s']:.3f} s   realtime x{res['realtime_factor']:.2f} "
+        f"({med['realtime_factor']:.2f})",
         f"  bare mj_step       {res['bare_mj_step_s']:.3f} s   realtime x{res['bare_realtime_factor']:.2f}",
-        f"  loop / bare        {res['loop_over_bare_physics']:.2f}",
-        f"  controller step    p50 {c['p50']:.1f} us   p99 {c['p99']:.1f} us",
+        f"  loop / bare        {res['loop_over_bare_physics']:.2f} ({med['loop_over_bare_physics']:.2f})",
+        f"  controller step    p50 {c['p50']:.1f} us   p99 {c['p99']:.1f} us "
+        f"({mc['p50']:.1f}, {mc['p99']:.1f})",
     ])

@@ -228,7 +228,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "physics: us per mj_step at dt, dt/2, dt/4")
     b.add_argument("--model", default=str(DEFAULT_MODEL))
     b.add_argument("--scenario", default=str(SCENARIOS_DIR / "default.yaml"))
-    b.add_argument("--repeats", type=int, default=3)
+    b.add_argument("--repeats", type=int, default=5)
     b.add_argument("--profile", action="store_true", help="also print where the time goes (cProfile)")
     b.add_argument("--cpu", type=int, metavar="N", help="pin the benchmark to core N (one core, no migrations)")
     b.add_argument("--full-controller", action="store_true",
