@@ -102,18 +102,17 @@ class DynamicsTerms:
 
     ``H`` (4x4) reduced inertia, ``c`` = C(q, q_dot) q_dot (4,), ``G`` (4,) gravity,
     ``J`` (3x4) dP/dq, ``Jdot_qd`` = dJ/dt q_dot (3,), ``Tv`` (4x4) d theta_mot/dq,
-    ``Tv_dot_qd`` = dT_v/dt q_dot (4,); ``q``, ``qd`` as given; ``lower_rates`` =
+    ``Tv_dot_qd`` = dT_v/dt q_dot (4,); ``q``, ``qd`` as given; ``lower_rates`` (3,) =
     (d^2 p_z'/dtheta_m^2, d omega_ing/dtheta_m_dot / dtheta_m, dT_v[i, 3]/dtheta_m). The
     equation of motion is H q_ddot + c + G = Q + J^T F_ext, with Q = T_v^T tau_mot.
     """
 
-    __slots__ = ("q", "qd", "H", "c", "G", "J", "Jdot_qd", "Tv", "Tv_dot_qd", "lower_rates", "_rates")
+    __slots__ = ("q", "qd", "H", "c", "G", "J", "Jdot_qd", "Tv", "Tv_dot_qd", "lower_rates")
 
     def __init__(self, q, qd, H, c, G, J, Jdot_qd, Tv, Tv_dot_qd, lower_rates):
         self.q, self.qd, self.H, self.c, self.G = q, qd, H, c, G
         self.J, self.Jdot_qd, self.Tv, self.Tv_dot_qd = J, Jdot_qd, Tv, Tv_dot_qd
-        self.lower_rates = lower_rates
-        self._rates = np.array(lower_rates, dtype=float)
+        self.lower_rates = np.asarray(lower_rates, dtype=float)
 
     @classmethod
     def empty(cls) -> "DynamicsTerms":
@@ -153,12 +152,10 @@ def terms_at(q, qd, p_rel, p: HapticInterfaceParams = DEFAULT, payload_kg: float
     t.qd[:] = qd
     px, py, pz = p_rel.tolist() if isinstance(p_rel, np.ndarray) else p_rel
     st = kern.dynamics_terms(t.q, t.qd, px, py, pz, float(payload_kg), kern.consts(p), t.H, t.c, t.G, t.J,
-                             t.Jdot_qd, t.Tv, t._rates)
+                             t.Jdot_qd, t.Tv, t.lower_rates)
     if st != kern.OK:
         raise K.KinematicsError(f"dynamics at q = {t.q.tolist()}: {kern.STATUS_TEXT[st]}")
-    ds, dg_ing, dT_i4 = t._rates.tolist()
-    t.Tv_dot_qd[:3] = dT_i4 * t.qd[3] * t.qd[3]
-    t.lower_rates = (ds, dg_ing, dT_i4)
+    t.Tv_dot_qd[:3] = t.lower_rates[2] * t.qd[3] * t.qd[3]
     return t
 
 

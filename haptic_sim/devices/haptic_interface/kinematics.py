@@ -23,7 +23,7 @@ import numpy as np
 
 from . import kernels as kern
 from .kernels import consts
-from .params import DEFAULT, HapticInterfaceParams, per_params
+from .params import DEFAULT, HapticInterfaceParams
 
 
 class KinematicsError(ValueError):
@@ -79,14 +79,6 @@ def lower_ik(pz_base: float, p: HapticInterfaceParams = DEFAULT) -> float:
 
 
 # --------------------------------------------------------------------------- Delta
-@per_params
-def _frame(p: HapticInterfaceParams) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """cos phi_i, sin phi_i and e_i = r_i - c_i (eq. 3.13, 3.16)."""
-    cphi, sphi = np.cos(np.asarray(p.phi)), np.sin(np.asarray(p.phi))
-    e = (p.r - p.c) * np.stack([cphi, sphi, np.zeros(3)], axis=1)
-    return cphi, sphi, e
-
-
 def delta_dk(theta_1, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
     """Position p of P relative to O' from the arm angles (eq. 3.15-3.22), by
     trilateration, '+' root of 3.22 (:func:`.kernels.delta_dk`)."""
@@ -184,7 +176,8 @@ def ik(P, theta_m: float, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
 # --------------------------------------------------------------------------- Jacobians
 def _arm_tangent(theta_1: np.ndarray, p: HapticInterfaceParams) -> np.ndarray:
     """d a_i / d theta_1i."""
-    cphi, sphi, _ = _frame(p)
+    c = consts(p)
+    cphi, sphi = c[kern.CPHI : kern.CPHI + 3], c[kern.SPHI : kern.SPHI + 3]
     st = -p.a * np.sin(theta_1)
     out = np.empty((3, 3))
     out[:, 0] = cphi * st

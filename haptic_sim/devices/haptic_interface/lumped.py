@@ -3,7 +3,6 @@ what moves with P, with the median base, with each arm about A_i, and at theta_m
 place for the sums that the statics (gravity) and the dynamics (H, C) both use."""
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from . import transmission as tr
@@ -26,8 +25,6 @@ class Lumped:
     inv56: float
     J_mot: tuple[float, float, float]
     J_ing: float
-    cphi: tuple[float, float, float]
-    sphi: tuple[float, float, float]
 
 
 @per_params
@@ -50,8 +47,6 @@ def lumped(p: HapticInterfaceParams) -> Lumped:
         inv56=1.0 / p.tau_56,
         J_mot=tuple(float(x) for x in p.J_mot[:3]),
         J_ing=p.J_ing,
-        cphi=tuple(math.cos(x) for x in p.phi),
-        sphi=tuple(math.sin(x) for x in p.phi),
     )
 
 
