@@ -33,7 +33,6 @@ THESIS_SAYS = {
     "transparency": "Fig. 8.40: measured force close to zero with F_d = 0",
 }
 
-BLOCKS = CONTROLLER_BLOCKS
 #: configuration name -> the blocks it switches on
 CONFIGS = {
     "full": ("tau_d", "tau_oss", "tau_n"),
@@ -55,12 +54,12 @@ def _sweep_spec(path: Path, overrides, configs) -> dict:
     """The sweep of one thesis scenario: its file with the overrides, one run per configuration."""
     data = yaml.safe_load(path.read_text())
     base = apply_overrides(data, overrides) if overrides else data
-    zipped = {p: [b in CONFIGS[c] for c in configs] for b, p in BLOCKS.items()}
+    zipped = {p: [b in CONFIGS[c] for c in configs] for b, p in CONTROLLER_BLOCKS.items()}
     return {"name": path.stem, "base": base, "axes": {"zip": [zipped]}}
 
 
 def _config_of(values: dict) -> str:
-    on = tuple(b for b, p in BLOCKS.items() if values.get(p))
+    on = tuple(b for b, p in CONTROLLER_BLOCKS.items() if values.get(p))
     return next(c for c, blocks in CONFIGS.items() if blocks == on)
 
 

@@ -1,5 +1,6 @@
 """``haptic-sim report``: the full controller and its ablations on the six thesis scenarios."""
 from haptic_sim import results
+from haptic_sim.scenario import CONTROLLER_BLOCKS
 
 
 def test_each_configuration_switches_exactly_its_blocks():
@@ -7,8 +8,8 @@ def test_each_configuration_switches_exactly_its_blocks():
     (zipped,) = spec["axes"]["zip"]
     runs = [{p: zipped[p][i] for p in zipped} for i in range(len(results.CONFIGS))]
     assert [results._config_of(v) for v in runs] == list(results.CONFIGS)
-    assert runs[0] == {p: True for p in results.BLOCKS.values()}  # full: eq. 8.2 has all four terms
-    assert runs[-1] == {p: False for p in results.BLOCKS.values()}  # baseline: tau_f only
+    assert runs[0] == {p: True for p in CONTROLLER_BLOCKS.values()}  # full: eq. 8.2 has all four terms
+    assert runs[-1] == {p: False for p in CONTROLLER_BLOCKS.values()}  # baseline: tau_f only
 
 
 def test_report_runs_every_configuration_and_writes_the_page(tmp_path):
