@@ -409,6 +409,24 @@ def ict(J):
 
 
 @_jit
+def ict_along(Q, c, out):
+    """ICT (eq. 4.34, :func:`ict`) at each row q of Q (n x 4: theta_11, theta_12, theta_13,
+    theta_m), into out (n); NaN where the kinematics fail (the direct kinematics of
+    :func:`controller_state`, J of :func:`jacobian`)."""
+    J = np.empty((3, 4))
+    for k in range(Q.shape[0]):
+        q = Q[k]
+        out[k] = math.nan
+        st, theta_n, _, _, _, _ = lower_dk(q[3], c)
+        if st != OK:
+            continue
+        st, px, py, pz = delta_dk(q[0], q[1], q[2], c)
+        if st != OK or jacobian(px, py, pz, q, theta_n, c, J) != OK:
+            continue
+        out[k] = ict(J)
+
+
+@_jit
 def null_vector(J, out):
     """n with J n = 0 and n_4 = 1 into out (4): J = [J_delta, J_base e_z] (eq. 4.28), so
     n_1..3 = -J_base J_delta^-1 e_z, the arm rates that keep P still while theta_m turns at

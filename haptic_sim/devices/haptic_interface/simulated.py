@@ -14,8 +14,9 @@ from haptic_sim.devices.simulated import SimulatedDevice, bandwidth_of, load_pla
 from haptic_sim.engine import motors
 
 from . import friction as hi_friction
-from . import kinematics as K
+from . import kernels as kern
 from . import plant as hi_plant
+from .constants import consts
 from .params import DEFAULT as HI_PARAMS
 
 
@@ -80,14 +81,11 @@ class HapticInterface(SimulatedDevice):
 
 
 def ict_series(log) -> np.ndarray:
-    """ICT (eq. 4.34) along the plant's logged q (NaN where the kinematics fail)."""
-    Q = np.stack([log.column(c) for c in ("theta_11_rad", "theta_12_rad", "theta_13_rad", "theta_m_rad")], axis=1)
-    out = np.full(len(Q), np.nan)
-    for k, q in enumerate(Q):
-        try:
-            out[k] = K.ict(K.jacobian(q))
-        except K.KinematicsError:
-            pass
+    """ICT (eq. 4.34) along the plant's logged q (NaN where the kinematics fail), in one
+    compiled pass (kernels.ict_along)."""
+    Q = np.stack([log.column(c) for c in HapticInterface.columns], axis=1)
+    out = np.empty(len(Q))
+    kern.ict_along(Q, consts(HI_PARAMS), out)
     return out
 
 
