@@ -9,6 +9,7 @@ from pathlib import Path
 from haptic_sim.config.scenario import Scenario
 from haptic_sim.cosim import simulate
 from haptic_sim.engine.motors import ratings_of
+from haptic_sim.outputs import forked_writers
 from haptic_sim.outputs import metrics as metrics_mod
 from haptic_sim.outputs.files import write_json_atomic
 from haptic_sim.phases import NoPhases, Phases
@@ -38,9 +39,10 @@ def run_scenario(scn: Scenario, out_dir: Path, rrd: bool = True, spawn: bool = F
     ``live``: stream the run to a Rerun viewer as it runs, "spawn" or a viewer's gRPC address.
     ``phases`` (haptic_sim.phases) records the time of the simulation's phases, of the
     metrics and of each output file (with the import of its library). ``parallel``: draw
-    report.png in a forked child process (outputs.report_process), which imports matplotlib
-    during the simulation and draws while this process writes the other files: for one run
-    on a machine with a free core (the CLI); a sweep already keeps every core busy."""
+    report.png and write run.rrd in forked child processes (outputs.forked_writers; the
+    first imports matplotlib during the simulation) while this process writes the other
+    files: for one run on a machine with a free core (the CLI); a sweep already keeps every
+    core busy."""
     if scn.teleop is not None:  # a master-slave run: its own outputs
         from haptic_sim.teleop.outputs import run_teleop
 
@@ -48,9 +50,7 @@ def run_scenario(scn: Scenario, out_dir: Path, rrd: bool = True, spawn: bool = F
     ph = NoPhases() if phases is None else phases
     child = None
     if parallel and report:  # before any thread exists (the live stream's, the recording's)
-        from haptic_sim.outputs import report_process
-
-        child = report_process.ReportProcess() if report_process.available() else None
+        child = forked_writers.ReportProcess() if forked_writers.available() else None
     try:
         stream = None
         if live is not None:
@@ -78,6 +78,17 @@ def run_scenario(scn: Scenario, out_dir: Path, rrd: bool = True, spawn: bool = F
         raise
     m["outputs"] = (["metrics.json", "timeseries.parquet"] + (["report.png"] if report else [])
                     + (["run.rrd"] if rrd and scn.logging.rrd else []))
+    rrd_child = None
+    if rrd and scn.logging.rrd:
+        rrd_kwargs = dict(recording_name=scn.name, ratings=ratings)
+        if parallel and not spawn and forked_writers.available():
+            with ph("run.rrd: child forked"):
+                rrd_child = forked_writers.RrdProcess(out_dir / "run.rrd", result.model, result.log, **rrd_kwargs)
+        else:
+            with ph("run.rrd"):
+                from haptic_sim.outputs.recording import write_rrd
+
+                write_rrd(out_dir / "run.rrd", result.model, result.log, spawn=spawn, **rrd_kwargs)
     with ph("timeseries.parquet"):
         result.log.write_parquet(out_dir / "timeseries.parquet")
     if report and child is None:
@@ -85,16 +96,18 @@ def run_scenario(scn: Scenario, out_dir: Path, rrd: bool = True, spawn: bool = F
             from haptic_sim.outputs.figures import write_report
 
             write_report(out_dir / "report.png", result.log, ratings, title=title)
-    if rrd and scn.logging.rrd:
-        with ph("run.rrd"):
-            from haptic_sim.outputs.recording import write_rrd
-
-            write_rrd(out_dir / "run.rrd", result.model, result.log, recording_name=scn.name, spawn=spawn,
-                      ratings=ratings)
-    if child is not None:
-        w0 = time.perf_counter()
-        cpu = child.wait()
-        ph.add("report.png: waiting for the child (CPU: the child's)", time.perf_counter() - w0, cpu)
+    failed = None
+    for proc, name in ((child, "report.png"), (rrd_child, "run.rrd")):
+        if proc is not None:  # every child collected before a failure is raised
+            w0 = time.perf_counter()
+            try:
+                cpu = proc.wait()
+            except RuntimeError as exc:
+                failed = failed or exc
+                continue
+            ph.add(f"{name}: waiting for the child (CPU: the child's)", time.perf_counter() - w0, cpu)
+    if failed is not None:
+        raise failed
     with ph("scenario.resolved.json, metrics.json"):
         write_json_atomic(out_dir / "scenario.resolved.json", scn.resolved_dict())
         write_json_atomic(out_dir / "metrics.json", m)

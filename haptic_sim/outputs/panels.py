@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 
 from haptic_sim.outputs.runlog import RunLog
 
@@ -39,9 +40,14 @@ def series(ax, log: RunLog, column: str, label: str, scale: float = 1.0, **style
 
 
 def finish(ax, title: str, ylabel: str) -> None:
-    ax.set_title(title, fontsize=10)
+    """Title, labels, grid and legend of a panel, drawn cheaply: the title at a fixed height
+    (an automatic one measures every tick label of the panel) and at most 5 major ticks per
+    axis (matplotlib builds each tick as artists; the ticks were half of the drawing)."""
+    ax.set_title(title, fontsize=10, y=1.0, pad=4)
     ax.set_ylabel(ylabel)
     ax.set_xlabel("t [s]")
+    ax.xaxis.set_major_locator(MaxNLocator(5))
+    ax.yaxis.set_major_locator(MaxNLocator(5))
     ax.grid(True, alpha=0.3)
     if ax.lines:
         ax.legend(fontsize=8, loc="upper right")

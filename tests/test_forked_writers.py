@@ -1,0 +1,85 @@
+"""report.png and run.rrd written by forked children (outputs.forked_writers): the same files
+as written in-process, a failure in a child is an error of the run, nothing left behind."""
+import numpy as np
+import pytest
+
+from haptic_sim.config.scenario import load_scenario
+from haptic_sim.outputs import forked_writers
+from haptic_sim.outputs.runlog import RunLog
+from haptic_sim.paths import SCENARIOS_DIR
+from haptic_sim.run import run_scenario
+
+pytestmark = pytest.mark.skipif(not forked_writers.available(), reason="needs os.fork")
+
+
+def test_the_child_draws_the_same_png_as_the_process(tmp_path):
+    scn = load_scenario(SCENARIOS_DIR / "default.yaml", ["duration=0.2"])
+    a = run_scenario(scn, tmp_path / "a", rrd=False)
+    b = run_scenario(scn, tmp_path / "b", rrd=False, parallel=True)
+    assert (tmp_path / "a" / "report.png").read_bytes() == (tmp_path / "b" / "report.png").read_bytes()
+    assert a["force_error_max_N"] == b["force_error_max_N"]
+
+
+def test_a_failing_child_fails_the_run(tmp_path):
+    log = RunLog(["t_s", "tau_m_1_Nm"], 5, n_bodies=0)
+    for k in range(5):
+        log.append(np.array([k * 1e-3, 0.1]), np.zeros((0, 3)), np.zeros((0, 4)))
+    child = forked_writers.ReportProcess()
+    child.send(tmp_path / "report.png", log, {"C_nom": [0.3], "C_max": []}, "broken ratings")  # no C_max
+    with pytest.raises(RuntimeError, match="report.png could not be drawn"):
+        child.wait()
+    assert not list(tmp_path.iterdir()), "no file, not even a temporary one"
+
+
+def test_cancel_before_any_log_leaves_nothing(tmp_path):
+    child = forked_writers.ReportProcess()
+    child.cancel()
+    assert not list(tmp_path.iterdir())
+
+
+def _contents(path) -> dict:
+    """{(entity, static): {column: values}} of the file's only recording, row ids and the
+    start time left out (they are fresh in every file)."""
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(path)
+    (entry,) = reader.recordings()
+    out: dict = {}
+    for ch in reader.store(store=entry).stream().to_chunks():
+        batch = ch.to_record_batch()
+        cols = out.setdefault((ch.entity_path, ch.is_static), {})
+        for name in batch.schema.names:
+            if "RowId" not in name and name != "RecordingInfo:start_time":
+                cols.setdefault(name, []).extend(batch.column(name).to_pylist())
+    return out
+
+
+def test_the_rrd_child_writes_the_same_recording_as_the_process(tmp_path):
+    """run.rrd written by the forked child (pandas kept out, rerun in strict mode) holds the
+    same entities, components and values as the one written in-process from the same run."""
+    from haptic_sim.cosim import simulate
+    from haptic_sim.engine.motors import ratings_of
+    from haptic_sim.outputs.recording import write_rrd
+
+    res = simulate(load_scenario(SCENARIOS_DIR / "default.yaml", ["duration=0.2"]))
+    kwargs = dict(recording_name="same", ratings=ratings_of(res.motors))
+    write_rrd(tmp_path / "a.rrd", res.model, res.log, **kwargs)
+    forked_writers.RrdProcess(tmp_path / "b.rrd", res.model, res.log, **kwargs).wait()
+    a, b = _contents(tmp_path / "a.rrd"), _contents(tmp_path / "b.rrd")
+    assert a.keys() == b.keys() and len(a) > 100
+    for key in a:
+        assert a[key] == b[key], key
+
+
+def test_a_failing_rrd_child_fails_the_run(tmp_path):
+    log = RunLog(["t_s"], 3, n_bodies=1)  # a log of one body for a model of many: write_rrd refuses it
+    for k in range(3):
+        log.append(np.array([k * 1e-3]), np.zeros((1, 3)), np.zeros((1, 4)))
+    import mujoco
+
+    from haptic_sim.paths import DEFAULT_MODEL
+
+    child = forked_writers.RrdProcess(tmp_path / "run.rrd", mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL)), log)
+    with pytest.raises(RuntimeError, match="run.rrd could not be written"):
+        child.wait()
+    assert not list(tmp_path.iterdir()), "no file, not even a temporary one"
