@@ -208,6 +208,11 @@ def cmd_report(args) -> int:
 
 
 def cmd_schema(args) -> int:
+    if not args.fresh:  # the shipped copy: no models to build
+        from haptic_sim.paths import SCENARIO_SCHEMA
+
+        sys.stdout.write(SCENARIO_SCHEMA.read_text(encoding="utf-8"))
+        return EXIT_OK
     from haptic_sim.config.scenario import scenario_json_schema
 
     print(json.dumps(scenario_json_schema(), indent=2))
@@ -363,6 +368,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp.set_defaults(func=cmd_report)
 
     s = sub.add_parser("schema", help="print the JSON Schema of scenario files")
+    s.add_argument("--fresh", action="store_true",
+                   help="generate it from the schema's models instead of printing the shipped copy "
+                        "(haptic_sim/config/scenario.schema.json, which a test keeps equal to it)")
     s.set_defaults(func=cmd_schema)
 
     b = sub.add_parser("bench", help="benchmarks that print their figures")

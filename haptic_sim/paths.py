@@ -14,6 +14,10 @@ DATA_ROOT = Path(str(files("haptic_sim")))
 MODELS_DIR = DATA_ROOT / "models"
 SCENARIOS_DIR = DATA_ROOT / "scenarios"
 DEFAULT_MODEL = MODELS_DIR / "haptic_interface" / "scene.xml"
+SCENARIO_SCHEMA = DATA_ROOT / "config" / "scenario.schema.json"
+"""The JSON Schema of scenario files as ``haptic-sim schema`` prints it, generated from the
+schema's models (``haptic-sim schema --fresh > haptic_sim/config/scenario.schema.json``;
+tests/test_schema_file.py fails when it is stale): printing it needs no pydantic models."""
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 """The checkout (docs/, out/): meaningful in a source tree only, for the commands that
