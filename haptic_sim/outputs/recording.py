@@ -173,10 +173,18 @@ def send_ratings(rec: rr.RecordingStream, log: RunLog, ratings: dict) -> None:
                 rec.send_columns(path, indexes=[ends], columns=rr.Scalars.columns(scalars=[v, v]))
 
 
+ROWS_PER_FLUSH = 4096
+"""Samples sent to the stream between two flushes: the recording's buffers hold one such
+block (a few MB), not the whole run (a 100 s run's recording is about 270 MB)."""
+
+
 def send_recording(rec: rr.RecordingStream, model: mujoco.MjModel, log: RunLog, ratings: dict | None = None) -> None:
-    """Everything of ``log`` (recorded on ``model``) to the stream ``rec``."""
+    """Everything of ``log`` (recorded on ``model``) to the stream ``rec``, the samples
+    :data:`ROWS_PER_FLUSH` at a time, each block flushed to the sink before the next."""
     send_static(rec, model, log.columns)
-    send_rows(rec, model, log)
+    for a in range(0, log.n, ROWS_PER_FLUSH):
+        send_rows(rec, model, log, rows=slice(a, min(log.n, a + ROWS_PER_FLUSH)))
+        rec.flush()
     send_trail(rec, log)
     if ratings is not None:
         send_ratings(rec, log, ratings)

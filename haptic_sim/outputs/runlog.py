@@ -51,14 +51,19 @@ class RunLog:
     def as_dict(self) -> dict[str, np.ndarray]:
         return {c: self.data[: self.n, k] for k, c in enumerate(self.columns)}
 
-    def write_parquet(self, path: Path) -> None:
-        """Atomic: written to a temporary name, then renamed. Each column goes to Arrow as
-        a float64 buffer (``pa.Array.from_buffers``): ``pa.array(ndarray)`` would import
-        pandas (about 0.3 s) only to check the array is not a pandas object."""
+    def write_parquet(self, path: Path, rows_per_group: int = 8192) -> None:
+        """Atomic: written to a temporary name, then renamed. Written a row group of
+        ``rows_per_group`` samples at a time, so that the copies a write needs (contiguous
+        columns, the encoder's buffers) are those of one group, not of the whole log. Each
+        column goes to Arrow as a float64 buffer (``pa.Array.from_buffers``): ``pa.array(ndarray)``
+        would import pandas (about 0.3 s) only to check the array is not a pandas object."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        arrays = [pa.Array.from_buffers(pa.float64(), self.n, [None, pa.py_buffer(np.ascontiguousarray(v))])
-                  for v in self.as_dict().values()]
-        with atomic_output(path) as tmp:
-            pq.write_table(pa.Table.from_arrays(arrays, names=list(self.columns)), tmp)
+        schema = pa.schema([(c, pa.float64()) for c in self.columns])
+        with atomic_output(path) as tmp, pq.ParquetWriter(tmp, schema) as writer:
+            for a in range(0, max(self.n, 1), rows_per_group):
+                block = self.data[a: min(self.n, a + rows_per_group)]
+                arrays = [pa.Array.from_buffers(pa.float64(), len(block), [None, pa.py_buffer(np.ascontiguousarray(v))])
+                          for v in block.T]
+                writer.write_table(pa.Table.from_arrays(arrays, schema=schema))
