@@ -162,6 +162,33 @@ def test_contact_is_stiff_and_converged_in_dt():
     assert out[1] == pytest.approx(out[0], rel=0.02)
 
 
+def test_wrist_sensor_reads_the_state_of_the_sample():
+    """The wrist reading the slave's coupling uses (SlavePlant.settle_readings, then
+    wrist_force) is of the state at the sample, not of the start of the last physics step:
+    the probe's Newton equation at that state, F_c = m_p a + m_p g z - F_wrist (F_c the block
+    on the probe, a the platform's acceleration: the probe is welded to it), holds to round-off
+    through the slave's fall onto the block, impact included. Without settle_readings the
+    reading lags by one step dt: at the impact the contact force is 20-30 N while the sensor
+    still reads the free probe."""
+    from haptic_sim.config.teleop import SlaveSpec
+    from haptic_sim.teleop.slave import SlavePlant
+
+    spec = SlaveSpec()
+    pl = SlavePlant(spec, 5e-4)
+    m, d = pl.model, pl.data
+    m_p, g = spec.probe_mass_kg, -m.opt.gravity[2]
+    worst, seen = 0.0, 0.0
+    for k in range(600):  # 0.3 s: the unpowered slave falls 30 mm onto the block
+        mujoco.mj_step(m, d)
+        pl.settle_readings()
+        F_c = pl.contact_force()
+        a = d.qacc[pl.idx.V:pl.idx.V + 3]
+        worst = max(worst, float(np.max(np.abs(F_c - (m_p * a + [0.0, 0.0, m_p * g] - pl.wrist_force())))))
+        seen = max(seen, float(F_c[2]))
+    assert seen > 20.0  # the impact happened
+    assert worst < 1e-6 * seen
+
+
 def test_scene_file_composes_both_robots():
     from haptic_sim.teleop.scene import SCENE_FILE, xml_text
 

@@ -157,6 +157,7 @@ def _simulate(scn, progress) -> TeleopResult:
                 master.control()
                 fwd.send(k, master_env.packet())
                 s_read = slave.sample()
+                sl.settle_readings()  # the wrist sensor at t = k Tc, not at t - dt
                 F_meas = weight - wrist.read(sl.wrist_force())  # the force the block applies on the probe
                 x_r, v_r = slave_coupling.prepare(fwd.receive(k), F_meas)
                 slave_ctrl.set_reference(x_r, v_r)

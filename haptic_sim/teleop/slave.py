@@ -93,14 +93,27 @@ class SlavePlant(SimulatedDevice):
         self._tilt[0] = tilt(self.data, self.idx)
         return self._tilt
 
+    def settle_readings(self) -> None:
+        """Bring the sensors and contacts to the current state (once per sample, before
+        :meth:`wrist_force` and :meth:`contact_force`). mj_step leaves ``sensordata`` of the
+        state at the *start* of its last step, t - dt (it runs mj_forward, then integrates):
+        read as is, the wrist sensor lags the sample by one physics step, a lag that depends
+        on dt (at the impact it decides at which sample the contact is first seen, and the
+        passivity controller's energies of the contact scenario moved by 30 % between dt =
+        0.5 and 0.25 ms). mj_forward recomputes them at t; it writes neither the state nor
+        the solver's warm start (qacc_warmstart is set by the integrator), so the trajectory
+        is unchanged to the bit."""
+        mujoco.mj_forward(self.model, self.data)
+
     def wrist_force(self) -> np.ndarray:
         """The force the platform applies on the probe [N], world frame (the platform does not
-        rotate: its tilt is logged)."""
+        rotate: its tilt is logged), at the state of the last :meth:`settle_readings`."""
         return self._wrist
 
     def contact_force(self) -> np.ndarray:
         """The true force the block applies on the probe [N] (sum of the tip's contacts, for the
-        metrics; the controller uses the wrist sensor)."""
+        metrics; the controller uses the wrist sensor), at the state of the last
+        :meth:`settle_readings`."""
         m, d = self.model, self.data
         F = np.zeros(3)
         for i in range(d.ncon):
