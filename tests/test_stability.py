@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from haptic_sim.config.scenario import Divergence
-from haptic_sim.engine.stability import StabilityMonitor
+from haptic_sim.engine.stability import Signal, SignalMonitor, StabilityMonitor
 from haptic_sim.paths import MODELS_DIR, REPO_ROOT
 
 TC = 1e-3
@@ -78,6 +78,44 @@ def test_growing_oscillation_is_found_a_large_smooth_task_is_not(model):
                  lambda k: np.array([0.0, 0.0, 20.0 * math.exp(-t(k) / 0.05) * math.sin(2 * math.pi * 100 * t(k))]),
                  lambda k: np.array([0.0, 0.0, 10.0 * math.sin(2 * math.pi * 100 * t(k))])):
         assert _run(StabilityMonitor(spec, TC, I_PEAK, model), 2000, qpos=model.qpos0, F=calm) == (None, "")
+
+
+def _feed(monitor, n, *signals):
+    for k in range(n):
+        why = monitor.check(k * TC, *(f(k) for f in signals))
+        if why:
+            return k, why
+    return None, ""
+
+
+def test_coupled_signals_checks_name_the_bound_the_growth_and_the_limit_cycle():
+    """SignalMonitor (the coupled signals of a teleoperation run), windows of 0.25 s = 250
+    samples at Tc, floor 1 N: a 5 Hz oscillation of RMS 2 N about a 10 N/s ramp is sustained
+    after its fourth window (sample 999, t = 0.999 s); one whose amplitude grows x2.2 per
+    window ends at its third growth above the floor (comment below); the same signal as a
+    position (mm, not checked for sustained oscillation) the same; a ramp and hold of 40 N
+    (the least-squares line takes it all) and a 0.5 N ripple pass; the bound names the
+    signal, its value and the time."""
+    spec = Divergence()
+    t = lambda k: k * TC
+    w = 250
+    mk = lambda *sig: SignalMonitor(spec, TC, sig)
+    cycle = lambda k: np.array([0.0, 0.0, 10.0 * t(k) + 2.0 * math.sqrt(2) * math.sin(2 * math.pi * 5 * t(k))])
+    k, why = _feed(mk(Signal("contact force F_e", "N")), 3000, cycle)
+    assert why.startswith("sustained oscillation of the contact force F_e") and k == 4 * w - 1, (k, why)
+    # amplitude 0.2 N x 2.2^j in window j: RMS 0.141 x 2.2^j crosses 1 N at j = 3; growth at
+    # j = 3, 4, 5: the run ends at the end of window 5 (sample 6 w - 1), before it is sustained
+    grow = lambda k: np.array([0.2 * 2.2 ** (k // w) * math.sin(2 * math.pi * 20 * t(k)), 0.0, 0.0])
+    k, why = _feed(mk(Signal("operator force F_op", "N")), 5000, grow)
+    assert why.startswith("growing oscillation of the operator force") and k == 6 * w - 1, (k, why)
+    k, why = _feed(mk(Signal("position error", "mm", 1e3, sustained=False)), 5000, lambda k: grow(k) * 1e-3)
+    assert why.startswith("growing oscillation of the position error") and k == 6 * w - 1, (k, why)
+    calm = (lambda k: np.array([0.0, 0.0, min(40.0, 40.0 * t(k))]),
+            lambda k: np.array([0.0, 0.0, 5.0 + 0.5 * math.sin(2 * math.pi * 8 * t(k))]))
+    for f in calm:
+        assert _feed(mk(Signal("contact force F_e", "N")), 3000, f) == (None, "")
+    k, why = _feed(mk(Signal("contact force F_e", "N", bound=150.0)), 3000, lambda k: np.array([0.0, 0.0, 0.1 * k]))
+    assert k == 1501 and why == "contact force F_e |.| = 150.1 N > 150 N at t = 1.5010 s", (k, why)
 
 
 def test_the_issue_9_run_is_unstable_exit_3_outputs_kept(tmp_path):

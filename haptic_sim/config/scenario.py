@@ -662,6 +662,20 @@ class Divergence(_Model):
     oscillation_windows: int = Field(3, ge=1, description="consecutive growing windows that end the run")
     oscillation_floor_N: float = Field(2.0, gt=0, description="envelope of the second difference (N per Tc^2 "
                                        "step) below which growth is ignored (a 40 N task at 5 Hz has 0.04 N)")
+    # the signals of a loop that joins plants (engine/stability.py SignalMonitor: the teleoperation
+    # of issue 11); chosen so that its shipped scenarios pass at zero delay with margin
+    position_error_max_m: float = Field(0.08, gt=0, description="largest master-slave position error of a "
+                                        "teleoperation run, m")
+    trend_window_s: float = Field(0.25, gt=0, description="window of the oscillation-about-trend check of a "
+                                  "coupled signal (contact force, operator force, position error), s")
+    trend_floor: float = Field(1.0, gt=0, description="RMS about the window's trend line (N for forces, mm for "
+                               "positions) below which an oscillation counts neither as growing nor as sustained")
+    trend_growth: float = Field(2.0, gt=1, description="growing oscillation: the RMS about the trend exceeds "
+                                "this factor times the previous window's")
+    trend_growing_windows: int = Field(3, ge=1, description="consecutive growing windows that end the run")
+    trend_sustained_windows: int = Field(4, ge=2, description="sustained oscillation (forces): the RMS about "
+                                         "the trend stays above trend_floor this many windows in a row (a limit "
+                                         "cycle, e.g. the probe bouncing on the block)")
 
 
 #: bytes per logged sample: the log row (up to 100 columns) and the body poses (up to 40

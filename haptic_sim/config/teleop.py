@@ -115,25 +115,6 @@ class SlaveSpec(_Model):
                                       "that both sides estimate velocity with the same lag)")
 
 
-class StabilitySpec(_Model):
-    """When a teleoperation run is called ``unstable`` (haptic_sim/teleop/stability.py): these
-    thresholds are chosen so that the shipped scenarios pass at zero delay with margin."""
-
-    max_force_N: float = Field(150.0, gt=0, description="a contact or operator force beyond this, N "
-                               "(the scenarios press with about 10-20 N)")
-    max_position_error_m: float = Field(0.08, gt=0, description="master-slave position error beyond this, m")
-    window_s: float = Field(0.25, gt=0, description="window of the oscillation-growth test, s")
-    growth_factor: float = Field(2.0, gt=1, description="growing oscillation: the RMS of the high-passed "
-                                 "contact force (or position error) in a window exceeds this factor times "
-                                 "the previous window's, three windows in a row")
-    oscillation_floor: float = Field(1.0, gt=0, description="below this RMS (N, or mm for positions) an "
-                                     "oscillation is not counted as growing")
-    sustained_windows: int = Field(4, ge=2, description="sustained oscillation: the RMS of the high-passed "
-                                   "contact or operator force stays above oscillation_floor this many windows in a "
-                                   "row (a limit cycle, e.g. the probe bouncing on the block)")
-    saturation_s: float = Field(0.05, gt=0, description="a slave motor current at its clamp this long, s")
-
-
 class TeleopSpec(_Model):
     """Master-slave teleoperation: the scenario's device is the master, this section the rest."""
 
@@ -145,6 +126,5 @@ class TeleopSpec(_Model):
     coupling: CouplingSpec = Field(default_factory=CouplingSpec)
     stabiliser: StabiliserSpec = Field(default_factory=StabiliserSpec)
     slave: SlaveSpec = Field(default_factory=SlaveSpec)
-    stability: StabilitySpec = Field(default_factory=StabilitySpec)
     contact_threshold_N: float = Field(1.0, gt=0, description="|F_contact| above this counts as in contact "
                                        "(the metrics' contact phase), N")

@@ -20,7 +20,23 @@ the testbed, not to the controller, which never sees it):
   frequency f with gain (2 sin(pi f Tc))^2 and the operator's few-hertz motions with
   ~1e-3, so a smooth task, however large its force, does not trigger it.
 
-The thresholds are the scenario's ``divergence`` fields (haptic_sim/config/scenario.py).
+The same mechanism checks the signals of a loop that joins plants (the master-slave
+teleoperation of issue 11: the contact force, the operator force, the master-slave position
+error), fed to :class:`SignalMonitor` by the loop that has them, once per sample:
+
+- **a signal far beyond the task**: its norm above the bound the loop gives it (a
+  ``divergence`` field: ``force_max_N`` for forces, ``position_error_max_m``);
+- **oscillation about its trend**: per window of ``trend_window_s``, the RMS of the signal
+  about its own least-squares line in the window (ramps and holds count as nothing; the
+  second difference above is blind to the few-hertz bouncing of a probe on a block, which
+  it passes with gain ~4e-3) that is *growing* (above ``trend_floor``, in N or mm, and
+  ``trend_growth`` times the previous window's, ``trend_growing_windows`` windows in a
+  row) or, for forces, *sustained* (above ``trend_floor`` ``trend_sustained_windows``
+  windows in a row: a limit cycle).
+
+Each check's verdict is a reason naming the signal, its value and the time; a loop ends as
+``unstable`` on the first one. The thresholds are the scenario's ``divergence`` fields
+(haptic_sim/config/scenario.py).
 """
 from __future__ import annotations
 
@@ -132,3 +148,74 @@ class StabilityMonitor:
         return (f"growing oscillation: the envelope of the contact force's second difference grew "
                 f"x{s.oscillation_growth:g} per {s.oscillation_window_s * 1e3:g} ms window "
                 f"{int(o[1])} windows in a row, to {o[0]:.2f} N, at t = {t:.4f} s")
+
+
+def window_oscillation(x: np.ndarray, w: int) -> np.ndarray:
+    """Per window of w samples: the RMS (over the components of x, shape (n, d)) of x about
+    its own least-squares line in the window (the trend check of the module docstring)."""
+    n = x.shape[0] // w
+    if n == 0:
+        return np.zeros(0)
+    X = x[: n * w].reshape(n, w, -1)
+    tt = np.arange(w) - (w - 1) / 2
+    mean = X.mean(axis=1, keepdims=True)
+    slope = (X * tt[None, :, None]).sum(axis=1, keepdims=True) / np.sum(tt**2)
+    res = X - mean - slope * tt[None, :, None]
+    return np.sqrt(np.mean(np.sum(res**2, axis=2), axis=1))
+
+
+class Signal:
+    """A signal a loop feeds :class:`SignalMonitor`: its name and unit in the reasons, the
+    factor from SI to that unit (the trend floor is in it), its bound (SI, None: none) and
+    whether a sustained oscillation of it counts (forces: a limit cycle)."""
+
+    def __init__(self, name: str, unit: str, scale: float = 1.0, bound: float | None = None, sustained: bool = True):
+        self.name, self.unit, self.scale, self.bound, self.sustained = name, unit, float(scale), bound, sustained
+
+
+class SignalMonitor:
+    """The bound and trend checks of the module docstring on the signals a loop names, one
+    sample at a time (:meth:`check` with one vector per signal, in their order); returns the
+    reason of the first one that fails, or ``""``. Windows start at the first sample."""
+
+    def __init__(self, spec, Tc: float, signals):
+        self.spec, self.signals = spec, list(signals)
+        self.w = max(int(round(spec.trend_window_s / Tc)), 4)
+        self._buf = [None] * len(self.signals)
+        self._j = 0
+        self._prev = [math.nan] * len(self.signals)  # the last window's RMS
+        self._growing = [0] * len(self.signals)
+        self._big = [0] * len(self.signals)
+
+    def check(self, t: float, *values) -> str:
+        s = self.spec
+        for i, (sig, v) in enumerate(zip(self.signals, values)):
+            v = np.asarray(v, float).ravel()
+            if sig.bound is not None:
+                f = float(np.linalg.norm(v))
+                if not f <= sig.bound:
+                    return f"{sig.name} |.| = {f * sig.scale:.1f} {sig.unit} > {sig.bound * sig.scale:g} {sig.unit} at t = {t:.4f} s"
+            if self._buf[i] is None:
+                self._buf[i] = np.zeros((self.w, v.size))
+            self._buf[i][self._j] = v * sig.scale
+        self._j += 1
+        if self._j < self.w:
+            return ""
+        self._j = 0
+        why = ""
+        for i, sig in enumerate(self.signals):
+            r = float(window_oscillation(self._buf[i], self.w)[0])
+            big = r > s.trend_floor
+            self._growing[i] = self._growing[i] + 1 if big and r > s.trend_growth * self._prev[i] else 0
+            self._big[i] = self._big[i] + 1 if big else 0
+            self._prev[i] = r
+            if why:
+                continue
+            if self._growing[i] >= s.trend_growing_windows:
+                why = (f"growing oscillation of the {sig.name}: RMS {r:.2f} {sig.unit} in the window ending at "
+                       f"t = {t:.3f} s, x{s.trend_growth:g} per {s.trend_window_s:g} s window "
+                       f"{s.trend_growing_windows} windows in a row")
+            elif sig.sustained and self._big[i] >= s.trend_sustained_windows:
+                why = (f"sustained oscillation of the {sig.name}: RMS above {s.trend_floor:g} {sig.unit} "
+                       f"for {s.trend_sustained_windows} windows of {s.trend_window_s:g} s up to t = {t:.3f} s")
+        return why

@@ -13,11 +13,15 @@ measured for it. The composed scene (MjSpec.attach, haptic_sim/teleop/scene.py) 
 visualisation.
 
 Per sample k (t = k Tc), in this order:
-1. both plants are checked (NaN, reset, constraint gap, MuJoCo warnings) and sampled;
+1. both plants are checked (NaN, reset, constraint gap, MuJoCo warnings; each plant's
+   instability checks, engine/stability.py StabilityMonitor) and sampled;
 2. each side reads the packet the channel delivers at k (hold-last);
 3. the master's impedance controller steps, its environment the master coupling (its
    F_d); the slave senses, its coupling gives the platform force, its controller the
    currents; both packets are sent;
+   the coupled signals (contact force, operator force, master-slave error) are checked by
+   the same mechanism (engine/stability.py SignalMonitor: bounds, oscillation about the
+   trend); a run that fails any check ends ``unstable`` there, with the reason;
 4. both plants advance Tc (CoSimulation.advance), outputs held (ZOH).
 The log of the run joins the master's (its columns as in any run), the slave's (the same
 plant columns prefixed ``s_``) and the teleoperation columns (contact force, channel,
@@ -38,13 +42,13 @@ from haptic_sim.config.scenario import validate_scenario
 from haptic_sim.controllers.cartesian_impedance import CartesianImpedance
 from haptic_sim.cosim import CoSimulation, build_controller
 from haptic_sim.devices.sloth.simulated import device_params
+from haptic_sim.engine.stability import Signal, SignalMonitor
 from haptic_sim.engine.sensors import ForceSensor
 from haptic_sim.outputs.runlog import RunLog
 
 from .channel import DelayLine
 from .coupling import MasterCoupling, Mapping, SlaveCoupling
 from .slave import SlavePlant
-from .stability import Detector
 
 AXES = ("x", "y", "z")
 
@@ -139,7 +143,12 @@ def _simulate(scn, progress) -> TeleopResult:
 
     extra = np.full((master.log.n_max, len(TELEOP_COLUMNS)), np.nan)
     n_extra = 0
-    detector = Detector(tp.stability, Tc, [m.i_peak for m in master.motors], [m.i_peak for m in sl.motors])
+    # instability (engine/stability.py): each plant's own checks run in its check() (current
+    # saturation, stops, |F_op|); the coupled signals are checked here by the same mechanism
+    dv = scn.divergence
+    coupled = SignalMonitor(dv, Tc, (Signal("contact force F_e", "N", bound=dv.force_max_N),
+                                     Signal("operator force F_op", "N"),  # bounded by the master's own check
+                                     Signal("position error x_s - x_m", "mm", 1e3, dv.position_error_max_m, False)))
     status, reason = "ok", ""
     F_meas = np.zeros(3)
     t_wall = time.perf_counter()
@@ -148,7 +157,7 @@ def _simulate(scn, progress) -> TeleopResult:
         # ---- 1. divergence of either plant: the other side stops with it ---------------------
         for side, other, name in ((master, slave, "master"), (slave, master, "slave")):
             if side.ok and not side.check():
-                other.fail(f"the {name} stopped: {side.reason}")
+                other.fail(f"the {name} stopped: {side.reason}", side.status)
                 side.reason = f"{name}: {side.reason}"
         if master.ok:
             # ---- 2-3. sample, receive, control, send --------------------------------------------
@@ -170,8 +179,7 @@ def _simulate(scn, progress) -> TeleopResult:
                 slave.fail(master.reason)
         F_e = sl.contact_force()
         if master.ok and status == "ok":
-            why = detector.check(t, F_e, master.F_op, sl.P(), mapping.to_slave(master.P_now()), master.i_hold,
-                                 slave.i_hold)
+            why = coupled.check(t, F_e, master.F_op, sl.P() - mapping.to_slave(master.P_now()))
             if why:
                 status, reason = "unstable", why
                 master.fail(why)
@@ -201,10 +209,6 @@ def _simulate(scn, progress) -> TeleopResult:
     if status == "ok" and master.status != "ok":
         status, reason = master.status, master.reason
     log = _join(m_res.log, s_res.log, extra[:n_extra])
-    if status == "ok":
-        why = detector.growth(log)
-        if why:
-            status, reason = "unstable", why
     return TeleopResult(status, reason, log, master.model, slave.model, master.model.nbody, wall,
                         log.column("t_s")[-1] if log.n else 0.0, master.motors, sl.motors, mapping)
 

@@ -16,7 +16,7 @@ wrist point P_s and the master's knob mapped to slave coordinates x_m' = M.1(P).
   transient is not an impedance); and in free motion the largest |F_h| (what the operator feels of the
   two robots and the coupling when nothing is touched: 0 for a transparent teleoperator);
 - the stabiliser's energies (J): dissipated at each port, and the observers' minima;
-- stability: status and reason (haptic_sim/teleop/stability.py), largest forces.
+- stability: status and reason (haptic_sim/engine/stability.py, checked in the loop), largest forces.
 """
 from __future__ import annotations
 

@@ -4,7 +4,7 @@
 #   haptic-sim sweep scenarios/teleop/delay_sweep.yaml --out out/teleop/delay_sweep
 #   haptic-sim sweep-summary out/teleop/delay_sweep
 #
-# The status column is the instability detector's verdict (haptic_sim/teleop/stability.py);
+# The status column is the instability checks' verdict (haptic_sim/engine/stability.py);
 # docs/teleop.md reads the table: the delay at which each unstabilised architecture goes
 # unstable against the literature's prediction for these gains, and the stabilised loop.
 name: teleop_delay_sweep
