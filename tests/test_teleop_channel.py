@@ -136,3 +136,29 @@ def test_a_delayed_spring_coupling_is_made_passive():
     assert W_off < -1e-3 and diss_off == 0.0
     assert W_on >= -1e-12
     assert diss_on > 1e-3
+
+
+def test_drift_correction_returns_the_drift_only_as_the_energy_allows():
+    """L.2 (haptic_sim/teleop/coupling.py) at the position-force slave's admittance port, c =
+    20 /s. Free space (F_e = 0: the port's power is zero, its controller idle): the drift
+    decays geometrically, d_k = d_0 (1 - c Tc)^k, to round-off. In contact with no energy
+    received from the master (E_in = 0), the correction that would press the probe further
+    into the block (output power) is blocked by the controller: the drift does not move and
+    S.3 stays >= 0; with energy received it moves back."""
+    from haptic_sim.config.teleop import TeleopSpec
+    from haptic_sim.teleop.coupling import SlaveCoupling
+
+    tp = TeleopSpec.model_validate({"stabiliser": {"type": "tdpa", "drift_correction_per_s": 20.0}})
+    sc = SlaveCoupling(tp, Tc, np.zeros(3))
+    sc.drift[:] = [0.0, 0.0, 0.004]  # the reference 4 mm above the master's (backed away from the block)
+    still = np.concatenate((np.zeros(6), [0.0]))  # master at rest, no energy sent
+    for _ in range(100):
+        sc.prepare(still, np.zeros(3))
+    assert sc.drift[2] == pytest.approx(0.004 * (1 - 20.0 * Tc) ** 100, rel=1e-12)
+    d0 = sc.drift[2]
+    for _ in range(100):  # pressing on the block (F_e up), nothing received: blocked
+        sc.prepare(still, np.array([0.0, 0.0, 10.0]))
+    assert sc.drift[2] == pytest.approx(d0, rel=1e-12) and sc.port.W >= -1e-15
+    fed = np.concatenate((np.zeros(6), [1.0]))  # 1 J received: the correction goes through
+    sc.prepare(fed, np.array([0.0, 0.0, 10.0]))
+    assert sc.drift[2] == pytest.approx(d0 * (1 - 20.0 * Tc), rel=1e-12)

@@ -83,6 +83,10 @@ class StabiliserSpec(_Model):
     max_admittance: float = Field(0.01, gt=0, description="cap of the controller's parallel admittance beta at "
                                   "the admittance port (the position-force slave), m/(N s): 10 N at the wrist "
                                   "slow the slave's reference by at most 0.1 m/s")
+    drift_correction_per_s: float = Field(0.0, ge=0, le=100.0, description="position-force: the rate at which the "
+                                          "admittance port asks its reference's drift back, 1/s (the flow asked of "
+                                          "the passivity controller is v_m - rate x drift, and what it lets through "
+                                          "is what the energy received allows; Artigas et al. 2011); 0: off")
 
 
 class BlockSpec(_Model):

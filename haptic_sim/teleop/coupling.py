@@ -23,8 +23,14 @@ haptic_sim/teleop/stabiliser.py sits at each port: the master's rendered force a
 PD-PD slave's force are impedance ports (a series damper on the side's velocity); the
 position-force slave is an admittance port (its reference velocity is slowed along the
 contact force, the reference position integrating the change: the slave may drift from
-the master while the controller acts, the price of passivity that Artigas et al. 2011
-compensate later; not done here).
+the master while the controller acts, the price of passivity). With
+``drift_correction_per_s`` = c > 0 the port asks for the flow that returns the drift d,
+
+    v_asked = v_m - c d,   d(k+1) = d(k) + Tc (v_out - v_m)                          (L.2)
+
+and its passivity controller lets through what the energy received allows (the drift
+compensation of Artigas, Ryu & Preusche 2011, in its simplest form: the correction is an
+ordinary output of the port, so S.3 still holds).
 """
 from __future__ import annotations
 
@@ -112,6 +118,7 @@ class SlaveCoupling:
             self.port = (PassivityPort(Tc, "admittance", max_gain=st.max_admittance) if self.arch == "position_force"
                          else PassivityPort(Tc, "impedance", max_gain=st.max_damping))
         self.drift = np.zeros(3)  # the admittance controller's shift of the reference [m]
+        self.drift_rate = st.drift_correction_per_s  # c of L.2 [1/s]
         self.x_r, self.v_r = np.zeros(3), np.zeros(3)
         self.E_in_remote = 0.0
         self.F = np.zeros(3)  # L.1 on the platform (after the passivity controller)
@@ -121,8 +128,9 @@ class SlaveCoupling:
         x_m, v_r = np.asarray(packet[0:3], float), np.asarray(packet[3:6], float)
         self.E_in_remote = float(packet[6])
         if self.port is not None and self.arch == "position_force":
-            # the port outputs the motion v_r against the effort -F_e it applies on the block
-            v_new = self.port.step(-np.asarray(F_e, float), v_r, self.E_in_remote)
+            # the port outputs the motion v_r against the effort -F_e it applies on the block;
+            # the flow asked of it returns the drift (L.2, c = 0: none)
+            v_new = self.port.step(-np.asarray(F_e, float), v_r - self.drift_rate * self.drift, self.E_in_remote)
             self.drift += (v_new - v_r) * self.Tc
             v_r = v_new
         self.x_r, self.v_r = x_m + self.drift, v_r
