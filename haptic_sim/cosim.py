@@ -37,8 +37,8 @@ from haptic_sim.engine.stability import StabilityMonitor
 AXES = ("x", "y", "z")
 #: the reading of a device without a force sensor
 NO_FORCE = np.full(3, np.nan)
-#: MuJoCo's warning counters cost about 1 us each to read: they are checked every 10
-#: samples (a warning is reported within 10 ms of simulated time)
+#: MuJoCo's warning counters are compared every 10 samples (a warning is reported within
+#: 10 ms of simulated time), and at once when MuJoCo has written a warning text
 WARNING_CHECK_EVERY = 10
 
 
@@ -52,23 +52,9 @@ def build_plant(scn: Scenario) -> SimulatedDevice:
         raise ScenarioError(str(exc)) from None
 
 
-class IdealActuators:
-    """actuators.enabled = false: torque = Kt i_ref at once (no electrical dynamics)."""
-
-    def __init__(self, motors):
-        self.Kt = np.array([m.Kt for m in motors])
-        self.i_peak = np.array([m.i_peak for m in motors])
-        self.current = np.zeros(len(motors))
-        self.voltage = np.zeros(len(motors))
-
-    def step(self, i_ref, omega, dt, out=None):
-        self.current = np.clip(i_ref, -self.i_peak, self.i_peak)
-        return np.multiply(self.Kt, self.current, out=out)
-
-
-def build_actuators(scn: Scenario, pl: SimulatedDevice):
+def build_actuators(scn: Scenario, pl: SimulatedDevice) -> act.Actuators:
     if not scn.actuators.enabled:
-        return IdealActuators(pl.motors)
+        return act.IdealActuators(pl.motors)
     return act.CurrentLoop(pl.motors, bandwidth_hz=np.array(pl.current_bandwidth_hz),
                            tau_v=scn.actuators.amplifier_time_constant_s,
                            torque_output=scn.actuators.torque_output)
@@ -109,11 +95,66 @@ def plant_columns(pl: SimulatedDevice) -> tuple[str, ...]:
 
 
 @numba.njit(cache=True, nogil=True)
-def _contact_force(F_hand, k, P, V, K_T, R_T, out):
+def _contact_force(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, out):
     """out = F_hand[k] - K_T P - R_T V: the operator contact of eq. 8.6 with the hand's part
-    F_hand = K_T x_ref + R_T v_ref precomputed on the physics grid (k its step)."""
+    F_hand = K_T x_ref + R_T v_ref precomputed on the physics grid (k its step), the knob's
+    P, V = knob_s qpos[knob_q], knob_s qvel[knob_v] (devices.simulated.JointSignals)."""
     for a in range(3):
-        out[a] = F_hand[k, a] - K_T * P[a] - R_T * V[a]
+        out[a] = F_hand[k, a] - K_T * (knob_s[a] * qpos[knob_q[a]]) - R_T * (knob_s[a] * qvel[knob_v[a]])
+
+
+@numba.njit(cache=True, nogil=True)
+def _physics_inputs(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v, motor_s, omega,
+                    i_hold, mode, lin, w, y, i_peak, gain, ctrl):
+    """What physics step k needs, in one compiled call: the hand's force on the knob F_knob
+    (eq. 8.6, :func:`_contact_force`), the motor speeds omega = motor_s qvel[motor_v] and
+    the actuators' step on the held references i_hold into ctrl (engine.actuators.drive,
+    its arguments from Actuators.kernel). Returns False where a current loop saturates
+    within the step (the caller finishes it: Actuators.saturated_step)."""
+    _contact_force(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob)
+    for j in range(omega.size):
+        omega[j] = motor_s[j] * qvel[motor_v[j]]
+    return act.drive(mode, lin, w, y, i_hold, omega, i_peak, gain, ctrl)
+
+
+@numba.njit(cache=True, nogil=True)
+def _put(out, i, x):
+    for j in range(x.size):
+        out[i + j] = x[j]
+    return i + x.size
+
+
+@numba.njit(cache=True, nogil=True)
+def _plant_values(out, qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w, motor_v, motor_s,
+                  values):
+    """The block of :meth:`CoSimulation.plant_values` into out, compiled: P, F_op, the force
+    reading, the true F_d, the motors' torques, the held references, the currents and
+    voltages (the actuators' state w), the motor speeds, the device's values."""
+    for a in range(3):
+        out[a] = knob_s[a] * qpos[knob_q[a]]
+    i = _put(out, 3, F_op)
+    i = _put(out, i, force)
+    i = _put(out, i, F_d_true)
+    i = _put(out, i, motor_force)
+    i = _put(out, i, i_hold)
+    n = w.shape[0]
+    for j in range(n):
+        out[i + j], out[i + n + j], out[i + 2 * n + j] = w[j, 0], w[j, 1], motor_s[j] * qvel[motor_v[j]]
+    _put(out, i + 3 * n, values)
+
+
+@numba.njit(cache=True, nogil=True)
+def _record(row, t, gap, step_us, start, i_gap, i_us, n_plant, signals, xpos_row, xquat_row, xpos, xquat,
+            qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w, motor_v, motor_s, values):
+    """Log row of one sample, compiled (:meth:`CoSimulation.record`): time, the plant's block
+    from column ``start`` (:func:`_plant_values`), the constraint gap, the controller's step
+    time and signals (from column n_plant); the body poses into their rows."""
+    row[0], row[i_gap], row[i_us] = t, gap, step_us
+    _plant_values(row[start:i_gap], qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w,
+                  motor_v, motor_s, values)
+    _put(row, n_plant, signals)
+    xpos_row[:] = xpos
+    xquat_row[:] = xquat
 
 
 @dataclass
@@ -190,23 +231,24 @@ class CoSimulation:
         self._per_sample = slice(self._plant_columns.index("P_x_m"), self._plant_columns.index("eq_gap_m"))
         self.log_signals_of(self.controller)
 
-        # readers of MuJoCo's buffers (qpos, qvel, ctrl, xfrc_applied keep their memory)
-        self.P_now, self.V_now = pl.P, pl.V
+        # readers of MuJoCo's buffers (qpos, qvel, ctrl, xfrc_applied, warning keep their memory)
+        knob, mot = pl.knob_joints, pl.motor_joints
+        self.P_now, self.V_now = knob.position, knob.velocity
         self.F_knob = d.xfrc_applied[pl.knob, :3] if scn.operator is not None else np.zeros(3)
         self._pre_step = pl.pre_step  # e.g. state-dependent friction limits
         self._motor_force = d.actuator_force[:len(self.motors)]  # passive (friction) actuators may follow the motors
         # every warning counts (BADCTRL too: MuJoCo zeroes non-finite controls and carries on)
-        self._bad = list(range(len(d.warning)))
-        self._warn0 = [d.warning[i].number for i in self._bad]
+        self._warnings = d.warning.number
+        self._warn0 = self._warnings.copy()
         self._n_warnings0 = len(self.warnings)  # those of loading the model are kept, not failures
 
         # F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5), with the hand's part precomputed
         self.F_hand = self.K_T * self.x_ref + self.R_T * v_ref if scn.operator is not None else np.zeros_like(v_ref)
         self.F_op = np.zeros(3)
-        self._contact_force(0, out=self.F_knob)  # loads the compiled kernel before the clock starts
-
+        self._contact = (self.F_hand, self.K_T, self.R_T, d.qpos, d.qvel, knob.qpos_adr, knob.dof_adr, knob.scale)
         self._contact_force(0, out=self.F_op)
         self.F_d_true = self._environment_true.desired_force(self.P_now(), self.V_now())
+        self._gap_bound = scn.divergence.max_constraint_violation_m
         self.monitor = StabilityMonitor(scn.divergence, self.Tc, [mo.i_peak for mo in self.motors], self.model)
         self.reading = self._read(0.0)
         if self.force_sensor is not None:
@@ -214,8 +256,20 @@ class CoSimulation:
             self.reading = self._read(0.0)
         if hasattr(self.actuators, "reset"):
             self.actuators.reset()
-            _built("actuators", self.actuators.prepare, dt)
         self.i_hold = np.zeros(len(self.motors))
+        # the arguments of the compiled kernels: one call per physics step, one per log row
+        mode, lin, w, y, i_peak, gain = _built("actuators", self.actuators.kernel, dt)
+        head = (*self._contact, self.F_knob, mot.dof_adr, mot.scale, np.zeros(len(self.motors)), self.i_hold, mode, lin)
+        self._physics = (*head, w, y, i_peak, gain, d.ctrl)
+        self._plant = (d.qpos, d.qvel, knob.qpos_adr, knob.scale, self.F_op)
+        self._motors = (self._motor_force, self.i_hold, w, mot.dof_adr, mot.scale)
+        # the kernels load (or compile, on a machine's first run) now, before a run's clock
+        # starts, each called once on copies of the state it would change
+        _physics_inputs(0, *head, w.copy(), y, i_peak, gain, d.ctrl.copy())
+        log = self.log
+        _record(np.zeros(log.data.shape[1]), 0.0, 0.0, 0.0, self._per_sample.start, self._i_gap, self._i_us,
+                self.n_plant, self._no_signals, log.body_xpos[0].copy(), log.body_xquat[0].copy(), d.xpos, d.xquat,
+                *self._plant, self.reading.force, self.F_d_true, *self._motors, pl.values())
         self._pending: list[tuple[int, np.ndarray]] = []
         self.status, self.reason = "ok", ""
         self.gap = 0.0
@@ -240,6 +294,7 @@ class CoSimulation:
         self.log = log = RunLog(list(self._plant_columns) + list(self.signal_names), self.n_samples // decim + 2,
                                 m.nbody, [m.body(b).name for b in range(m.nbody)])
         self._i_gap, self._i_us = log.index["eq_gap_m"], log.index["controller_step_us"]
+        self._no_signals = np.zeros(0)
 
     @property
     def t(self) -> float:
@@ -256,12 +311,13 @@ class CoSimulation:
         return self.status != "ok" or self.k >= self.n_samples
 
     def _contact_force(self, k, out):
-        _contact_force(self.F_hand, k, self.P_now(), self.V_now(), self.K_T, self.R_T, out)
+        _contact_force(k, *self._contact, out)
 
     def _read(self, t):
         # the force sensor measures what the knob applies on the hand: -F_op (§8.1.5);
         # the sensors' output buffers are reused, so the reading keeps copies
-        return Reading(t, self.resolver.read(self.pl.motor_q()).copy(),
+        mot = self.pl.motor_joints
+        return Reading(t, self.resolver.read_joints(self.data.qpos, mot.qpos_adr, mot.scale).copy(),
                        self.force_sensor.read(np.negative(self.F_op)).copy() if self.force_sensor else NO_FORCE)
 
     def fail(self, reason: str, status: str = "diverged") -> None:
@@ -278,20 +334,20 @@ class CoSimulation:
 
         MuJoCo answers a bad state (NaN, huge qacc) by a warning and a reset of mjData, which
         sets its time back to zero: a time behind the schedule flags it at once, the warning
-        counters (1 us each to read) name it."""
-        d, t, k = self.data, self.t, self.k
+        counters name it."""
+        d, k = self.data, self.k
+        t = k * self.Tc
         gap = self.gap = self.pl.gap()
-        bound = self.scn.divergence.max_constraint_violation_m
+        bound = self._gap_bound
         if not math.isfinite(gap) or d.time < self.k_phys * self.dt - 0.5 * self.dt:
             self.fail(f"non-finite or reset state at t = {t:.4f} s")
         elif gap > bound:
             self.fail(f"constraint violation {gap:.3e} m > {bound:g} m at t = {t:.4f} s")
         new_text = len(self.warnings) > self._n_warnings0
         if self.status != "ok" or k % WARNING_CHECK_EVERY == 0 or k == self.n_samples or new_text:
-            for i, n0 in zip(self._bad, self._warn0):
-                if d.warning[i].number > n0:
-                    self.fail(f"MuJoCo warning {mujoco.mjtWarning(i).name} at t = {t:.4f} s")
-                    break
+            raised = np.flatnonzero(self._warnings > self._warn0)
+            if raised.size:
+                self.fail(f"MuJoCo warning {mujoco.mjtWarning(int(raised[0])).name} at t = {t:.4f} s")
             if self.status == "ok" and new_text:
                 self.fail(f"MuJoCo warning at t = {t:.4f} s: {self.warnings[self._n_warnings0]}")
         if self.status == "ok" and k > self._k_checked:  # once per sample: the true F_d is stateful
@@ -341,43 +397,42 @@ class CoSimulation:
         if self.status == "ok":
             self.command(i_new)
 
-    def plant_values(self, out: np.ndarray | None = None) -> np.ndarray:
+    def plant_values(self) -> np.ndarray:
         """The plant's monitored signals of sample k, the log columns from ``P_x_m`` up to
         ``eq_gap_m`` (plant_columns): knob position, F_op, the force reading, the true F_d,
         the motors' torques, held references, currents, voltages, speeds, the device's joints."""
-        return np.concatenate((self.P_now(), self.F_op, self.reading.force, self.F_d_true, self._motor_force,
-                               self.i_hold, self.actuators.current, self.actuators.voltage, self.pl.motor_dq(),
-                               self.pl.values()), out=out)
+        out = np.empty(self._per_sample.stop - self._per_sample.start)
+        _plant_values(out, *self._plant, self.reading.force, self.F_d_true, *self._motors, self.pl.values())
+        return out
 
     def record(self) -> None:
         """Log row of sample k (every ``logging.decimation``-th sample, and the last one
         of a diverged run), with the signals of the loop's controller (log_signals_of)."""
         if self.k % self.scn.logging.decimation and self.status == "ok":
             return
-        log, d = self.log, self.data
-        row = log.next_row()
-        row[0] = self.t
-        self.plant_values(out=row[self._per_sample])
-        row[self._i_gap] = self.gap
-        row[self._i_us] = self.step_us
+        self._record(*self.log.next_sample())
+        self.log.n += 1
         self.step_us = float("nan")
-        if self._signals is not None:
-            sig = self._signals.signals()
-            row[self.n_plant:self.n_plant + sig.size] = sig
-        log.store_pose(d.xpos, d.xquat)
+
+    def _record(self, row, xpos_row, xquat_row) -> None:
+        sig = self._no_signals if self._signals is None else self._signals.signals()
+        d = self.data
+        _record(row, self.t, self.gap, self.step_us, self._per_sample.start, self._i_gap, self._i_us, self.n_plant,
+                sig, xpos_row, xquat_row, d.xpos, d.xquat, *self._plant, self.reading.force, self.F_d_true,
+                *self._motors, self.pl.values())
 
     def advance(self) -> None:
         """The physics substeps from k Tc to (k + 1) Tc: the hand's force on the knob, the
         current loops on the held references (MuJoCo clamps ctrl to ctrlrange = C_max)."""
-        m, d, ctrl, mdq = self.model, self.data, self.data.ctrl, self.pl.motor_dq
+        m, d, args, pre_step = self.model, self.data, self._physics, self._pre_step
         pending, i_hold, k_phys = self._pending, self.i_hold, self.k_phys
         for _ in range(self.n_sub):
             while pending and pending[0][0] <= k_phys:
                 i_hold[:] = pending.pop(0)[1]
-            self._contact_force(k_phys, out=self.F_knob)
-            self.actuators.step(i_hold, mdq(), self.dt, out=ctrl)
-            if self._pre_step is not None:
-                self._pre_step()
+            if not _physics_inputs(k_phys, *args):
+                self.actuators.saturated_step(self.dt, d.ctrl)
+            if pre_step is not None:
+                pre_step()
             mujoco.mj_step(m, d)
             k_phys += 1
         self.k_phys = k_phys

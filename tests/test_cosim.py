@@ -1,4 +1,5 @@
 """The co-simulation loop (issue: multirate loop, contact, sampling, ZOH, divergence)."""
+import inspect
 import json
 
 import mujoco
@@ -7,7 +8,6 @@ import pytest
 import yaml
 
 from haptic_sim import cosim
-from haptic_sim.engine.actuators import CurrentLoop
 from haptic_sim.paths import REPO_ROOT
 from haptic_sim.config.scenario import validate_scenario
 
@@ -93,9 +93,15 @@ def test_sampling_instants_and_zero_order_hold(monkeypatch, da, comp, shift):
     controllers = []
     monkeypatch.setattr(cosim, "build_controller",
                         lambda *a: controllers.append(_Probe(probes[-1].d)) or controllers[-1])
-    real_step = CurrentLoop.step
-    monkeypatch.setattr(CurrentLoop, "step",
-                        lambda self, i, w, dt, out=None: (seen.append(i.copy()), real_step(self, i, w, dt, out))[1])
+    real_inputs = cosim._physics_inputs  # the held references each physics step of the plant gets
+    i_hold = list(inspect.signature(real_inputs.py_func).parameters).index("i_hold")
+
+    def physics_inputs(*a):
+        if np.shares_memory(a[-1], probes[-1].d.ctrl):  # not the kernel's warm-up (on a copy of ctrl)
+            seen.append(a[i_hold].copy())
+        return real_inputs(*a)
+
+    monkeypatch.setattr(cosim, "_physics_inputs", physics_inputs)
     cosim.simulate(scn)
     probe = controllers[0]
     k = np.arange(len(probe.t))

@@ -12,6 +12,7 @@ from dataclasses import replace
 from typing import Callable
 
 import mujoco
+import numba
 import numpy as np
 
 from haptic_sim.engine.motors import BANDWIDTH_HZ, MotorParams
@@ -39,17 +40,20 @@ class SimulatedDevice:
     - ``model``, ``data``: the MuJoCo plant at the scenario's keyframe, after mj_forward;
     - ``motors``: one MotorParams per actuator, in ctrl order (ctrl is the rotor torque);
     - ``current_bandwidth_hz``: the closed current-loop bandwidth per motor [Hz];
-    - ``motor_q``, ``motor_dq``: callables giving the motor-shaft angles [rad] (what the
-      resolvers or encoders measure) and speeds [rad/s] (the back-EMF) now;
-    - ``P``, ``V``: callables giving the point the operator holds (the knob) and its
-      velocity, frame O, shape (3,) [m, m/s];
+    - ``motor_joints``: the motor-shaft angles [rad] (what the resolvers or encoders
+      measure) and speeds [rad/s] (the back-EMF) as :class:`JointSignals`, read now by
+      :meth:`motor_q`, :meth:`motor_dq`;
+    - ``knob_joints``: the point the operator holds (the knob) and its velocity, frame O,
+      shape (3,) [m, m/s], as :class:`JointSignals`, read now by :meth:`P`, :meth:`V`;
     - ``knob``: the body the operator's force is applied on (None: it cannot be held);
     - ``force_sensor``: whether the knob carries the force sensor (thesis Fig. 2.12);
     - ``params``: the device's pure-NumPy parameters, for its controllers;
     - ``columns``: names of the device's own log columns (values from :meth:`values`),
       ``post_columns``: those :meth:`finish` computes after the run;
     - ``pre_step``: None, or a callable the loop runs before every ``mj_step`` (e.g. the
-      state-dependent friction limits of haptic_sim.devices.haptic_interface.friction).
+      state-dependent friction limits of haptic_sim.devices.haptic_interface.friction);
+    - ``gap_rows``: the constraint rows (of ``data.efc_pos``, equality rows first) whose
+      largest violation is the constraint check :meth:`gap` (none: no closed chains).
 
     ``data.actuator_force`` starts with the motors, in ctrl order; passive actuators (LuGre
     friction elements) may follow them.
@@ -59,24 +63,36 @@ class SimulatedDevice:
     data: mujoco.MjData
     motors: list[MotorParams]
     current_bandwidth_hz: list[float]
-    motor_q: Callable[[], np.ndarray]
-    motor_dq: Callable[[], np.ndarray]
-    P: Callable[[], np.ndarray]
-    V: Callable[[], np.ndarray]
+    motor_joints: JointSignals
+    knob_joints: JointSignals
     knob: int | None = None
     force_sensor: bool = False
     params: object = None
     columns: tuple[str, ...] = ()
     post_columns: tuple[str, ...] = ()
     pre_step: Callable[[], None] | None = None
+    gap_rows: np.ndarray = np.zeros(0, dtype=np.int64)
+
+    def motor_q(self) -> np.ndarray:
+        return self.motor_joints.position()
+
+    def motor_dq(self) -> np.ndarray:
+        return self.motor_joints.velocity()
+
+    def P(self) -> np.ndarray:
+        return self.knob_joints.position()
+
+    def V(self) -> np.ndarray:
+        return self.knob_joints.velocity()
 
     def values(self) -> np.ndarray:
         """Values of ``columns`` now."""
         return np.zeros(0)
 
     def gap(self) -> float:
-        """Largest constraint violation [m] of the last computed position (0: none)."""
-        return 0.0
+        """Largest constraint violation [m] of the last computed position: max |efc_pos| over
+        ``gap_rows`` (0: none; NaN where one is NaN)."""
+        return _largest_abs(self.data.efc_pos, self.gap_rows)
 
     def finish(self, log) -> None:
         """Fill ``post_columns`` of the finished log."""
@@ -129,13 +145,44 @@ def load_plant(scn, adjust: Callable[[mujoco.MjModel], None] | None = None,
     return model, data
 
 
-def reader(arr: np.ndarray, index) -> Callable[[], np.ndarray]:
-    """A cheap reader of arr[index]: a slice view when the indices are contiguous."""
-    index = np.asarray(index)
-    if index.size and np.all(np.diff(index) == 1):
-        v = arr[index[0] : index[-1] + 1]
-        return lambda: v
-    return lambda: arr[index]
+@numba.njit(cache=True, nogil=True)
+def _largest_abs(x, rows):
+    """max |x[rows]|, compiled: 0 for no rows, NaN where one is NaN (as numpy's max)."""
+    m = 0.0
+    for r in rows:
+        a = abs(x[r])
+        if not a <= m:  # larger, or NaN
+            m = a
+            if m != m:
+                return m
+    return m
+
+
+class JointSignals:
+    """Signals of a device that are scaled joint coordinates of its plant (the knob's point,
+    the motor shafts): ``position()[i] = scale[i] qpos[qpos_adr[i]]`` and
+    ``velocity()[i] = scale[i] qvel[dof_adr[i]]``. The loop's compiled kernels read them from
+    ``qpos``, ``qvel`` by these addresses and scales (haptic_sim.cosim); the readers here are
+    for everyone else: a view of MuJoCo's buffer where the addresses are contiguous and the
+    scales one (qpos and qvel keep their memory), else an array the next call overwrites."""
+
+    def __init__(self, data: mujoco.MjData, qpos_adr, dof_adr=None, scale=1.0):
+        self.qpos_adr = np.asarray(qpos_adr, dtype=np.int64).reshape(-1)
+        self.dof_adr = np.asarray(self.qpos_adr if dof_adr is None else dof_adr, dtype=np.int64).reshape(-1)
+        self.scale = np.ascontiguousarray(np.broadcast_to(np.asarray(scale, dtype=float), self.qpos_adr.shape))
+        self.position = _reader(data.qpos, self.qpos_adr, self.scale)
+        self.velocity = _reader(data.qvel, self.dof_adr, self.scale)
+
+
+def _reader(arr: np.ndarray, index: np.ndarray, scale: np.ndarray) -> Callable[[], np.ndarray]:
+    """A cheap reader of scale * arr[index] (see JointSignals)."""
+    if np.all(scale == 1.0):
+        if index.size and np.all(np.diff(index) == 1):
+            v = arr[index[0] : index[-1] + 1]
+            return lambda: v
+        return lambda: arr[index]
+    out = np.zeros(index.size)
+    return lambda: np.multiply(arr[index], scale, out=out)
 
 
 def motor_with_overrides(base: MotorParams, ov) -> MotorParams:

@@ -66,7 +66,88 @@ def _linear_flow(lin, w, y, i_ref, omega, i_peak):
     return ok
 
 
-class CurrentLoop:
+#: the actuator models of :func:`drive`: ideal (no electrical dynamics), the current loop
+#: with its step-mean torque, the current loop with its end-of-step torque
+IDEAL, MEAN, END = 0, 1, 2
+
+
+@numba.njit(cache=True, nogil=True)
+def drive(mode, lin, w, y, i_ref, omega, i_peak, gain, tau):
+    """One step dt of the actuators of n motors, compiled, the torques into tau: IDEAL:
+    i = i_ref clamped to +-i_peak, tau = gain i (gain = Kt); MEAN, END: the current loop's
+    linear flow (_linear_flow) and tau = gain times the integral of i over the step (MEAN,
+    gain = Kt/dt: Kt times the step mean of i) or the end-of-step i (END, gain = Kt).
+    State w, scratch y, flow lin: :class:`CurrentLoop`. Returns False, tau untouched, where
+    a current loop saturates within the step (:meth:`CurrentLoop.step` finishes it)."""
+    n = w.shape[0]
+    if mode == IDEAL:
+        for k in range(n):
+            w[k, 0] = min(max(i_ref[k], -i_peak[k]), i_peak[k])
+            tau[k] = gain[k] * w[k, 0]
+        return True
+    if not _linear_flow(lin, w, y, i_ref, omega, i_peak):
+        return False
+    for k in range(n):
+        tau[k] = gain[k] * (y[k, 3] if mode == MEAN else w[k, 0])
+    return True
+
+
+class Actuators:
+    """What the loop (haptic_sim.cosim) uses of an actuator block of n motors: the state
+    w (n, 6) with the current i and the amplifier voltage v in its first two columns,
+    :meth:`kernel` (the arguments of :func:`drive` for steps of dt), :meth:`step`."""
+
+    Kt: np.ndarray
+    i_peak: np.ndarray
+    w: np.ndarray
+
+    def kernel(self, dt):
+        """(mode, lin, w, y, i_peak, gain) of :func:`drive` for steps of dt [s]."""
+        raise NotImplementedError
+
+    def step(self, i_ref, omega, dt, out=None):
+        """Advance all motors by dt [s] with i_ref [A] and omega [rad/s] held (ZOH); return
+        the torques handed to the plant over the step [N·m], written into ``out`` if given
+        (e.g. MuJoCo's ctrl), else into an array owned by the block and overwritten by the
+        next call."""
+        tau = self._tau if out is None else out
+        mode, lin, w, y, i_peak, gain = self.kernel(dt)
+        if not drive(mode, lin, w, y, i_ref, omega, i_peak, gain, tau):
+            self.saturated_step(dt, tau)
+        return tau
+
+    def saturated_step(self, dt, tau):
+        """The rest of a step that :func:`drive` found saturating (a current loop's)."""
+        raise NotImplementedError
+
+    @property
+    def current(self):
+        """Motor currents i [A] (copy)."""
+        return self.w[:, 0].copy()
+
+    @property
+    def voltage(self):
+        """Amplifier output voltages v [V] (copy)."""
+        return self.w[:, 1].copy()
+
+
+class IdealActuators(Actuators):
+    """actuators.enabled = false: torque = Kt i_ref at once, i_ref clamped to +-i_peak (no
+    electrical dynamics; the voltage is logged as zero)."""
+
+    def __init__(self, motors):
+        self.Kt = np.array([m.Kt for m in motors])
+        self.i_peak = np.array([m.i_peak for m in motors])
+        n = len(motors)
+        self.w = np.zeros((n, 6))
+        self._tau = np.zeros(n)
+        self._none = (np.zeros((n, 0, 6)), np.zeros((n, 0)))
+
+    def kernel(self, dt):
+        return IDEAL, self._none[0], self.w, self._none[1], self.i_peak, self.Kt
+
+
+class CurrentLoop(Actuators):
     """Current loops of n motors, each with its own MotorParams, advanced exactly.
 
     State per motor x = (i, v, z): current, amplifier output voltage, PI integral term;
@@ -136,9 +217,8 @@ class CurrentLoop:
         self._c_u = np.zeros((n, 6))
         self._c_u[:, 0], self._c_u[:, 2], self._c_u[:, 3] = -Kp, 1.0, Kp
 
-        self._w = np.zeros((n, 6))  # [i, v, z, i_ref, omega, v_sat]; v_sat: saturated flows only
+        self.w = np.zeros((n, 6))  # [i, v, z, i_ref, omega, v_sat]; v_sat: saturated flows only
         self._tau = np.zeros(n)
-        self._q = np.zeros(n)  # integral of i over the last step
         self._cache = {}
 
     @staticmethod
@@ -179,52 +259,45 @@ class CurrentLoop:
             lin, lin_h = self._checked_flow(self._A_lin, self._B_lin, dt, m,
                                             np.concatenate([q, -q, v, -v], axis=1))
             sat, sat_h = self._checked_flow(self._A_sat, self._B_sat, dt, m, q)
-            P = (np.ascontiguousarray(lin), sat, m, lin_h, sat_h, np.empty(lin.shape[:2]))
+            mode, gain = (MEAN, self.Kt / dt) if self.torque_output == "mean" else (END, self.Kt)
+            P = (np.ascontiguousarray(lin), sat, m, lin_h, sat_h, np.empty(lin.shape[:2]), mode, gain)
             self._cache[dt] = P
         return P
 
-    def prepare(self, dt):
-        """Compute (and cache) the propagators for steps of dt [s] ahead of time, and load
-        the compiled step: the matrix exponentials and the first call cost milliseconds,
-        which should not land inside a run. The state is left as it is."""
-        lin, *_, y = self._propagators(dt)
-        _linear_flow(lin, self._w.copy(), y.copy(), np.zeros(self.n), np.zeros(self.n), self.i_peak)
+    def kernel(self, dt):
+        """The arguments of :func:`drive` for steps of dt [s] (the propagators computed and
+        cached on the first call: the matrix exponentials cost milliseconds, which should
+        not land inside a run). :meth:`step` with them returns the step-mean torques
+        Kt (1/dt) int i dt [N·m] (torque_output "mean", the default: the torque that, held
+        over the physics step, delivers the same impulse as the current loop's continuous
+        output, exactly, so no O(dt) lead or lag from sampling it), or the end-of-step
+        torques Kt i ("end": a plant that holds them over the next step gets them dt/2
+        early, an O(dt) lead; kept for comparison). :attr:`current` is the end-of-step current."""
+        lin, _, _, _, _, y, mode, gain = self._propagators(dt)
+        return mode, lin, self.w, y, self.i_peak, gain
 
-    def step(self, i_ref, omega, dt, out=None):
-        """Advance all motors by dt [s] with i_ref [A] and omega [rad/s] held (ZOH);
-        return the step-mean torques Kt (1/dt) int i dt [N·m] (torque_output "mean", the
-        default: the torque that, held over the physics step, delivers the same impulse as
-        the current loop's continuous output, exactly, so no O(dt) lead or lag from
-        sampling it), or the end-of-step torques Kt i ("end": a plant that holds them over
-        the next step gets them dt/2 early, an O(dt) lead; kept for comparison), written
-        into ``out`` if given (e.g. MuJoCo's ctrl), else into an array owned by the loop
-        and overwritten by the next call.  :attr:`current` is the end-of-step current."""
-        lin, sat, m, lin_h, sat_h, y = self._propagators(dt)
-        w, q = self._w, self._q
-        if _linear_flow(lin, w, y, i_ref, omega, self.i_peak):  # linear all step long: exact
-            q[:] = y[:, 3]
-        else:
-            bad = y[:, 4:].max(axis=1) > 1.0
-            w[~bad, :3] = y[~bad, :3]
-            q[~bad] = y[~bad, 3]
-            k = np.flatnonzero(bad)
-            wk = w[k]
-            sat0, _ = self._mode(k, wk)
-            # Saturated all step long (same sign at every grid point): exact too.
-            out_s = np.matmul(sat[k], wk[:, :, None])[:, :, 0]
-            stays = sat0 & ((np.sign(wk[:, 5])[:, None] * out_s[:, 4:]).min(axis=1) > 1.0)
-            wk[stays, :3] = out_s[stays, :3]
-            q[k[stays]] = out_s[stays, 3]
-            w[k] = wk
-            if not stays.all():
-                moving = k[~stays]
-                q[moving] = self._substeps(moving, m, dt / m, lin_h, sat_h)
-        tau = self._tau if out is None else out
-        if self.torque_output == "mean":
-            np.multiply(self.Kt / dt, q, out=tau)  # Kt times the step mean of i
-        else:
-            np.multiply(self.Kt, w[:, 0], out=tau)
-        return tau
+    def saturated_step(self, dt, tau):
+        """The rest of a step that :func:`drive` found saturating (its inputs in w, its
+        linear flow in y): the motors that stayed linear take it, the others advance in
+        the saturated mode or in sub-steps (class docstring); the torques into tau."""
+        lin, sat, m, lin_h, sat_h, y, mode, gain = self._propagators(dt)
+        w = self.w
+        q = y[:, 3].copy()  # the integral of i over the step
+        bad = y[:, 4:].max(axis=1) > 1.0
+        w[~bad, :3] = y[~bad, :3]
+        k = np.flatnonzero(bad)
+        wk = w[k]
+        sat0, _ = self._mode(k, wk)
+        # Saturated all step long (same sign at every grid point): exact too.
+        out_s = np.matmul(sat[k], wk[:, :, None])[:, :, 0]
+        stays = sat0 & ((np.sign(wk[:, 5])[:, None] * out_s[:, 4:]).min(axis=1) > 1.0)
+        wk[stays, :3] = out_s[stays, :3]
+        q[k[stays]] = out_s[stays, 3]
+        w[k] = wk
+        if not stays.all():
+            moving = k[~stays]
+            q[moving] = self._substeps(moving, m, dt / m, lin_h, sat_h)
+        np.multiply(gain, q if mode == MEAN else w[:, 0], out=tau)
 
     def _mode(self, k, w):
         """For motors k in state w: saturation margin g = |mu_v u| - v_bus, mode g > 0, and
@@ -248,7 +321,7 @@ class CurrentLoop:
         sub-step is located by linear interpolation of the margin g between its ends, and
         both parts are advanced exactly, so the switching instant is accurate to O(h²).
         Returns the integrals of i over the m sub-steps."""
-        wk = self._w[k]
+        wk = self.w[k]
         q = np.zeros(len(k))
         for _ in range(m):
             sat0, g0 = self._mode(k, wk)
@@ -269,18 +342,8 @@ class CurrentLoop:
                 q_h[sw] = q_sw
             q += q_h
             np.clip(wk[:, 1], -self.v_bus[k], self.v_bus[k], out=wk[:, 1])  # output stage rails
-        self._w[k] = wk
+        self.w[k] = wk
         return q
-
-    @property
-    def current(self):
-        """Motor currents i [A] (copy)."""
-        return self._w[:, 0].copy()
-
-    @property
-    def voltage(self):
-        """Amplifier output voltages v [V] (copy)."""
-        return self._w[:, 1].copy()
 
     def reset(self, i0=None, omega0=None):
         """Zero state, or the steady state for a constant i_ref = i0 and speed omega0:
@@ -290,8 +353,8 @@ class CurrentLoop:
         v0 = self.R * i0 + self.Ke * omega0
         if np.any(np.abs(i0) > self.i_peak) or np.any(np.abs(v0) > self.v_bus):
             raise ValueError("no steady state: |i0| > i_peak or |R i0 + Ke omega0| > v_bus")
-        self._w[:] = 0.0
-        self._w[:, 0], self._w[:, 1], self._w[:, 2] = i0, v0, v0 / self.mu_v
+        self.w[:] = 0.0
+        self.w[:, 0], self.w[:, 1], self.w[:, 2] = i0, v0, v0 / self.mu_v
 
     def state_space(self, k):
         """(A, B, C) of motor k without saturation: x' = A x + B [i_ref, omega], i = C x,

@@ -7,6 +7,7 @@
 ``read`` returns an array owned by the sensor and overwritten by the next ``read``.
 """
 
+import numba
 import numpy as np
 
 from haptic_sim.engine.lti import DiscreteLTI
@@ -16,6 +17,14 @@ RESOLVER_BITS = 16
 mode of common resolver-to-digital converters (e.g. AD2S1210), whose tracking rate in that
 mode (125 rev/s = 7500 rpm) still covers the 6230 rpm of the 1214 motors (Fig. 2.10).  The
 thesis neglects quantisation (§8.1.8); this makes it a parameter."""
+
+
+@numba.njit(cache=True, nogil=True)
+def _quantise(x, index, scale, lsb, out):
+    """out = lsb round(scale x[index] / lsb) (round half to even, as numpy.rint), compiled."""
+    for i in range(out.size):
+        out[i] = np.rint(scale[i] * x[index[i]] / lsb) * lsb
+    return out
 
 
 class Resolver:
@@ -34,13 +43,17 @@ class Resolver:
         self.lsb = 2.0 * np.pi / self.counts_per_rev
         self.n = int(n)
         self._out = np.zeros(self.n)
+        self._all, self._ones = np.arange(self.n), np.ones(self.n)
 
     def read(self, theta):
         """Quantised angles [rad], shape (n,)."""
-        np.divide(theta, self.lsb, out=self._out)
-        np.rint(self._out, out=self._out)
-        np.multiply(self._out, self.lsb, out=self._out)
-        return self._out
+        return _quantise(np.asarray(theta, dtype=float), self._all, self._ones, self.lsb, self._out)
+
+    def read_joints(self, x, index, scale):
+        """Quantised angles theta = scale x[index] [rad], shape (n,): the motor shafts as
+        scaled joint coordinates of the plant (haptic_sim.devices.simulated.JointSignals:
+        x its qpos, its qpos_adr, its scale), read without a copy."""
+        return _quantise(x, index, scale, self.lsb, self._out)
 
 
 class ForceSensor:

@@ -30,20 +30,16 @@ class RunLog:
         self.body_xpos = np.zeros((self.n_max, self.n_bodies, 3))
         self.body_xquat = np.zeros((self.n_max, self.n_bodies, 4))
 
-    def next_row(self) -> np.ndarray:
-        """The next sample's row (a view to fill in place); call store_pose after it."""
-        return self.data[self.n]
-
-    def store_pose(self, xpos: np.ndarray, xquat: np.ndarray) -> None:
-        """Body poses of the row given by next_row; completes that sample."""
+    def next_sample(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The next sample's row and its body positions and quaternions (views to fill in
+        place); ``n += 1`` completes that sample."""
         k = self.n
-        self.body_xpos[k] = xpos
-        self.body_xquat[k] = xquat
-        self.n = k + 1
+        return self.data[k], self.body_xpos[k], self.body_xquat[k]
 
     def append(self, row: np.ndarray, xpos: np.ndarray, xquat: np.ndarray) -> None:
-        self.next_row()[:] = row
-        self.store_pose(xpos, xquat)
+        data, body_xpos, body_xquat = self.next_sample()
+        data[:], body_xpos[:], body_xquat[:] = row, xpos, xquat
+        self.n += 1
 
     def column(self, name: str) -> np.ndarray:
         return self.data[: self.n, self.index[name]]

@@ -20,10 +20,10 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from haptic_sim.devices.simulated import SimulatedDevice, reader
+from haptic_sim.devices.simulated import JointSignals, SimulatedDevice
 from haptic_sim.devices.sloth import mjcf as sloth_mjcf
 from haptic_sim.devices.sloth.params import DEFAULT as SLOTH
-from haptic_sim.devices.sloth.plant import Indices, connect_gap, tilt
+from haptic_sim.devices.sloth.plant import Indices, tilt
 from haptic_sim.engine.motors import BANDWIDTH_HZ
 
 #: MuJoCo contact settings shared by the probe tip and the block
@@ -76,10 +76,9 @@ class SlavePlant(SimulatedDevice):
         self.idx = idx = Indices(m)
         self.motors = [p.motor] * 3
         self.current_bandwidth_hz = [BANDWIDTH_HZ] * 3
-        self.motor_q, self.motor_dq = reader(d.qpos, idx.motor_q), reader(d.qvel, idx.motor_dq)
-        P = d.qpos[idx.P:idx.P + 3]  # views: qpos, qvel keep their memory
-        V = d.qvel[idx.V:idx.V + 3]
-        self.P, self.V = (lambda: P), (lambda: V)
+        self.motor_joints = JointSignals(d, idx.motor_q, idx.motor_dq)
+        self.knob_joints = JointSignals(d, idx.P + np.arange(3), idx.V + np.arange(3))  # the platform
+        self.gap_rows = idx.connect_rows  # the six rods' closures
         self.tip_offset = np.array([0.0, 0.0, -slave_spec.probe_length_m])
         sid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, "wrist_force")
         adr = int(m.sensor_adr[sid])
@@ -111,6 +110,3 @@ class SlavePlant(SimulatedDevice):
             f = c.frame.reshape(3, 3).T @ self._cf[:3]  # contact frame -> world: force on geom2
             F += f if int(c.geom2) == self.tip_geom else -f
         return F
-
-    def gap(self) -> float:
-        return connect_gap(self.data, self.idx)

@@ -81,11 +81,6 @@ class Indices:
                              "haptic_sim.devices.haptic_interface.mjcf")
         self.n_connect_rows = 3 * n_connect
 
-    def connect_gap(self, data: mujoco.MjData) -> float:
-        """Largest closure gap [m] of the last computed position (fast path of
-        :func:`equality_violation` for the loop)."""
-        return float(np.abs(data.efc_pos[: self.n_connect_rows]).max())
-
 
 def velocity_basis(model: mujoco.MjModel, data: mujoco.MjData, q, idx: "Indices",
                    p: HapticInterfaceParams = DEFAULT) -> np.ndarray:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from haptic_sim.devices.simulated import SimulatedDevice, bandwidth_of, load_plant, motor_with_overrides, reader
+from haptic_sim.devices.simulated import JointSignals, SimulatedDevice, bandwidth_of, load_plant, motor_with_overrides
 from haptic_sim.engine import motors
 
 from . import friction as hi_friction
@@ -68,12 +68,10 @@ class HapticInterface(SimulatedDevice):
         self.motors = motor_params(scn)
         a = scn.actuators
         self.current_bandwidth_hz = [bandwidth_of(a.kollmorgen_1214)] * 3 + [bandwidth_of(a.kollmorgen_1514)]
-        self.motor_q, self.motor_dq = reader(d.qpos, idx.motor_q), reader(d.qvel, idx.motor_dq)
-        P = d.qpos[self.ee_qadr : self.ee_qadr + 3]  # views: qpos, qvel keep their memory
-        V = d.qvel[self.ee_dadr : self.ee_dadr + 3]
-        self.P, self.V = (lambda: P), (lambda: V)
-        self.values = reader(d.qpos, idx.q)
-        self.gap = lambda: idx.connect_gap(d)
+        self.motor_joints = JointSignals(d, idx.motor_q, idx.motor_dq)
+        self.knob_joints = JointSignals(d, self.ee_qadr + np.arange(3), self.ee_dadr + np.arange(3))
+        self.values = JointSignals(d, idx.q).position
+        self.gap_rows = np.arange(idx.n_connect_rows)  # the parallelograms' closures
 
     def finish(self, log) -> None:
         log.data[: log.n, log.index["ict"]] = ict_series(log)

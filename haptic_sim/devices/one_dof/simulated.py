@@ -9,10 +9,9 @@ the handle on the carriage; P = x axis.
 from __future__ import annotations
 
 import mujoco
-import numpy as np
 
 from haptic_sim.engine import motors
-from ..simulated import SimulatedDevice, bandwidth_of, load_plant, motor_with_overrides
+from ..simulated import JointSignals, SimulatedDevice, bandwidth_of, load_plant, motor_with_overrides
 from .params import DEFAULT
 
 
@@ -38,24 +37,9 @@ class OneDof(SimulatedDevice):
         self.knob = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "handle")
         self.motors = [motor_with_overrides(motors.KOLLMORGEN_1214, scn.actuators.kollmorgen_1214)]
         self.current_bandwidth_hz = [bandwidth_of(scn.actuators.kollmorgen_1214)]
-        x = d.qpos[m.jnt_qposadr[jid] : m.jnt_qposadr[jid] + 1]  # views into MuJoCo's buffers
-        xd = d.qvel[m.jnt_dofadr[jid] : m.jnt_dofadr[jid] + 1]
-        inv_r, axis = 1.0 / p.capstan_radius_m, np.asarray(p.axis, float)
-        theta, omega, P, V = np.zeros(1), np.zeros(1), np.zeros(3), np.zeros(3)
-
-        def motor_q():  # capstan: theta_mot = x / r
-            return np.multiply(x, inv_r, out=theta)
-
-        def motor_dq():
-            return np.multiply(xd, inv_r, out=omega)
-
-        def point():
-            return np.multiply(axis, x[0], out=P)
-
-        def velocity():
-            return np.multiply(axis, xd[0], out=V)
-
-        self.motor_q, self.motor_dq, self.P, self.V = motor_q, motor_dq, point, velocity
+        qadr, dadr = int(m.jnt_qposadr[jid]), int(m.jnt_dofadr[jid])
+        self.motor_joints = JointSignals(d, [qadr], [dadr], 1.0 / p.capstan_radius_m)  # capstan: theta_mot = x / r
+        self.knob_joints = JointSignals(d, [qadr] * 3, [dadr] * 3, p.axis)  # P = axis x
 
 
 def build(scn) -> OneDof:

@@ -17,10 +17,10 @@ from dataclasses import replace
 import numpy as np
 
 from haptic_sim.engine import motors
-from ..simulated import SimulatedDevice, bandwidth_of, load_plant, motor_with_overrides, reader
+from ..simulated import JointSignals, SimulatedDevice, bandwidth_of, load_plant, motor_with_overrides
 from .kinematics import home_q
 from .params import DEFAULT
-from .plant import Indices, connect_gap, screw_slip, tilt
+from .plant import Indices, screw_slip, tilt
 
 AXES = ("x", "y", "z")
 
@@ -58,11 +58,10 @@ class Sloth(SimulatedDevice):
         self._ratio, self._q_home = p.screw_ratio, home_q(p)
         self.motors = [p.motor] * 3
         self.current_bandwidth_hz = [bandwidth_of(scn.actuators.yaskawa_sgm7j_04a)] * 3
-        self.motor_q, self.motor_dq = reader(d.qpos, idx.motor_q), reader(d.qvel, idx.motor_dq)
-        P = d.qpos[idx.P:idx.P + 3]  # views: qpos, qvel keep their memory
-        V = d.qvel[idx.V:idx.V + 3]
-        self.P, self.V = (lambda: P), (lambda: V)
-        q = reader(d.qpos, idx.q)
+        self.motor_joints = JointSignals(d, idx.motor_q, idx.motor_dq)
+        self.knob_joints = JointSignals(d, idx.P + np.arange(3), idx.V + np.arange(3))
+        self.gap_rows = idx.connect_rows  # the six rods' closures
+        q = JointSignals(d, idx.q).position
         out = np.zeros(4)
 
         def values():
@@ -73,7 +72,8 @@ class Sloth(SimulatedDevice):
         self.values = values
 
     def gap(self) -> float:
-        return max(connect_gap(self.data, self.idx), screw_slip(self.data, self.idx, self._ratio, self._q_home))
+        """The larger of the rods' closure gap (gap_rows) and the screw slip."""
+        return max(super().gap(), screw_slip(self.data, self.idx, self._ratio, self._q_home))
 
     def finish(self, log) -> None:
         n = log.n
