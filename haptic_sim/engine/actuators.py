@@ -78,7 +78,7 @@ def drive(mode, lin, w, y, i_ref, omega, i_peak, gain, tau):
     linear flow (_linear_flow) and tau = gain times the integral of i over the step (MEAN,
     gain = Kt/dt: Kt times the step mean of i) or the end-of-step i (END, gain = Kt).
     State w, scratch y, flow lin: :class:`CurrentLoop`. Returns False, tau untouched, where
-    a current loop saturates within the step (:meth:`CurrentLoop.step` finishes it)."""
+    a current loop saturates within the step (:meth:`Actuators.saturated_step` finishes it)."""
     n = w.shape[0]
     if mode == IDEAL:
         for k in range(n):
