@@ -118,29 +118,22 @@ def _physics_inputs(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_k
 
 
 @numba.njit(cache=True, nogil=True)
-def _put(out, i, x):
-    for j in range(x.size):
-        out[i + j] = x[j]
-    return i + x.size
-
-
-@numba.njit(cache=True, nogil=True)
-def _plant_values(out, qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w, motor_v, motor_s,
-                  values):
-    """The block of :meth:`CoSimulation.plant_values` into out, compiled: P, F_op, the force
-    reading, the true F_d, the motors' torques, the held references, the currents and
-    voltages (the actuators' state w), the motor speeds, the device's values."""
+def _plant_values(out, i, qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w, motor_v,
+                  motor_s, values):
+    """The block of :meth:`CoSimulation.plant_values` into out from index i, compiled: P,
+    F_op, the force reading, the true F_d, the motors' torques, the held references, the
+    currents and voltages (the actuators' state w), the motor speeds, the device's values."""
     for a in range(3):
-        out[a] = knob_s[a] * qpos[knob_q[a]]
-    i = _put(out, 3, F_op)
-    i = _put(out, i, force)
-    i = _put(out, i, F_d_true)
-    i = _put(out, i, motor_force)
-    i = _put(out, i, i_hold)
+        out[i + a], out[i + 3 + a], out[i + 6 + a], out[i + 9 + a] = (knob_s[a] * qpos[knob_q[a]], F_op[a], force[a],
+                                                                      F_d_true[a])
+    i += 12
     n = w.shape[0]
     for j in range(n):
-        out[i + j], out[i + n + j], out[i + 2 * n + j] = w[j, 0], w[j, 1], motor_s[j] * qvel[motor_v[j]]
-    _put(out, i + 3 * n, values)
+        out[i + j], out[i + n + j], out[i + 2 * n + j] = motor_force[j], i_hold[j], w[j, 0]
+        out[i + 3 * n + j], out[i + 4 * n + j] = w[j, 1], motor_s[j] * qvel[motor_v[j]]
+    i += 5 * n
+    for j in range(values.size):
+        out[i + j] = values[j]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -150,11 +143,15 @@ def _record(row, t, gap, step_us, start, i_gap, i_us, n_plant, signals, xpos_row
     from column ``start`` (:func:`_plant_values`), the constraint gap, the controller's step
     time and signals (from column n_plant); the body poses into their rows."""
     row[0], row[i_gap], row[i_us] = t, gap, step_us
-    _plant_values(row[start:i_gap], qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w,
+    _plant_values(row, start, qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w,
                   motor_v, motor_s, values)
-    _put(row, n_plant, signals)
-    xpos_row[:] = xpos
-    xquat_row[:] = xquat
+    for j in range(signals.size):
+        row[n_plant + j] = signals[j]
+    for b in range(xpos.shape[0]):
+        for c in range(3):
+            xpos_row[b, c] = xpos[b, c]
+        for c in range(4):
+            xquat_row[b, c] = xquat[b, c]
 
 
 @dataclass
@@ -270,6 +267,7 @@ class CoSimulation:
         _record(np.zeros(log.data.shape[1]), 0.0, 0.0, 0.0, self._per_sample.start, self._i_gap, self._i_us,
                 self.n_plant, self._no_signals, log.body_xpos[0].copy(), log.body_xquat[0].copy(), d.xpos, d.xquat,
                 *self._plant, self.reading.force, self.F_d_true, *self._motors, pl.values())
+        pl.gap()
         self._pending: list[tuple[int, np.ndarray]] = []
         self.status, self.reason = "ok", ""
         self.gap = 0.0
@@ -402,7 +400,7 @@ class CoSimulation:
         ``eq_gap_m`` (plant_columns): knob position, F_op, the force reading, the true F_d,
         the motors' torques, held references, currents, voltages, speeds, the device's joints."""
         out = np.empty(self._per_sample.stop - self._per_sample.start)
-        _plant_values(out, *self._plant, self.reading.force, self.F_d_true, *self._motors, self.pl.values())
+        _plant_values(out, 0, *self._plant, self.reading.force, self.F_d_true, *self._motors, self.pl.values())
         return out
 
     def record(self) -> None:
