@@ -243,6 +243,7 @@ class CoSimulation:
         self.F_hand = self.K_T * self.x_ref + self.R_T * v_ref if scn.operator is not None else np.zeros_like(v_ref)
         self.F_op = np.zeros(3)
         self._contact = (self.F_hand, self.K_T, self.R_T, d.qpos, d.qvel, knob.qpos_adr, knob.dof_adr, knob.scale)
+        self._motor_angles = (d.qpos, mot.qpos_adr, mot.scale)  # what the resolvers read
         self._contact_force(0, out=self.F_op)
         self.F_d_true = self._environment_true.desired_force(self.P_now(), self.V_now())
         self._gap_bound = scn.divergence.max_constraint_violation_m
@@ -259,6 +260,7 @@ class CoSimulation:
         head = (*self._contact, self.F_knob, mot.dof_adr, mot.scale, np.zeros(len(self.motors)), self.i_hold, mode, lin)
         self._physics = (*head, w, y, i_peak, gain, d.ctrl)
         self._plant = (d.qpos, d.qvel, knob.qpos_adr, knob.scale, self.F_op)
+        self._poses = (d.xpos, d.xquat)
         self._motors = (self._motor_force, self.i_hold, w, mot.dof_adr, mot.scale)
         # the kernels load (or compile, on a machine's first run) now, before a run's clock
         # starts, each called once on copies of the state it would change
@@ -314,8 +316,7 @@ class CoSimulation:
     def _read(self, t):
         # the force sensor measures what the knob applies on the hand: -F_op (§8.1.5);
         # the sensors' output buffers are reused, so the reading keeps copies
-        mot = self.pl.motor_joints
-        return Reading(t, self.resolver.read_joints(self.data.qpos, mot.qpos_adr, mot.scale).copy(),
+        return Reading(t, self.resolver.read_joints(*self._motor_angles).copy(),
                        self.force_sensor.read(np.negative(self.F_op)).copy() if self.force_sensor else NO_FORCE)
 
     def fail(self, reason: str, status: str = "diverged") -> None:
@@ -414,9 +415,8 @@ class CoSimulation:
 
     def _record(self, row, xpos_row, xquat_row) -> None:
         sig = self._no_signals if self._signals is None else self._signals.signals()
-        d = self.data
         _record(row, self.t, self.gap, self.step_us, self._per_sample.start, self._i_gap, self._i_us, self.n_plant,
-                sig, xpos_row, xquat_row, d.xpos, d.xquat, *self._plant, self.reading.force, self.F_d_true,
+                sig, xpos_row, xquat_row, *self._poses, *self._plant, self.reading.force, self.F_d_true,
                 *self._motors, self.pl.values())
 
     def advance(self) -> None:
