@@ -26,7 +26,7 @@ segment in O(n_p): X_m <- (X_m + x_new - x_oldest) e^{+j 2 pi m / n_p}), the Han
 applied in the frequency domain (periodic Hann: X_h,m = X_m/2 - (X_{m-1} + X_{m+1})/4, exact),
 and the moments of 4.70 come from X_h: one compiled pass for the three axes, about 5 us,
 instead of an FFT of n_p points per axis. The recursion's round-off is cleared by a fresh
-FFT of the segment once per n_p samples. :meth:`centroids` computes the same numbers from a
+FFT of the segment once per n_p samples (NumPy's, from the compiled code in object mode). :meth:`centroids` computes the same numbers from a
 fresh FFT (the reference the tests compare against).
 """
 from __future__ import annotations
@@ -46,6 +46,20 @@ def _push(buf, k, n_p, a, X, tw, slide):
         if slide:
             for m in range(X.shape[1]):
                 X[j, m] = (X[j, m] + d) * tw[m]
+
+
+@numba.njit(cache=True)  # not nogil: the object-mode FFT takes the GIL
+def push(buf, k, a, X, tw):
+    """Append the sample a (3) to the doubled buffer buf (3, 2 n_p) at k[0], advance k[0] and
+    slide the DFT bins X; once per window (k[0] back to 0) a fresh DFT of the segment instead
+    of the step clears the recursion's round-off."""
+    n_p = buf.shape[1] // 2
+    i = k[0]
+    k[0] = (i + 1) % n_p
+    _push(buf, i, n_p, a, X, tw, k[0] != 0)
+    if k[0] == 0:
+        with numba.objmode():
+            X[:] = np.fft.rfft(buf[:, :n_p], axis=1)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -99,7 +113,7 @@ class AccelerationSpectrum:
         # each sample is written twice, at k and k + n_p, so that _buf[:, k+1 : k+1+n_p] is
         # always the window in time order without a copy
         self._buf = np.zeros((3, 2 * self.n_p))
-        self._k = 0
+        self._k = np.zeros(1, dtype=np.int64)  # where the next sample goes
         self._fbar = np.zeros(3)
         self._ms_scale = 1.0 / float(self.window @ self.window)
         # sliding DFT: the bins 0 .. n_p/2 of the segment (rectangular window), their twiddles
@@ -109,23 +123,17 @@ class AccelerationSpectrum:
 
     def reset(self) -> None:
         self._buf[:] = 0.0
-        self._k = 0
+        self._k[0] = 0
         self._fbar[:] = 0.0
         self._X[:] = 0.0
 
     def push(self, a) -> None:
-        """Append the sample a = (a_x, a_y, a_z) [m/s^2] and slide the DFT of the segment."""
-        k = self._k
-        self._k = (k + 1) % self.n_p
-        # once per window a fresh DFT instead of the step clears the recursion's round-off
-        _push(self._buf, k, self.n_p, a if type(a) is np.ndarray else np.asarray(a, dtype=float), self._X, self._tw,
-              self._k != 0)
-        if self._k == 0:
-            self._X[:] = np.fft.rfft(self.segment(), axis=1)
+        """Append the sample a = (a_x, a_y, a_z) [m/s^2] and slide the DFT of the segment (:func:`push`)."""
+        push(self._buf, self._k, np.asarray(a, dtype=float), self._X, self._tw)
 
     def segment(self) -> np.ndarray:
         """The last n_p samples, oldest first, (3, n_p) (a view)."""
-        k = self._k
+        k = int(self._k[0])
         return self._buf[:, k: k + self.n_p]
 
     def psd(self) -> np.ndarray:

@@ -2,92 +2,115 @@
 
 Per sample, from the resolver angles theta_mot and the force-sensor reading F_m:
 
-    q, P, J, Q_g           one compiled call (kernels.controller_state): q through the
-                           transmission (eq. 3.30-3.38 inverted), P by the direct kinematics
-                           (eq. 3.26), J (eq. 4.28), the gravity torques Q_g (eq. 5.19-5.21)
+    q, P, J, Q_g           kernels.controller_state: q through the transmission
+                           (eq. 3.30-3.38 inverted), P by the direct kinematics (eq. 3.26),
+                           J (eq. 4.28), the gravity torques Q_g (eq. 5.19-5.21)
     q_dot                  the second-order filter of eq. 8.30 (r = 0.7), Tustin (eq. 8.33)
     v = J q_dot            the end-effector velocity (the virtual environment's input)
     q_ddot, dynamics       s^2 F(s) q from the same filter, and H, C q_dot, G, J, dJ/dt q_dot
-                           at (q, q_dot) (dynamics.terms_at), only when a term needs them
+                           at (q, q_dot) (kernels.dynamics_terms), only when a term needs them
 
-The controller never reads the plant's state: only these estimates.
+The estimate lives in the controller's state record (controllers/impedance.py), in the
+fields of :data:`FIELDS`; :func:`estimate` is the compiled step, called by the controller's
+compiled sample. The controller never reads the plant's state: only these estimates.
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 
-from haptic_sim.devices.haptic_interface import dynamics as D
 from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface import kinematics as K
 from haptic_sim.devices.haptic_interface.constants import consts
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
-from haptic_sim.engine.lti import DiscreteLTI
+from haptic_sim.engine.lti import DiscreteLTI, advance
 
-from .base import Reading
+#: the estimator's fields of the controller's state record: (name, shape)
+FIELDS = (
+    ("c", kern.N_CONSTS),  # the device's constants (kernels.consts)
+    ("dynamics", ()),  # 1: q_ddot and the dynamics terms are estimated
+    ("q", 4), ("P", 3), ("p_rel", 3), ("J", (3, 4)), ("Qg", 4),  # q [rad, m], P, P - O', dP/dq, Q_g
+    ("v", 3), ("qdd", 4),  # J q_dot [m/s]; q_ddot = s^2 F(s) q
+    # the dynamics terms at (q, q_dot): q and q_dot as given, H, C q_dot, G, J, dJ/dt q_dot, T_v,
+    # the lower mechanism's rates (kernels.dynamics_terms)
+    ("dq", 4), ("dqd", 4), ("H", (4, 4)), ("cv", 4), ("G", 4), ("dJ", (3, 4)), ("Jdot_qd", 3), ("Tv", (4, 4)),
+    ("rates", 3),
+    # the velocity and acceleration filters (DiscreteLTI's [[Ad, Bd], [Cd, Dd]], [x; u], [x+; y])
+    ("deriv_M", (3, 3)), ("deriv_z", (3, 4)), ("deriv_w", (3, 4)),
+    ("accel_M", (3, 3)), ("accel_z", (3, 4)), ("accel_w", (3, 4)),
+)
+
+#: the estimator's failures, added to the kernel's status code
+RESOLVERS, DYNAMICS = 10, 20
 
 
-class Estimate:
-    """One sample's estimate. The arrays are the estimator's own, refreshed in place every
-    sample: a term reads them during its step and keeps copies of what it needs later."""
+@numba.njit(cache=True, nogil=True)
+def estimate(s, theta_mot) -> int:
+    """One sample's estimate into the record s (module docstring); returns kern.OK, or
+    RESOLVERS / DYNAMICS + the kernel's status. (A field is read as ``s.name[:]``: a plain
+    array, so the kernels run as compiled for arrays and not once more for a record's.)"""
+    c, q, P, p_rel, J, v = s.c[:], s.q[:], s.P[:], s.p_rel[:], s.J[:], s.v[:]
+    st = kern.controller_state(theta_mot, c, q, P, p_rel, J, s.Qg[:])
+    if st != kern.OK:
+        return RESOLVERS + st
+    advance(s.deriv_M[:], s.deriv_z[:], s.deriv_w[:], q)
+    qd = s.deriv_w[:][2]
+    for r in range(3):
+        v[r] = J[r, 0] * qd[0] + J[r, 1] * qd[1] + J[r, 2] * qd[2] + J[r, 3] * qd[3]
+    if s.dynamics != 0.0:
+        dq, dqd = s.dq[:], s.dqd[:]
+        for j in range(4):
+            dq[j], dqd[j] = q[j], qd[j]
+        st = kern.dynamics_terms(dq, dqd, p_rel[0], p_rel[1], p_rel[2], 0.0, c, s.H[:], s.cv[:], s.G[:], s.dJ[:],
+                                 s.Jdot_qd[:], s.Tv[:], s.rates[:])
+        if st != kern.OK:
+            return DYNAMICS + st
+        advance(s.accel_M[:], s.accel_z[:], s.accel_w[:], q)
+        qdd, y = s.qdd[:], s.accel_w[:][2]
+        for j in range(4):
+            qdd[j] = y[j]
+    return kern.OK
 
-    __slots__ = ("q", "P", "p_rel", "J", "Qg", "ql", "qd", "Jl", "v", "qdd", "dyn", "force")
 
-    def __init__(self):
-        self.q, self.P, self.p_rel = np.zeros(4), np.zeros(3), np.zeros(3)  #: q [rad, m], P, P - O'
-        self.J, self.Qg = np.zeros((3, 4)), np.zeros(4)  #: dP/dq (3x4), gravity torques at the joints
-        self.ql: list[float] = [0.0] * 4  #: q as floats
-        self.qd: list[float] = [0.0] * 4  #: q_dot as floats (eq. 8.30)
-        self.Jl: list[list[float]] = []  #: the rows of J as floats
-        self.v = np.zeros(3)  #: J q_dot [m/s]
-        self.qdd: np.ndarray | None = None  #: q_ddot = s^2 F(s) q; None unless a term needs the dynamics
-        self.dyn: D.DynamicsTerms | None = None  #: the dynamics terms at (q, q_dot); None likewise
-        self.force = np.zeros(3)  #: the force-sensor reading F_m [N]
+def failure_text(st: int, theta_mot, q) -> str:
+    """The message of an :func:`estimate` failure."""
+    if st >= DYNAMICS:
+        return f"dynamics at q = {np.asarray(q).tolist()}: {kern.STATUS_TEXT[st - DYNAMICS]}"
+    return (f"the resolver angles {np.asarray(theta_mot).tolist()} rad give no assembly: "
+            f"{kern.STATUS_TEXT[st - RESOLVERS]}")
 
 
 class Estimator:
     """``Estimator(Tc, velocity_filter_hz, params, dynamics)``: ``dynamics`` switches on
-    q_ddot and the dynamics terms (a term of eq. 8.2 that needs them says so)."""
+    q_ddot and the dynamics terms (a term of eq. 8.2 that needs them says so). ``bind(s)``
+    puts its constants and filters into the fields of the record s."""
 
     def __init__(self, Tc: float, velocity_filter_hz: float, params: HapticInterfaceParams = DEFAULT,
                  dynamics: bool = False):
         self.p = params
-        self._c = consts(params)
+        self.dynamics = dynamics
         self.deriv = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin")
-        self.accel = (DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin", derivative=2)
-                      if dynamics else None)
-        self._dyn = D.DynamicsTerms.empty() if dynamics else None
-        self.est = Estimate()
+        self.accel = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin", derivative=2)
 
-    def reset(self, reading: Reading) -> Estimate:
+    def bind(self, s) -> None:
+        s["c"] = consts(self.p)
+        s["dynamics"] = 1.0 if self.dynamics else 0.0
+        self.deriv.bind(s["deriv_M"], s["deriv_z"], s["deriv_w"])
+        self.accel.bind(s["accel_M"], s["accel_z"], s["accel_w"])
+
+    def reset(self, s, theta_mot) -> None:
         """The filters at rest at the first reading's q (the steady state for a constant
-        input). This also loads the compiled kernels (a few ms the first time), so that the
-        first sample is not slower than the others."""
-        e = self.est
-        if kern.controller_state(reading.theta_mot, self._c, e.q, e.P, e.p_rel, e.J, e.Qg) != kern.OK:
-            raise K.KinematicsError(f"the first resolver angles {reading.theta_mot.tolist()} rad give no assembly")
-        if self._dyn is not None:  # at rest
-            e.dyn = D.terms_at(e.q, np.zeros(4), e.p_rel, self.p, out=self._dyn)
-            e.dyn.inverse_dynamics(np.zeros(4))
-            e.qdd = np.zeros(4)
-        q = e.q.copy()
+        input), the dynamics terms at rest."""
+        if kern.controller_state(theta_mot, s["c"], s["q"], s["P"], s["p_rel"], s["J"], s["Qg"]) != kern.OK:
+            raise K.KinematicsError(f"the first resolver angles {theta_mot.tolist()} rad give no assembly")
+        q = s["q"].copy()
+        if self.dynamics:
+            s["dq"], s["dqd"] = q, 0.0
+            px, py, pz = s["p_rel"].tolist()
+            st = kern.dynamics_terms(s["dq"], s["dqd"], px, py, pz, 0.0, s["c"], s["H"], s["cv"], s["G"], s["dJ"],
+                                     s["Jdot_qd"], s["Tv"], s["rates"])
+            if st != kern.OK:
+                raise K.KinematicsError(f"dynamics at q = {q.tolist()}: {kern.STATUS_TEXT[st]}")
+            s["qdd"] = 0.0
         self.deriv.reset(q)
-        if self.accel is not None:
-            self.accel.reset(q)
-        e.ql, e.Jl, e.force = q.tolist(), e.J.tolist(), reading.force
-        return e
-
-    def step(self, reading: Reading) -> Estimate:
-        e = self.est
-        st = kern.controller_state(reading.theta_mot, self._c, e.q, e.P, e.p_rel, e.J, e.Qg)
-        if st != kern.OK:
-            raise K.KinematicsError(f"the resolver angles {reading.theta_mot.tolist()} rad give no assembly: "
-                                    f"{kern.STATUS_TEXT[st]}")
-        e.qd = qd = self.deriv.step(e.q).tolist()
-        e.Jl = J = e.J.tolist()
-        e.v = np.array([r[0] * qd[0] + r[1] * qd[1] + r[2] * qd[2] + r[3] * qd[3] for r in J])
-        e.ql = e.q.tolist()
-        e.force = reading.force
-        if self.accel is not None:
-            e.dyn = D.terms_at(e.q, qd, e.p_rel, self.p, out=self._dyn)
-            e.qdd = self.accel.step(e.q)
-        return e
+        self.accel.reset(q)

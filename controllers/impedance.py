@@ -17,58 +17,82 @@ environment at the estimated P and dP/dt.
 
 Built from blocks: the :class:`~haptic_sim.controllers.estimator.Estimator` turns the
 readings into q, P, J, q_dot (and q_ddot and the dynamics terms when a term needs them);
-each term of eq. 8.2 is a block with its own state, ``reset(estimate)`` and
-``step(estimate, F_d, tau_prev) -> tau`` (motor side, N m), chosen by the scenario's
+each term of eq. 8.2 is a block with its parameters and state, chosen by the scenario's
 switches (the table ``haptic_sim.controllers.terms``); the controller sums the blocks
 switched on. Every term is exposed per motor as the signals tau_f_k_Nm, tau_d_k_Nm,
 tau_oss_k_Nm, tau_n_k_Nm (zero when off; their sum is tau_m before the current clamp);
 the signal layout follows from the blocks.
+
+One sample is one compiled call (:func:`_sample`, numba): the blocks keep their state in
+the fields of one record (a NumPy structured array, :data:`FIELDS` and each block's
+``FIELDS``), which the Python objects set up (``bind``) and reset, and the compiled sample
+reads and writes. The record's layout is the same whatever the switches (a block switched
+off leaves its fields unread), so the sample compiles once for every scenario. The
+environment's law is compiled too where it has one (``haptic_sim.engine.environments.force_into``),
+else it is called between the estimate and the terms. At this size the cost is Python's,
+not the arithmetic's: one call costs about 2.5 us with tau_f alone, 15 us with every term.
 """
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+import numba
 import numpy as np
 
 from haptic_sim.devices.haptic_interface import kernels as kern
-from haptic_sim.devices.haptic_interface import kinematics as K
-from haptic_sim.devices.haptic_interface import transmission as tr
-from haptic_sim.devices.haptic_interface.constants import consts
+from haptic_sim.devices.haptic_interface.kinematics import KinematicsError
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
-from haptic_sim.engine.lti import DiscreteLTI
+from haptic_sim.engine import environments
+from haptic_sim.engine.lti import DiscreteLTI, advance
 
 from .base import Reading
-from .estimator import Estimate, Estimator
-from .internal_motion import InternalMotionControl
-from .observers import TorqueDisturbanceObserver
-from .terms import TERMS
+from .estimator import FIELDS as ESTIMATE_FIELDS, Estimator, estimate, failure_text
+from .internal_motion import InternalMotionControl, tau_n
+from .observers import TorqueDisturbanceObserver, observe
+from .terms import NAMES, TERMS
 
 if TYPE_CHECKING:
     from haptic_sim.config.scenario import ImpedanceControllerSpec
 
 AXES = ("x", "y", "z")
+_jit = numba.njit(cache=True, nogil=True)
+_force_into = _jit(environments.force_into)  # the environments' laws, compiled
+
+# the terms' switches in the record's "switches": tau_f on; tau_d 0 off, 1 inverse dynamics, 2 gravity
+# compensation; tau_oss on; tau_n 1 internal motion, 0 the null-space PD
+F_ON, D_MODE, OSS_ON, N_MODE = 0, 1, 2, 3
+INVERSE_DYNAMICS, GRAVITY = 1.0, 2.0
+# the signal layout: F_d, the estimated P, the commanded torque, every term of eq. 8.2 per motor, the blocks' own
+SIG_F_D, SIG_P, SIG_CMD, SIG_TERMS = 0, 3, 6, 10
+SIG_OWN = SIG_TERMS + 4 * len(TERMS)
+# what _sample does (stage) and what it returns besides kern.OK and the estimator's failures
+WHOLE, TERMS_ONLY = 0, 1
+NEEDS_F_D, NULL_SPACE_SINGULAR, INTERNAL_MOTION = -1, 30, 40
+
+#: the controller's own fields of the state record: (name, shape)
+FIELDS = (("switches", 4), ("F_d", 3), ("Kt", 4), ("i_max", 4), ("clamp", ()), ("tau", 4), ("tau_prev", 4),
+          ("i_ref", 4), ("term", 4), ("Q", 4), ("sig", SIG_OWN + len(InternalMotionControl.signal_names)))
 
 
 # ----------------------------------------------------------------------------- the terms
 class ImpedancePID:
     """tau_f = T^-1 J^T [PID(F_d - F_m) + ff F_d] (eq. 8.3, Fig. 8.15): PID(s) = Kp + Ki/s +
-    Kd s / (Tf s + 1) on the force error, discretised at Tc."""
+    Kd s / (Tf s + 1) on the force error, discretised at Tc (its state has as many rows as
+    the PID has I and D terms, so it stays out of the record)."""
 
     name, signal_names, needs_dynamics = "tau_f", (), False
+    FIELDS = (("pid_ff", ()),)
 
     def __init__(self, c: ImpedanceControllerSpec, Tc: float, params: HapticInterfaceParams):
-        self.p = params
         self.ff = 1.0 if c.feedforward else 0.0
         self.pid = DiscreteLTI.pid(c.Kp, c.Ki, c.Kd, c.Tf, Tc, n=3, method=c.discretisation)
 
-    def reset(self, e: Estimate) -> None:
-        self.pid.reset()
+    def bind(self, s) -> None:
+        s["switches"][F_ON] = 1.0
+        s["pid_ff"] = self.ff
 
-    def step(self, e: Estimate, F_d: np.ndarray, tau_prev: np.ndarray) -> np.ndarray:
-        J = e.Jl
-        u = (self.pid.step(F_d - e.force) + self.ff * F_d).tolist()
-        Q_f = [J[0][c] * u[0] + J[1][c] * u[1] + J[2][c] * u[2] for c in range(4)]
-        return tr.motor_torques(Q_f, e.ql, self.p)
+    def reset(self, s) -> None:
+        self.pid.reset()
 
 
 class InverseDynamics:
@@ -76,30 +100,33 @@ class InverseDynamics:
     with only the fraction alpha of the inertial part (the scenario's field says why)."""
 
     name, signal_names, needs_dynamics = "tau_d", (), True
+    FIELDS = (("id_alpha", ()),)
 
     def __init__(self, alpha: float, params: HapticInterfaceParams):
-        self.alpha, self.p = float(alpha), params
+        self.alpha = float(alpha)
 
-    def reset(self, e: Estimate) -> None:
+    def bind(self, s) -> None:
+        s["switches"][D_MODE] = INVERSE_DYNAMICS
+        s["id_alpha"] = self.alpha
+
+    def reset(self, s) -> None:
         pass
-
-    def step(self, e: Estimate, F_d: np.ndarray, tau_prev: np.ndarray) -> np.ndarray:
-        return tr.motor_torques(e.dyn.inverse_dynamics(self.alpha * e.qdd), e.ql, self.p)
 
 
 class GravityCompensation:
     """tau_d = T^-1 Q_g(q) (eq. 5.19-5.21), the gravity torques at the estimated q."""
 
     name, signal_names, needs_dynamics = "tau_d", (), False
+    FIELDS = ()
 
     def __init__(self, params: HapticInterfaceParams):
-        self.p = params
+        pass
 
-    def reset(self, e: Estimate) -> None:
-        tr.motor_torques(e.Qg, e.q, self.p)  # loads the compiled kernel
+    def bind(self, s) -> None:
+        s["switches"][D_MODE] = GRAVITY
 
-    def step(self, e: Estimate, F_d: np.ndarray, tau_prev: np.ndarray) -> np.ndarray:
-        return tr.motor_torques(e.Qg, e.ql, self.p)
+    def reset(self, s) -> None:
+        pass
 
 
 class DisturbanceObserver:
@@ -110,60 +137,44 @@ class DisturbanceObserver:
     'direct': as the thesis' block diagram (the scenario's field dob_balance says why)."""
 
     name, signal_names, needs_dynamics = "tau_oss", (), True
+    FIELDS = (("dob_aligned", ()), ("dob_M", (2, 2)), ("dob_z", (2, 4)), ("dob_w", (2, 4)),
+              ("align_M", (3, 3)), ("align_z", (3, 4)), ("align_w", (3, 4)),
+              ("tau_inert", 4), ("tau_rest", 4), ("F_op", 3))
 
     def __init__(self, T_f: float, balance: str, Tc: float, velocity_filter_hz: float,
                  params: HapticInterfaceParams):
-        self.p = params
         self.dob = TorqueDisturbanceObserver(T_f, Tc, n=4)
         self.aligned = balance == "aligned"
         # F(s) of eq. 8.30 itself, for the torques the aligned balance weighs against s^2 F(s) q
-        self.align = (DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin", derivative=0)
-                      if self.aligned else None)
-        self._c = consts(params)
-        self._tau_inert, self._tau_rest, self._F_op = np.zeros(4), np.zeros(4), np.zeros(3)
-        self._out = np.zeros(4)
+        self.align = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin", derivative=0)
 
-    def reset(self, e: Estimate) -> None:
-        dyn = e.dyn
-        kern.motor_side_split(e.q[3], dyn.H, np.zeros(4), dyn.c, dyn.G, dyn.J, np.zeros(3), self._c,
-                              self._tau_inert, self._tau_rest)  # loads the compiled kernel
+    def bind(self, s) -> None:
+        s["switches"][OSS_ON] = 1.0
+        s["dob_aligned"] = 1.0 if self.aligned else 0.0
+        self.dob.Q.bind(s["dob_M"], s["dob_z"], s["dob_w"])
+        self.align.bind(s["align_M"], s["align_z"], s["align_w"])
+
+    def reset(self, s) -> None:
         self.dob.reset()
-        if self.align is not None:
-            self.align.reset()
-
-    def step(self, e: Estimate, F_d: np.ndarray, tau_prev: np.ndarray) -> np.ndarray:
-        dyn, qdd = e.dyn, e.qdd
-        if self.aligned:
-            tau_inert, tau_rest = self._tau_inert, self._tau_rest
-            np.negative(e.force, out=self._F_op)  # the operator's force on the end-effector
-            kern.motor_side_split(e.ql[3], dyn.H, qdd, dyn.c, dyn.G, dyn.J, self._F_op, self._c, tau_inert, tau_rest)
-            applied = self.align.step(tau_prev - tau_rest)
-            self._out[:] = self.dob.step(tau_inert, applied)
-        else:
-            Q_model = dyn.inverse_dynamics(qdd, F_ext=-e.force)
-            self._out[:] = self.dob.step(tr.motor_torques(Q_model, e.ql, self.p), tau_prev)
-        return self._out
+        self.align.reset()
 
 
 class InternalMotion:
     """tau_n = T^-1 H_hat q_ddot_n (§8.1.6, eq. 8.27) with method 9 (haptic_sim.controllers.internal_motion)."""
 
     name, needs_dynamics = "tau_n", True
+    FIELDS = InternalMotionControl.FIELDS
 
     def __init__(self, gains, Tc: float, params: HapticInterfaceParams):
-        self.p = params
         self.im = InternalMotionControl(gains, Tc, params)
         self.signal_names = self.im.signal_names
 
-    def reset(self, e: Estimate) -> None:
+    def bind(self, s) -> None:
+        s["switches"][N_MODE] = 1.0
+        self.im.bind(s)
+
+    def reset(self, s) -> None:
         self.im.reset()
-
-    def step(self, e: Estimate, F_d: np.ndarray, tau_prev: np.ndarray) -> np.ndarray:
-        Q_n = self.im.step(e.ql, e.qd, e.qdd, e.Jl, e.dyn, e.force)
-        return tr.motor_torques(Q_n, e.ql, self.p)
-
-    def signals(self) -> np.ndarray:
-        return self.im.signals()
 
 
 class NullSpacePD:
@@ -171,20 +182,23 @@ class NullSpacePD:
     a theta_m PD kept out of the end-effector force (only the last column of N is needed)."""
 
     name, signal_names, needs_dynamics = "tau_n", (), False
+    FIELDS = (("pd_gains", 3), ("pd_n", 4))
 
     def __init__(self, theta_m_ref: float, Km: float, Dm: float, params: HapticInterfaceParams):
-        self.theta_m_ref, self.Km, self.Dm, self.p = theta_m_ref, Km, Dm, params
-        self._n4 = np.zeros(4)
+        self.gains = (theta_m_ref, Km, Dm)
 
-    def reset(self, e: Estimate) -> None:
-        kern.null_space_column(e.J, self._n4)  # loads the compiled kernel
+    def bind(self, s) -> None:
+        s["switches"][N_MODE] = 0.0
+        s["pd_gains"] = self.gains
 
-    def step(self, e: Estimate, F_d: np.ndarray, tau_prev: np.ndarray) -> np.ndarray:
-        ql = e.ql
-        q4 = self.Km * (self.theta_m_ref - ql[3]) - self.Dm * e.qd[3]
-        if not kern.null_space_column(e.J, self._n4):
-            raise K.KinematicsError(f"J J^T is singular at q = {ql}")
-        return tr.motor_torques([q4 * n for n in self._n4.tolist()], ql, self.p)
+    def reset(self, s) -> None:
+        pass
+
+
+BLOCKS = (ImpedancePID, InverseDynamics, GravityCompensation, DisturbanceObserver, InternalMotion, NullSpacePD)
+#: the state record of one controller: the estimate, every block's fields, the controller's
+STATE = np.dtype([(f, np.float64, shape) for f, shape in ESTIMATE_FIELDS + sum((b.FIELDS for b in BLOCKS), ())
+                  + FIELDS])
 
 
 def term_blocks(c: ImpedanceControllerSpec, Tc: float, params: HapticInterfaceParams = DEFAULT) -> list:
@@ -205,6 +219,103 @@ def term_blocks(c: ImpedanceControllerSpec, Tc: float, params: HapticInterfacePa
     return blocks
 
 
+# ----------------------------------------------------------------------------- one sample
+@_jit
+def _add(term, i, tau, sig):
+    """Term i of eq. 8.2 (the order of TERMS) into its signals and onto tau."""
+    for j in range(4):
+        sig[SIG_TERMS + 4 * i + j] = term[j]
+        tau[j] += term[j]
+
+
+@numba.njit(cache=True)  # not nogil: the spectrum's object-mode FFT takes the GIL
+def _sample(stage, state, theta_mot, force, pid_M, pid_z, pid_w, buf, k, X, tw, f_ext, env_par, env_state):
+    """One sample of eq. 8.2 on the record state[0] (stage WHOLE; TERMS_ONLY starts from F_d
+    in the record): the estimate, F_d at the estimated P and velocity (env_par empty:
+    returns NEEDS_F_D, and the caller evaluates it), every term switched on and their sum,
+    i_ref = tau_m / K_t clamped, the signals. pid_*: the impedance PID's DiscreteLTI arrays;
+    buf, k, X, tw, f_ext: the acceleration spectrum's (internal motion). Returns kern.OK or
+    a failure code. (Fields are read as ``s.name[:]``, plain arrays: estimator.estimate.)"""
+    s = state[0]
+    if stage != TERMS_ONLY:
+        st = estimate(s, theta_mot)
+        if st != kern.OK:
+            return st
+        if env_par.size == 0:
+            return NEEDS_F_D
+        _force_into(env_par, env_state, s.P[:], s.v[:], s.F_d[:])
+    c, q3, J, F_d, on = s.c[:], s.q[3], s.J[:], s.F_d[:], s.switches[:]
+    H, cv, G, dJ, qdd = s.H[:], s.cv[:], s.G[:], s.dJ[:], s.qdd[:]
+    tau, tau_prev, term, Q, sig = s.tau[:], s.tau_prev[:], s.term[:], s.Q[:], s.sig[:]
+    for j in range(4):
+        tau[j] = 0.0
+    if on[F_ON] != 0.0:  # tau_f = T^-1 J^T [PID(F_d - F_m) + ff F_d]   (eq. 8.3)
+        for j in range(3):
+            Q[j] = F_d[j] - force[j]
+        advance(pid_M, pid_z, pid_w, Q[:3])
+        y, ff = pid_w[pid_M.shape[0] - 1], s.pid_ff
+        u0, u1, u2 = y[0] + ff * F_d[0], y[1] + ff * F_d[1], y[2] + ff * F_d[2]
+        for col in range(4):
+            Q[col] = J[0, col] * u0 + J[1, col] * u1 + J[2, col] * u2
+        kern.motor_torques(Q, q3, c, term)
+        _add(term, 0, tau, sig)
+    if on[D_MODE] == INVERSE_DYNAMICS:  # tau_d = T^-1 (alpha H q_ddot + C q_dot + G)   (§8.1.1)
+        for j in range(4):
+            term[j] = s.id_alpha * qdd[j]
+        kern.inverse_dynamics(H, cv, G, dJ, term, np.empty(0), Q)  # no external force
+        kern.motor_torques(Q, q3, c, term)
+        _add(term, 1, tau, sig)
+    elif on[D_MODE] == GRAVITY:  # tau_d = T^-1 Q_g(q)   (eq. 5.19-5.21)
+        kern.motor_torques(s.Qg[:], q3, c, term)
+        _add(term, 1, tau, sig)
+    if on[OSS_ON] != 0.0:  # tau_oss = -Q(z) (tau_model - tau_m,prev)   (eq. 8.4-8.5)
+        F_op = s.F_op[:]
+        for j in range(3):
+            F_op[j] = -force[j]  # the operator's force on the end-effector
+        if s.dob_aligned != 0.0:
+            tau_inert, tau_rest = s.tau_inert[:], s.tau_rest[:]
+            kern.motor_side_split(q3, H, qdd, cv, G, dJ, F_op, c, tau_inert, tau_rest)
+            for j in range(4):
+                term[j] = tau_prev[j] - tau_rest[j]
+            advance(s.align_M[:], s.align_z[:], s.align_w[:], term)
+            observe(s.dob_M[:], s.dob_z[:], s.dob_w[:], tau_inert, s.align_w[:][2], term)
+        else:
+            kern.inverse_dynamics(H, cv, G, dJ, qdd, F_op, term)
+            kern.motor_torques(term, q3, c, Q)
+            observe(s.dob_M[:], s.dob_z[:], s.dob_w[:], Q, tau_prev, term)
+        _add(term, 2, tau, sig)
+    if on[N_MODE] != 0.0:  # tau_n = T^-1 H_hat q_ddot_n   (eq. 8.27)
+        Qn, own = s.im_Qn[:], s.im_sig[:]
+        st = tau_n(s.dq[:], s.dqd[:], qdd, H, cv, G, dJ, s.Jdot_qd[:], force, buf, k, X, tw, f_ext,
+                   s.im_spectrum_par[:], s.im_gv[:], c, s.im_a[:], s.im_F_ext[:], s.im_n[:], s.im_fbar[:], Qn, own)
+        if st != kern.OK:
+            return INTERNAL_MOTION + st
+        kern.motor_torques(Qn, q3, c, term)
+        for j in range(own.size):
+            sig[SIG_OWN + j] = own[j]
+    else:  # tau_n = T^-1 N (K_m (theta_m,ref - theta_m) - D_m dtheta_m)
+        g, n4 = s.pd_gains[:], s.pd_n[:]
+        q4 = g[1] * (g[0] - q3) - g[2] * s.deriv_w[:][2, 3]
+        if not kern.null_space_column(J, n4):
+            return NULL_SPACE_SINGULAR
+        for j in range(4):
+            Q[j] = q4 * n4[j]
+        kern.motor_torques(Q, q3, c, term)
+    _add(term, 3, tau, sig)
+    i_ref, Kt, i_max, P = s.i_ref[:], s.Kt[:], s.i_max[:], s.P[:]
+    for j in range(4):  # i_ref = tau_m / K_t, clamped
+        tau_prev[j] = tau[j]
+        i = tau[j] / Kt[j]
+        if s.clamp != 0.0:
+            i = i_max[j] if i > i_max[j] else i
+            i = -i_max[j] if i < -i_max[j] else i
+        i_ref[j] = i
+        sig[SIG_CMD + j] = i * Kt[j]
+    for j in range(3):
+        sig[SIG_F_D + j], sig[SIG_P + j] = F_d[j], P[j]
+    return kern.OK
+
+
 # ----------------------------------------------------------------------------- the controller
 class ImpedanceController:
     """The controller of eq. 8.2 with the gains and switches of ``spec`` (a
@@ -216,60 +327,66 @@ class ImpedanceController:
                  params: HapticInterfaceParams = DEFAULT):
         self.spec, self.Tc, self.env, self.p = spec, Tc, environment, params
         self.Kt = np.asarray(Kt, dtype=float)
+        if self.Kt.shape != (4,):
+            raise ValueError(f"the impedance controller drives 4 motors, got Kt = {self.Kt.tolist()}")
         self.i_max = None if i_max is None else np.asarray(i_max, dtype=float)
-        self._i_min = None if i_max is None else -self.i_max
         self.blocks = term_blocks(spec, Tc, params)
         self.estimator = Estimator(Tc, spec.velocity_filter_hz, params,
                                    dynamics=any(b.needs_dynamics for b in self.blocks))
+        self._state = np.zeros(1, dtype=STATE)
+        self._s = s = self._state[0]
+        self.estimator.bind(s)
+        for b in self.blocks:
+            b.bind(s)
+        s["Kt"] = self.Kt
+        if self.i_max is not None:
+            s["i_max"], s["clamp"] = self.i_max, 1.0
         # the signal layout: F_d, the estimated P, the commanded torque, every term of eq. 8.2
         # per motor (those switched off stay zero), then the blocks' own signals
-        names: list[str] = []
-
-        def slot(columns) -> slice:
-            names.extend(columns)
-            return slice(len(names) - len(columns), len(names))
-
-        motors = range(1, len(self.Kt) + 1)
-        self._s_F_d = slot([f"F_d_{a}_N" for a in AXES])
-        self._s_P = slot([f"P_est_{a}_m" for a in AXES])
-        self._s_cmd = slot([f"tau_cmd_{k}_Nm" for k in motors])
-        term_slot = {t.name: slot([f"{t.name}_{k}_Nm" for k in motors]) for t in TERMS}
-        self._steps = [(b.step, term_slot[b.name]) for b in self.blocks]
-        self._own = [(b.signals, slot(b.signal_names)) for b in self.blocks if b.signal_names]
+        motors = range(1, 5)
+        names = [*(f"F_d_{a}_N" for a in AXES), *(f"P_est_{a}_m" for a in AXES),
+                 *(f"tau_cmd_{k}_Nm" for k in motors), *(f"{t}_{k}_Nm" for t in NAMES for k in motors)]
+        for b in self.blocks:
+            names.extend(b.signal_names)
         self.signal_names = tuple(names)
-        self._sig = np.zeros(len(names))
-        self._tau = np.zeros(len(self.Kt))
-        self._tau_prev = np.zeros(len(self.Kt))  #: the torque commanded at the last sample (before the clamp)
+        self._sig = s["sig"][:len(names)]
+        pid = next((b.pid for b in self.blocks if isinstance(b, ImpedancePID)), None)
+        pid_arrays = (pid._M, pid._z, pid._w) if pid is not None else (np.zeros((1, 1)), np.zeros((1, 3)),
+                                                                        np.zeros((1, 3)))
+        im = next((b.im for b in self.blocks if isinstance(b, InternalMotion)), None)
+        spectrum = im.spectrum_arrays() if im is not None else (np.zeros((3, 4)), np.zeros(1, dtype=np.int64),
+                                                                np.zeros((3, 3), dtype=complex),
+                                                                np.zeros(3, dtype=complex), np.zeros(3))
+        law = (environment.par, environment.state) if isinstance(environment, environments.Law) else (
+            np.zeros(0), np.zeros(0))
+        self._args = (*pid_arrays, *spectrum, *law)
 
     def reset(self, reading: Reading) -> None:
-        e = self.estimator.reset(reading)
+        s = self._s
+        self.estimator.reset(s, reading.theta_mot)
         for b in self.blocks:
-            b.reset(e)
-        self._tau_prev[:] = 0.0
+            b.reset(s)
+        s["tau_prev"] = 0.0
 
     def step(self, reading: Reading) -> np.ndarray:
-        """One sample: the estimate, F_d at the estimated P and velocity, every term switched
-        on, their sum (eq. 8.2), i_ref = tau_m / K_t clamped. The device model is evaluated by
-        compiled kernels; the rest is float arithmetic, cheaper than NumPy calls at this size."""
-        e = self.estimator.step(reading)
-        F_d = self.env.desired_force(e.P, e.v)
-        s, tau, tau_prev = self._sig, self._tau, self._tau_prev
-        tau[:] = 0.0
-        for step, where in self._steps:
-            term = step(e, F_d, tau_prev)
-            s[where] = term
-            tau += term  # eq. 8.2, in the order of the equation
-        tau_prev[:] = tau
-        i_ref = tau / self.Kt
-        if self.i_max is not None:
-            np.minimum(i_ref, self.i_max, out=i_ref)
-            np.maximum(i_ref, self._i_min, out=i_ref)
-        s[self._s_F_d] = F_d
-        s[self._s_P] = e.P
-        np.multiply(i_ref, self.Kt, out=s[self._s_cmd])
-        for signals, where in self._own:
-            s[where] = signals()
-        return i_ref
+        """One sample (:func:`_sample`): the estimate, F_d at the estimated P and velocity,
+        every term switched on, their sum (eq. 8.2), i_ref = tau_m / K_t clamped."""
+        st = _sample(WHOLE, self._state, reading.theta_mot, reading.force, *self._args)
+        if st == NEEDS_F_D:
+            s = self._s
+            s["F_d"] = self.env.desired_force(s["P"], s["v"])
+            st = _sample(TERMS_ONLY, self._state, reading.theta_mot, reading.force, *self._args)
+        if st != kern.OK:
+            raise KinematicsError(self._failure(st, reading))
+        return self._s["i_ref"].copy()
+
+    def _failure(self, st: int, reading: Reading) -> str:
+        q = self._s["q"].tolist()
+        if st == NULL_SPACE_SINGULAR:
+            return f"J J^T is singular at q = {q}"
+        if st >= INTERNAL_MOTION:
+            return f"internal motion at q = {q}: {kern.STATUS_TEXT[st - INTERNAL_MOTION]}"
+        return failure_text(st, reading.theta_mot, q)
 
     def signals(self) -> np.ndarray:
         return self._sig

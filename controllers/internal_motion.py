@@ -87,11 +87,9 @@ import numpy as np
 from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface.constants import consts
 from haptic_sim.devices.haptic_interface import kinematics as K
-from haptic_sim.devices.haptic_interface import redundancy as R
-from haptic_sim.devices.haptic_interface import transmission as tr
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
 
-from .acceleration_spectrum import AccelerationSpectrum
+from .acceleration_spectrum import AccelerationSpectrum, _centroids, push
 
 if TYPE_CHECKING:
     from haptic_sim.config.scenario import InternalMotionSpec
@@ -218,59 +216,105 @@ def _tau_n_core(q, qd, J, H, F_ext, fbar, gv, c, s011_acc, n, Qn, sig):
     return kern.OK
 
 
-class InternalMotionControl:
-    """tau_n of eq. 8.27 (joint side) from the sampled state, one call per controller sample.
+@_jit
+def _acceleration_gradient(q, qdd, H, cv, G, J, F_ext, gv, c, n):
+    """(status, -k01 n . grad_qdd w_1) of eq. 4.63-4.64 at the task part of q_ddot
+    (J_H^+ J q_ddot, eq. 4.61): n . H T_v^-1 C_m / w_1 = (T_v^-T H n) . C_m / w_1, with C_m the
+    motor torques of the inverse dynamics against the operator's force (redundancy.motor_torque_norm)."""
+    if not kern.null_vector(J, n):
+        return kern.SINGULAR, math.nan
+    Hn = np.dot(H, n)
+    r = np.dot(Hn, qdd) / np.dot(n, Hn)
+    qdd_task = np.empty(4)
+    for j in range(4):
+        qdd_task[j] = qdd[j] - n[j] * r
+    Q = np.empty(4)
+    kern.inverse_dynamics(H, cv, G, J, qdd_task, F_ext, Q)
+    C_m = np.empty(4)
+    kern.motor_torques(Q, q[3], c, C_m)
+    w1 = math.sqrt(np.dot(C_m, C_m))
+    if not w1 > 0.0:
+        return kern.OK, 0.0
+    kern.motor_torques(Hn, q[3], c, Q)
+    return kern.OK, -gv[7] * np.dot(Q, C_m) / w1
 
-    ``step(q, qd, qdd, J, dyn, force)``: q, qd as float lists, qdd (4,) the estimated joint
-    acceleration, J the rows of the Jacobian, dyn the ``dynamics.DynamicsTerms`` at (q, qd),
-    force the force-sensor reading [N] (force on the operator's hand). Returns Q_n (4,)
-    [N m] at the joints; the caller maps it to the motors (T_v^-T, eq. 5.37).
+
+@numba.njit(cache=True)  # not nogil: the spectrum's object-mode FFT takes the GIL
+def tau_n(q, qd, qdd, H, cv, G, J, Jdot_qd, force, buf, k, X, tw, f_ext, spectrum_par, gv, c, a, F_ext, n, fbar, Qn,
+          sig):
+    """Q_n of eq. 8.27 (joint side) into Qn, the signals into sig; returns a status code.
+
+    q, qd, H, cv, G, J, Jdot_qd: the dynamics terms at (q, q_dot) (kernels.dynamics_terms), qdd
+    the estimated q_ddot, force the force-sensor reading [N] (on the operator's hand); buf, k,
+    X, tw, f_ext, spectrum_par = (a_floor, ms_scale): the acceleration spectrum's arrays
+    (AccelerationSpectrum); gv the gains (_GAINS), c the device's constants; a, F_ext, n,
+    fbar: work arrays (the end-effector acceleration, -F_m, the null vector, the centroids)."""
+    # end-effector acceleration d/dt (J q_dot) = J q_ddot + dJ/dt q_dot and its spectrum (4.67-4.72)
+    Jq = np.dot(J, qdd)
+    for j in range(3):
+        a[j] = Jq[j] + Jdot_qd[j]
+        F_ext[j] = -force[j]  # the operator's force on the end-effector
+    push(buf, k, a, X, tw)
+    _centroids(X, f_ext, buf.shape[1] // 2, spectrum_par[0], spectrum_par[1], fbar)
+    s011 = math.nan
+    if gv[23] == 0.0 and gv[6] != 0.0:  # torque_gradient 'acceleration' with alpha != 0
+        st, s011 = _acceleration_gradient(q, qdd, H, cv, G, J, F_ext, gv, c, n)
+        if st != kern.OK:
+            return st
+    return _tau_n_core(q, qd, J, H, F_ext, fbar, gv, c, s011, n, Qn, sig)
+
+
+class InternalMotionControl:
+    """tau_n of eq. 8.27 (joint side) from the sampled state, one call per controller sample
+    (:func:`tau_n`).
+
+    ``step(q, qd, qdd, J, dyn, force)``: qdd (4,) the estimated joint acceleration, dyn the
+    ``dynamics.DynamicsTerms`` at (q, qd) (q, qd and J are read from it), force the
+    force-sensor reading [N] (force on the operator's hand). Returns Q_n (4,) [N m] at the
+    joints; the caller maps it to the motors (T_v^-T, eq. 5.37). The impedance controller
+    calls :func:`tau_n` on its state record instead, after ``bind``.
     """
 
     #: internal signals, in the order of :meth:`signals`
     signal_names = ("G1", "G2", "G3", "fbar_x_Hz", "fbar_y_Hz", "fbar_z_Hz", "ict_ctrl", "qdd0_m_rad_s2",
                     "nu_m_rad_s")
+    #: its fields of the impedance controller's state record: (name, shape)
+    FIELDS = (("im_gv", len(_GAINS)), ("im_spectrum_par", 2), ("im_a", 3), ("im_F_ext", 3), ("im_n", 4),
+              ("im_fbar", 3), ("im_Qn", 4), ("im_sig", len(signal_names)))
 
     def __init__(self, gains: InternalMotionSpec, Tc: float, params: HapticInterfaceParams = DEFAULT):
         """``gains``: a validated ``haptic_sim.config.scenario.InternalMotionSpec`` (its
         fields are the gains, its validation their ranges)."""
         g = gains
         self.g, self.Tc, self.p = g, Tc, params
-        self.spectrum = AccelerationSpectrum(g.n_p, Tc, g.a_floor)
-        self._sig = np.zeros(len(self.signal_names))
-        self._Qn = np.zeros(4)
-        self._n = np.zeros(4)
-        self._a = np.zeros(3)
-        self._F_ext = np.zeros(3)
-        self._gv = _gain_vector(g)
+        self.spectrum = sp = AccelerationSpectrum(g.n_p, Tc, g.a_floor)
         self._c = consts(params)
+        self._arrays = {"im_gv": _gain_vector(g), "im_spectrum_par": np.array([sp.a_floor, sp._ms_scale]),
+                        **{f: np.zeros(shape) for f, shape in self.FIELDS[2:]}}
+
+    def bind(self, s) -> None:
+        """Keep the gains and the work arrays in the fields of the record s."""
+        for f, arr in self._arrays.items():
+            s[f] = arr
+            self._arrays[f] = s[f]
+
+    def spectrum_arrays(self) -> tuple:
+        """(buf, k, X, tw, f_ext) of :func:`tau_n`."""
+        sp = self.spectrum
+        return sp._buf, sp._k, sp._X, sp._tw, sp._f_ext
 
     def reset(self) -> None:
         self.spectrum.reset()
-        self._sig[:] = 0.0
+        self._arrays["im_sig"][:] = 0.0
 
     def step(self, q, qd, qdd: np.ndarray, J, dyn, force: np.ndarray) -> np.ndarray:
-        g = self.g
-        # ---- end-effector acceleration d/dt (J q_dot) = J q_ddot + dJ/dt q_dot and its spectrum (4.67-4.72)
-        np.matmul(dyn.J, qdd, out=self._a)
-        np.add(self._a, dyn.Jdot_qd, out=self._a)
-        self.spectrum.push(self._a)
-        fbar = self.spectrum.update()
-        np.negative(force, out=self._F_ext)  # the operator's force on the end-effector
-        s011 = math.nan
-        if g.torque_gradient == "acceleration" and g.alpha != 0.0:
-            # -k01 n . grad_qdd w1 (4.63-4.64) at the task part of qdd (4.61), interpreted
-            n = np.array(R.null_vector(dyn.J))
-            Hn = dyn.H @ n
-            qdd_task = qdd - n * (float(Hn @ qdd) / float(n @ Hn))
-            w1, C_m = R.motor_torque_norm(dyn, qdd_task, self._F_ext, self.p)
-            # n . H T_v^-1 C_m = (T_v^-T H n) . C_m
-            s011 = -g.k01 * float(tr.motor_torques(Hn, dyn.q, self.p) @ C_m) / w1 if w1 > 0.0 else 0.0
-        st = _tau_n_core(dyn.q, dyn.qd, dyn.J, dyn.H, self._F_ext, fbar, self._gv, self._c, s011, self._n,
-                         self._Qn, self._sig)
+        w = self._arrays
+        st = tau_n(dyn.q, dyn.qd, np.asarray(qdd, dtype=float), dyn.H, dyn.c, dyn.G, dyn.J, dyn.Jdot_qd,
+                   np.asarray(force, dtype=float), *self.spectrum_arrays(), w["im_spectrum_par"], w["im_gv"], self._c,
+                   w["im_a"], w["im_F_ext"], w["im_n"], w["im_fbar"], w["im_Qn"], w["im_sig"])
         if st != kern.OK:
             raise K.KinematicsError(f"internal motion at q = {dyn.q.tolist()}: {kern.STATUS_TEXT[st]}")
-        return self._Qn
+        return w["im_Qn"]
 
     def signals(self) -> np.ndarray:
-        return self._sig
+        return self._arrays["im_sig"]

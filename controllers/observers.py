@@ -9,12 +9,29 @@ model, d_hat = -Q d (eq. 8.5) and the output sees P (1 - Q) d instead of P d.
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 
-from haptic_sim.engine.lti import DiscreteLTI
+from haptic_sim.engine.lti import DiscreteLTI, advance
+
+
+@numba.njit(cache=True, nogil=True)
+def observe(M, z, w, tau_d, tau_m_prev, out):
+    """tau_oss = -Q(z) (tau_d - tau_m) (eq. 8.4-8.5) into out, Q the block (M, z, w) of
+    DiscreteLTI; tau_m_prev is the torque held over the sample that produced the measured
+    motion."""
+    for j in range(out.shape[0]):
+        out[j] = tau_d[j] - tau_m_prev[j]
+    advance(M, z, w, out)
+    ns = M.shape[0] - 1
+    for j in range(out.shape[0]):
+        out[j] = -w[ns, j]
 
 
 class TorqueDisturbanceObserver:
+    """Q(s) = 1/(1 + T_f s) discretised at Tc for n channels; ``step`` is :func:`observe` on
+    its own arrays (the impedance controller calls it on its state record's, see ``Q.bind``)."""
+
     def __init__(self, T_f: float = 1e-3, Tc: float = 1e-3, n: int = 4, method: str = "zoh"):
         self.Q = DiscreteLTI.lowpass1(T_f, Tc, n, method)
         self._out = np.zeros(n)
@@ -24,7 +41,7 @@ class TorqueDisturbanceObserver:
         self._out[:] = 0.0
 
     def step(self, tau_d: np.ndarray, tau_m_prev: np.ndarray) -> np.ndarray:
-        """tau_oss = -Q(z) (tau_d - tau_m) (eq. 8.4-8.5); tau_m_prev is the torque held over
-        the sample that produced the measured motion."""
-        np.negative(self.Q.step(np.subtract(tau_d, tau_m_prev)), out=self._out)
+        """tau_oss (eq. 8.4-8.5), an array owned by the observer."""
+        Q = self.Q
+        observe(Q._M, Q._z, Q._w, np.asarray(tau_d, dtype=float), np.asarray(tau_m_prev, dtype=float), self._out)
         return self._out

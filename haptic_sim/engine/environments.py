@@ -9,6 +9,16 @@ A positive component pushes the hand along that axis.  With this convention the
 desired impedance carries the minus sign of eq. 7.8, Z_d(s) = -(M_d s + B_d + K_d/s),
 so a spring pulls the hand back towards its anchor and a damper opposes the motion
 (§7.3.1, §8.3 "Ambienti virtuali"; §8.3 writes Z_d = K/s and Z_d = B without the sign).
+
+Compiled form: every environment here keeps its parameters in one float vector ``par``
+(``par[0]`` its kind, the rest its parameters, set from the constructor's arguments) and
+its state in ``state`` (the time-ramp obstacle's |F_d|; empty for the others); its law is
+:func:`force_into` (par, state, x, v), written so that numba compiles it as it is: the
+impedance controller's compiled sample (controllers/impedance.py) calls the compiled
+form with the same arrays, ``desired_force`` the interpreted one (this module stays pure
+Python: the scenario schema imports it). The object is the one source of its parameters
+and state. An environment without ``par`` (the teleoperation couplings, a dm_env agent's
+commanded force) is called through ``desired_force``.
 """
 
 from __future__ import annotations
@@ -16,6 +26,9 @@ from __future__ import annotations
 from typing import Protocol
 
 import numpy as np
+
+# the kinds of par[0]
+NONE, SPRING, DAMPER, OBSTACLE, OBSTACLE_TIME_RAMP, WALL = 0.0, 1.0, 2.0, 3.0, 4.0, 5.0
 
 
 class Environment(Protocol):
@@ -28,41 +41,88 @@ def _vec3(x) -> np.ndarray:
     return np.asarray(x, dtype=float).reshape(3)
 
 
-class NoEnvironment:
-    """Free space, Z_d = 0 so F_d = 0: the transparency test of §8.3.4 (Fig. 8.40)."""
+# ----------------------------------------------------------------------------- the laws
+def force_into(par, state, x, v, out):
+    """F_d of the environment (par, state) at (x, v) into out (3), by its kind par[0]; the
+    laws are the classes' (their docstrings), s = n . (x - point) the signed distance."""
+    kind = par[0]
+    if kind == SPRING:  # par = [kind, K, anchor (3)]
+        for i in range(3):
+            out[i] = -par[1] * (x[i] - par[2 + i])
+    elif kind == DAMPER:  # par = [kind, B]
+        for i in range(3):
+            out[i] = -par[1] * v[i]
+    elif kind == OBSTACLE or kind == OBSTACLE_TIME_RAMP:
+        # par = [kind, point (3), normal (3), F_max, stiffness, (time ramp:) rate, Tc]; state = [|F_d|]
+        s = np.dot(par[4:7], x - par[1:4])
+        if kind == OBSTACLE:
+            magnitude = min(max(par[8] * (par[7] / par[8] - s), 0.0), par[7])
+        else:
+            step = par[9] * par[10]
+            if s < par[7] / par[8]:
+                state[0] = min(par[7], state[0] + step)
+            else:
+                state[0] = max(0.0, state[0] - step)
+            magnitude = state[0]
+        for i in range(3):
+            out[i] = magnitude * par[4 + i]
+    elif kind == WALL:  # par = [kind, point (3), normal (3), K, B]
+        s = par[4] * (x[0] - par[1]) + par[5] * (x[1] - par[2]) + par[6] * (x[2] - par[3])
+        if s >= 0.0:
+            out[:] = 0.0
+        else:
+            magnitude = -par[7] * s - par[8] * (par[4] * v[0] + par[5] * v[1] + par[6] * v[2])
+            for i in range(3):
+                out[i] = magnitude * par[4 + i]
+    else:
+        out[:] = 0.0
+
+
+class Law:
+    """An environment of this module: its ``par`` and ``state`` (module docstring)."""
+
+    par: np.ndarray
+    state = np.zeros(0)
 
     def desired_force(self, x, v) -> np.ndarray:
-        return np.zeros(3)
+        out = np.empty(3)
+        force_into(self.par, self.state, _vec3(x), _vec3(v), out)
+        return out
 
 
-class Spring:
+class NoEnvironment(Law):
+    """Free space, Z_d = 0 so F_d = 0: the transparency test of §8.3.4 (Fig. 8.40)."""
+
+    def __init__(self):
+        self.par = np.array([NONE])
+
+
+class Spring(Law):
     """Purely elastic environment, Z_d = K/s (§8.3, eq. 7.8 with M_d = B_d = 0).
 
     F_d = -K (x - anchor), K in N/m, anchor in m (fixed frame).
     """
 
     def __init__(self, K: float, anchor):
-        self.K = float(K)
-        self.anchor = _vec3(anchor)
+        self.par = np.concatenate(([SPRING, float(K)], _vec3(anchor)))
 
-    def desired_force(self, x, v) -> np.ndarray:
-        return -self.K * (_vec3(x) - self.anchor)
+    K = property(lambda self: float(self.par[1]))
+    anchor = property(lambda self: self.par[2:5])
 
 
-class Damper:
+class Damper(Law):
     """Purely dissipative environment, Z_d = B (§8.3, §8.3.2 uses Z_d = 40).
 
     F_d = -B v, B in N s/m.
     """
 
     def __init__(self, B: float):
-        self.B = float(B)
+        self.par = np.array([DAMPER, float(B)])
 
-    def desired_force(self, x, v) -> np.ndarray:
-        return -self.B * _vec3(v)
+    B = property(lambda self: float(self.par[1]))
 
 
-class Obstacle:
+class Obstacle(Law):
     """Plane obstacle of §8.3 "Ambiente ostacolo" and §8.3.3 (Fig. 8.24).
 
     The thesis: the force "increases approaching the obstacle, reaches its maximum at
@@ -82,26 +142,25 @@ class Obstacle:
     the approach speed); :class:`ObstacleTimeRamp` is the second one, which it uses.
     """
 
+    _kind = OBSTACLE
+
     def __init__(self, point, normal, F_max: float = 40.0, stiffness: float = 2000.0):
         if F_max <= 0.0 or stiffness <= 0.0:
             raise ValueError("F_max and stiffness must be > 0")
         n = _vec3(normal)
         if np.linalg.norm(n) == 0.0:
             raise ValueError("normal must be a non-zero 3-vector")
-        self.point = _vec3(point)
-        self.normal = n / np.linalg.norm(n)
-        self.F_max = float(F_max)
-        self.stiffness = float(stiffness)
+        self.par = np.concatenate(([self._kind], _vec3(point), n / np.linalg.norm(n), [float(F_max), float(stiffness)]))
+
+    point = property(lambda self: self.par[1:4])
+    normal = property(lambda self: self.par[4:7])
+    F_max = property(lambda self: float(self.par[7]))
+    stiffness = property(lambda self: float(self.par[8]))
 
     @property
     def ramp_width(self) -> float:
         """delta = F_max / stiffness (m): the distance over which F_d rises to F_max."""
         return self.F_max / self.stiffness
-
-    def desired_force(self, x, v) -> np.ndarray:
-        s = float(self.normal @ (_vec3(x) - self.point))
-        magnitude = np.clip(self.stiffness * (self.ramp_width - s), 0.0, self.F_max)
-        return magnitude * self.normal
 
 
 class ObstacleTimeRamp(Obstacle):
@@ -121,29 +180,30 @@ class ObstacleTimeRamp(Obstacle):
     (the controller calls it once per sample); :meth:`reset` returns to no contact.
     """
 
+    _kind = OBSTACLE_TIME_RAMP
+
     def __init__(self, point, normal, F_max: float = 40.0, stiffness: float = 2000.0,
                  approach_speed: float = 0.1, Tc: float = 1e-3):
         super().__init__(point, normal, F_max, stiffness)
         if approach_speed <= 0.0 or Tc <= 0.0:
             raise ValueError("approach_speed and Tc must be > 0")
-        self.approach_speed, self.Tc = float(approach_speed), float(Tc)
-        self.rate = self.stiffness * self.approach_speed
-        self.magnitude = 0.0
+        self.approach_speed = float(approach_speed)
+        self.par = np.concatenate((self.par, [self.stiffness * self.approach_speed, float(Tc)]))
+        self.state = np.zeros(1)  # |F_d| [N]
+
+    rate = property(lambda self: float(self.par[9]))  #: d|F_d|/dt [N/s]
+    Tc = property(lambda self: float(self.par[10]))
+
+    @property
+    def magnitude(self) -> float:
+        """|F_d| now [N]."""
+        return float(self.state[0])
 
     def reset(self) -> None:
-        self.magnitude = 0.0
-
-    def desired_force(self, x, v) -> np.ndarray:
-        s = float(self.normal @ (_vec3(x) - self.point))
-        step = self.rate * self.Tc
-        if s < self.ramp_width:
-            self.magnitude = min(self.F_max, self.magnitude + step)
-        else:
-            self.magnitude = max(0.0, self.magnitude - step)
-        return self.magnitude * self.normal
+        self.state[0] = 0.0
 
 
-class Wall:
+class Wall(Law):
     """Unilateral spring-damper wall: the sampled virtual wall of haptics (Colgate and
     Schenkel 1997; Gil, Avello, Rubio and Flórez 2004), used for the Z-width.
 
@@ -164,21 +224,14 @@ class Wall:
         n = _vec3(normal)
         if np.linalg.norm(n) == 0.0:
             raise ValueError("normal must be a non-zero 3-vector")
-        self.K, self.B = float(K), float(B)
-        self.point = _vec3(point)
-        self.normal = n / np.linalg.norm(n)
-        self._n = self.normal.tolist()
-        self._p = self.point.tolist()
+        self.par = np.concatenate(([WALL], _vec3(point), n / np.linalg.norm(n), [float(K), float(B)]))
+
+    point = property(lambda self: self.par[1:4])
+    normal = property(lambda self: self.par[4:7])
+    K = property(lambda self: float(self.par[7]))
+    B = property(lambda self: float(self.par[8]))
 
     def penetration(self, x) -> float:
         """s = n . (x - point) [m]: negative inside the wall."""
-        n, p = self._n, self._p
+        n, p = self.par[4:7].tolist(), self.par[1:4].tolist()
         return n[0] * (x[0] - p[0]) + n[1] * (x[1] - p[1]) + n[2] * (x[2] - p[2])
-
-    def desired_force(self, x, v) -> np.ndarray:
-        s = self.penetration(x)
-        if s >= 0.0:
-            return np.zeros(3)
-        n = self._n
-        magnitude = -self.K * s - self.B * (n[0] * v[0] + n[1] * v[1] + n[2] * v[2])
-        return magnitude * self.normal

@@ -78,7 +78,7 @@ def tf2ss(num, den):
 
 
 @numba.njit(cache=True, nogil=True)
-def _advance(M, z, w, u):
+def advance(M, z, w, u):
     """[x+; y] = M [x; u] for every channel (columns of z), then x <- x+: one compiled pass
     (at these sizes NumPy's per-call overhead is most of the cost)."""
     ns = z.shape[0] - 1
@@ -141,6 +141,15 @@ class DiscreteLTI:
         self.x = self._z[:ns]
         self._y = self._w[ns]
         self._shape = (self.n,)
+
+    def bind(self, M, z, w) -> None:
+        """Keep the block's matrices and state in M, z, w from now on (arrays of the shapes of
+        its own, e.g. fields of a controller's state record, which a compiled sample steps
+        with :func:`advance`); their values are copied over."""
+        M[...], z[...], w[...] = self._M, self._z, self._w
+        self._M, self._z, self._w = M, z, w
+        ns = self.n_states
+        self.x, self._y = z[:ns], w[ns]
 
     @property
     def n_states(self):
@@ -213,5 +222,5 @@ class DiscreteLTI:
         """Advance one period with input u (shape (n,)) and return y[k] (shape (n,))."""
         if type(u) is not np.ndarray or u.shape != self._shape or u.dtype != np.float64:
             u = np.broadcast_to(np.asarray(u, dtype=float), self._shape)
-        _advance(self._M, self._z, self._w, u)
+        advance(self._M, self._z, self._w, u)
         return self._y

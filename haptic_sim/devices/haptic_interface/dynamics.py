@@ -98,6 +98,9 @@ __all__ = [
 
 
 # --------------------------------------------------------------------------- terms
+_NO_FORCE = np.zeros(0)
+
+
 class DynamicsTerms:
     """Everything a controller needs at one (q, q_dot), joint side (NumPy arrays):
 
@@ -122,10 +125,11 @@ class DynamicsTerms:
                    np.zeros(3), np.zeros((4, 4)), np.zeros(4), (0.0, 0.0, 0.0))
 
     def inverse_dynamics(self, qdd, F_ext=None, f_base: float = 0.0) -> np.ndarray:
-        """Q = H q_ddot + C q_dot + G - J^T F_ext - (dp_z'/dtheta_m) f_z' e_4 (eq. 5.26-5.29)."""
-        Q = self.H @ np.asarray(qdd, dtype=float) + self.c + self.G
-        if F_ext is not None:
-            Q -= self.J.T @ np.asarray(F_ext, dtype=float)
+        """Q = H q_ddot + C q_dot + G - J^T F_ext - (dp_z'/dtheta_m) f_z' e_4 (eq. 5.26-5.29;
+        :func:`.kernels.inverse_dynamics`)."""
+        Q = np.empty(4)
+        kern.inverse_dynamics(self.H, self.c, self.G, self.J, np.ascontiguousarray(qdd, dtype=float),
+                              _NO_FORCE if F_ext is None else np.ascontiguousarray(F_ext, dtype=float), Q)
         if f_base:
             Q[3] -= self.J[2, 3] * f_base
         return Q

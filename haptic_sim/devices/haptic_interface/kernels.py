@@ -368,6 +368,20 @@ def dynamics_terms(q, qd, px, py, pz, payload_kg, c, H, cv, Gv, J, acc, Tv, rate
 
 
 @_jit
+def inverse_dynamics(H, cv, G, J, qdd, F_ext, out):
+    """Q = H q_ddot + C q_dot + G - J^T F_ext (eq. 5.26-5.29) into out (4); F_ext empty: no
+    external force. The products are BLAS's (np.dot), so the numbers are NumPy's
+    H @ qdd + c + G - J.T @ F_ext to the bit."""
+    Hq = np.dot(H, qdd)
+    for r in range(4):
+        out[r] = Hq[r] + cv[r] + G[r]
+    if F_ext.size:
+        JF = np.dot(J.T, F_ext)
+        for r in range(4):
+            out[r] -= JF[r]
+
+
+@_jit
 def motor_side_split(theta_m, H, qdd, cv, Gv, J, F_ext, c, tau_inert, tau_rest):
     """The motor torques of the inverse dynamics (eq. 5.26-5.37) in two parts, into
     tau_inert (4) = T^-1 H q_ddot and tau_rest (4) = T^-1 (C q_dot + G - J^T F_ext)."""
