@@ -27,7 +27,6 @@ from haptic_sim.engine.lti import DiscreteLTI, advance
 
 #: the estimator's fields of the controller's state record: (name, shape)
 FIELDS = (
-    ("c", kern.N_CONSTS),  # the device's constants (kernels.consts)
     ("dynamics", ()),  # 1: q_ddot and the dynamics terms are estimated
     ("q", 4), ("P", 3), ("p_rel", 3), ("J", (3, 4)), ("Qg", 4),  # q [rad, m], P, P - O', dP/dq, Q_g
     ("v", 3), ("qdd", 4),  # J q_dot [m/s]; q_ddot = s^2 F(s) q
@@ -45,11 +44,12 @@ RESOLVERS, DYNAMICS = 10, 20
 
 
 @numba.njit(cache=True, nogil=True)
-def estimate(s, theta_mot) -> int:
-    """One sample's estimate into the record s (module docstring); returns kern.OK, or
-    RESOLVERS / DYNAMICS + the kernel's status. (A field is read as ``s.name[:]``: a plain
-    array, so the kernels run as compiled for arrays and not once more for a record's.)"""
-    c, q, P, p_rel, J, v = s.c[:], s.q[:], s.P[:], s.p_rel[:], s.J[:], s.v[:]
+def estimate(s, c, theta_mot) -> int:
+    """One sample's estimate into the record s (module docstring), c the device's constants
+    (kernels.consts); returns kern.OK, or RESOLVERS / DYNAMICS + the kernel's status. (A field
+    is read as ``s.name[:]``: a plain array, so the kernels run as compiled for arrays and not
+    once more for a record's.)"""
+    q, P, p_rel, J, v = s.q[:], s.P[:], s.p_rel[:], s.J[:], s.v[:]
     st = kern.controller_state(theta_mot, c, q, P, p_rel, J, s.Qg[:])
     if st != kern.OK:
         return RESOLVERS + st
@@ -88,12 +88,12 @@ class Estimator:
     def __init__(self, Tc: float, velocity_filter_hz: float, params: HapticInterfaceParams = DEFAULT,
                  dynamics: bool = False):
         self.p = params
+        self.c = consts(params)  #: the device's constants (read-only, as every caller of the kernels has them)
         self.dynamics = dynamics
         self.deriv = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin")
         self.accel = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin", derivative=2)
 
     def bind(self, s) -> None:
-        s["c"] = consts(self.p)
         s["dynamics"] = 1.0 if self.dynamics else 0.0
         self.deriv.bind(s["deriv_M"], s["deriv_z"], s["deriv_w"])
         self.accel.bind(s["accel_M"], s["accel_z"], s["accel_w"])
@@ -101,13 +101,13 @@ class Estimator:
     def reset(self, s, theta_mot) -> None:
         """The filters at rest at the first reading's q (the steady state for a constant
         input), the dynamics terms at rest."""
-        if kern.controller_state(theta_mot, s["c"], s["q"], s["P"], s["p_rel"], s["J"], s["Qg"]) != kern.OK:
+        if kern.controller_state(theta_mot, self.c, s["q"], s["P"], s["p_rel"], s["J"], s["Qg"]) != kern.OK:
             raise K.KinematicsError(f"the first resolver angles {theta_mot.tolist()} rad give no assembly")
         q = s["q"].copy()
         if self.dynamics:
             s["dq"], s["dqd"] = q, 0.0
             px, py, pz = s["p_rel"].tolist()
-            st = kern.dynamics_terms(s["dq"], s["dqd"], px, py, pz, 0.0, s["c"], s["H"], s["cv"], s["G"], s["dJ"],
+            st = kern.dynamics_terms(s["dq"], s["dqd"], px, py, pz, 0.0, self.c, s["H"], s["cv"], s["G"], s["dJ"],
                                      s["Jdot_qd"], s["Tv"], s["rates"])
             if st != kern.OK:
                 raise K.KinematicsError(f"dynamics at q = {q.tolist()}: {kern.STATUS_TEXT[st]}")

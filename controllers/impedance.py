@@ -56,7 +56,7 @@ if TYPE_CHECKING:
 
 AXES = ("x", "y", "z")
 _jit = numba.njit(cache=True, nogil=True)
-_force_into = _jit(environments.force_into)  # the environments' laws, compiled
+environment_force = _jit(environments.force_into)  #: the environments' laws, compiled
 
 # the terms' switches in the record's "switches": tau_f on; tau_d 0 off, 1 inverse dynamics, 2 gravity
 # compensation; tau_oss on; tau_n 1 internal motion, 0 the null-space PD
@@ -83,7 +83,7 @@ class ImpedancePID:
     name, signal_names, needs_dynamics = "tau_f", (), False
     FIELDS = (("pid_ff", ()),)
 
-    def __init__(self, c: ImpedanceControllerSpec, Tc: float, params: HapticInterfaceParams):
+    def __init__(self, c: ImpedanceControllerSpec, Tc: float):
         self.ff = 1.0 if c.feedforward else 0.0
         self.pid = DiscreteLTI.pid(c.Kp, c.Ki, c.Kd, c.Tf, Tc, n=3, method=c.discretisation)
 
@@ -102,7 +102,7 @@ class InverseDynamics:
     name, signal_names, needs_dynamics = "tau_d", (), True
     FIELDS = (("id_alpha", ()),)
 
-    def __init__(self, alpha: float, params: HapticInterfaceParams):
+    def __init__(self, alpha: float):
         self.alpha = float(alpha)
 
     def bind(self, s) -> None:
@@ -118,9 +118,6 @@ class GravityCompensation:
 
     name, signal_names, needs_dynamics = "tau_d", (), False
     FIELDS = ()
-
-    def __init__(self, params: HapticInterfaceParams):
-        pass
 
     def bind(self, s) -> None:
         s["switches"][D_MODE] = GRAVITY
@@ -141,8 +138,7 @@ class DisturbanceObserver:
               ("align_M", (3, 3)), ("align_z", (3, 4)), ("align_w", (3, 4)),
               ("tau_inert", 4), ("tau_rest", 4), ("F_op", 3))
 
-    def __init__(self, T_f: float, balance: str, Tc: float, velocity_filter_hz: float,
-                 params: HapticInterfaceParams):
+    def __init__(self, T_f: float, balance: str, Tc: float, velocity_filter_hz: float):
         self.dob = TorqueDisturbanceObserver(T_f, Tc, n=4)
         self.aligned = balance == "aligned"
         # F(s) of eq. 8.30 itself, for the torques the aligned balance weighs against s^2 F(s) q
@@ -184,7 +180,7 @@ class NullSpacePD:
     name, signal_names, needs_dynamics = "tau_n", (), False
     FIELDS = (("pd_gains", 3), ("pd_n", 4))
 
-    def __init__(self, theta_m_ref: float, Km: float, Dm: float, params: HapticInterfaceParams):
+    def __init__(self, theta_m_ref: float, Km: float, Dm: float):
         self.gains = (theta_m_ref, Km, Dm)
 
     def bind(self, s) -> None:
@@ -205,17 +201,17 @@ def term_blocks(c: ImpedanceControllerSpec, Tc: float, params: HapticInterfacePa
     """The blocks of the terms of eq. 8.2 that ``c`` switches on, in the order of the equation."""
     blocks = []
     if c.force_control:
-        blocks.append(ImpedancePID(c, Tc, params))
+        blocks.append(ImpedancePID(c, Tc))
     if c.inverse_dynamics:
-        blocks.append(InverseDynamics(c.inverse_dynamics_inertia, params))
+        blocks.append(InverseDynamics(c.inverse_dynamics_inertia))
     elif c.gravity_compensation:
-        blocks.append(GravityCompensation(params))
+        blocks.append(GravityCompensation())
     if c.disturbance_observer:
-        blocks.append(DisturbanceObserver(c.dob_T_f, c.dob_balance, Tc, c.velocity_filter_hz, params))
+        blocks.append(DisturbanceObserver(c.dob_T_f, c.dob_balance, Tc, c.velocity_filter_hz))
     if c.internal_motion:
         blocks.append(InternalMotion(c.internal_motion_params, Tc, params))
     else:
-        blocks.append(NullSpacePD(c.theta_m_ref, c.theta_m_Kp, c.theta_m_Kd, params))
+        blocks.append(NullSpacePD(c.theta_m_ref, c.theta_m_Kp, c.theta_m_Kd))
     return blocks
 
 
@@ -229,22 +225,22 @@ def _add(term, i, tau, sig):
 
 
 @numba.njit(cache=True)  # not nogil: the spectrum's object-mode FFT takes the GIL
-def _sample(stage, state, theta_mot, force, pid_M, pid_z, pid_w, buf, k, X, tw, f_ext, env_par, env_state):
-    """One sample of eq. 8.2 on the record state[0] (stage WHOLE; TERMS_ONLY starts from F_d
-    in the record): the estimate, F_d at the estimated P and velocity (env_par empty:
+def _sample(stage, state, c, theta_mot, force, pid_M, pid_z, pid_w, buf, k, X, tw, f_ext, env_par, env_state):
+    """One sample of eq. 8.2 on the record state[0], c the device's constants (stage WHOLE;
+    TERMS_ONLY starts from F_d in the record): the estimate, F_d at the estimated P and velocity (env_par empty:
     returns NEEDS_F_D, and the caller evaluates it), every term switched on and their sum,
     i_ref = tau_m / K_t clamped, the signals. pid_*: the impedance PID's DiscreteLTI arrays;
     buf, k, X, tw, f_ext: the acceleration spectrum's (internal motion). Returns kern.OK or
     a failure code. (Fields are read as ``s.name[:]``, plain arrays: estimator.estimate.)"""
     s = state[0]
     if stage != TERMS_ONLY:
-        st = estimate(s, theta_mot)
+        st = estimate(s, c, theta_mot)
         if st != kern.OK:
             return st
         if env_par.size == 0:
             return NEEDS_F_D
-        _force_into(env_par, env_state, s.P[:], s.v[:], s.F_d[:])
-    c, q3, J, F_d, on = s.c[:], s.q[3], s.J[:], s.F_d[:], s.switches[:]
+        environment_force(env_par, env_state, s.P[:], s.v[:], s.F_d[:])
+    q3, J, F_d, on = s.q[3], s.J[:], s.F_d[:], s.switches[:]
     H, cv, G, dJ, qdd = s.H[:], s.cv[:], s.G[:], s.dJ[:], s.qdd[:]
     tau, tau_prev, term, Q, sig = s.tau[:], s.tau_prev[:], s.term[:], s.Q[:], s.sig[:]
     for j in range(4):
@@ -359,6 +355,7 @@ class ImpedanceController:
                                                                 np.zeros(3, dtype=complex), np.zeros(3))
         law = (environment.par, environment.state) if isinstance(environment, environments.Law) else (
             np.zeros(0), np.zeros(0))
+        self._c = self.estimator.c
         self._args = (*pid_arrays, *spectrum, *law)
 
     def reset(self, reading: Reading) -> None:
@@ -371,11 +368,11 @@ class ImpedanceController:
     def step(self, reading: Reading) -> np.ndarray:
         """One sample (:func:`_sample`): the estimate, F_d at the estimated P and velocity,
         every term switched on, their sum (eq. 8.2), i_ref = tau_m / K_t clamped."""
-        st = _sample(WHOLE, self._state, reading.theta_mot, reading.force, *self._args)
+        st = _sample(WHOLE, self._state, self._c, reading.theta_mot, reading.force, *self._args)
         if st == NEEDS_F_D:
             s = self._s
             s["F_d"] = self.env.desired_force(s["P"], s["v"])
-            st = _sample(TERMS_ONLY, self._state, reading.theta_mot, reading.force, *self._args)
+            st = _sample(TERMS_ONLY, self._state, self._c, reading.theta_mot, reading.force, *self._args)
         if st != kern.OK:
             raise KinematicsError(self._failure(st, reading))
         return self._s["i_ref"].copy()

@@ -15,11 +15,11 @@ from haptic_sim.config.scenario import ImpedanceControllerSpec, validate_scenari
 Q0 = np.array([0.8, 0.82, 0.78, 1.35])
 
 
-def _drive(n=60, **kw):
+def _drive(n=60, env=None, **kw):
     """A controller fed a slow synthetic motion and a force reading; returns its signals.
     ``kw``: fields of its spec (a soft theta_m PD, 2 N m/rad and 0.05 N m s/rad, so that the
-    synthetic motion stays far from the clamp)."""
-    env = environments.Spring(800.0, K.forward(Q0))
+    synthetic motion stays far from the clamp); ``env`` its environment (a spring)."""
+    env = environments.Spring(800.0, K.forward(Q0)) if env is None else env
     spec = ImpedanceControllerSpec(**{"Kp": 3.0, "Ki": 100.0, "theta_m_Kp": 2.0, "theta_m_Kd": 0.05, **kw})
     c = ImpedanceController(spec, env, Kt=[0.05] * 4, Tc=1e-3)
     th0 = tr.motor_angles(Q0)
@@ -80,3 +80,31 @@ def test_scenario_switch_and_logged_columns():
         for f in TERMS:
             assert all(f"{f}_{k}_Nm" in log.index for k in range(1, 5))
         assert ("G1" in log.index) == on
+
+
+class _Interpreted:
+    """An environment with ``desired_force`` alone (as the teleoperation couplings): the
+    controller evaluates it between the compiled estimate and the compiled terms."""
+
+    def __init__(self, env):
+        self.env = env
+
+    def desired_force(self, x, v):
+        return self.env.desired_force(x, v)
+
+
+@pytest.mark.parametrize("blocks", [
+    {},
+    {"inverse_dynamics": True, "disturbance_observer": True, "internal_motion": True,
+     "internal_motion_params": {"G1": 1.0}},
+    {"disturbance_observer": True, "dob_balance": "direct"},
+])
+def test_an_environment_without_a_compiled_law_gives_the_same_samples(blocks):
+    """The spring's law run compiled inside the controller's sample and run by the object's
+    desired_force between the two halves of the sample are the same IEEE operations on the
+    same numbers: every signal equal to the bit."""
+    anchor = K.forward(Q0) + np.array([0.002, -0.001, 0.003])
+    _, compiled = _drive(env=environments.Spring(800.0, anchor), **blocks)
+    _, interpreted = _drive(env=_Interpreted(environments.Spring(800.0, anchor)), **blocks)
+    assert np.abs(compiled).max() > 0
+    np.testing.assert_array_equal(compiled, interpreted)

@@ -115,3 +115,28 @@ def test_obstacle_time_ramp_rises_holds_and_falls_at_stiffness_times_speed():
     # the rate does not depend on how fast the end-effector moves (unlike the distance law)
     ob.reset()
     assert ob.desired_force([0, 0, 0.6], np.array([0, 0, 10.0]))[2] == pytest.approx(-0.2)
+
+
+def test_the_compiled_laws_are_the_interpreted_ones():
+    """environments.force_into compiled (as the impedance controller runs it) and interpreted
+    (desired_force) are the same IEEE operations: equal to the bit at random (x, v) for
+    every kind, the time ramp's state stepped alike."""
+    from haptic_sim.controllers.impedance import environment_force
+
+    rng = np.random.default_rng(11)
+    n = np.array([0.2, -0.3, 1.0])
+    made = [env.NoEnvironment(), env.Spring(300.0, [0.01, -0.02, 0.5]), env.Damper(40.0),
+            env.Obstacle([0.0, 0.0, 0.5], n), env.Wall(2000.0, 5.0, [0.0, 0.0, 0.5], n)]
+    for e in made:
+        for _ in range(200):
+            x, v = np.array([0.0, 0.0, 0.5]) + 0.03 * rng.normal(size=3), rng.normal(size=3)
+            out = np.empty(3)
+            environment_force(e.par, e.state, x, v, out)
+            np.testing.assert_array_equal(out, e.desired_force(x, v), err_msg=type(e).__name__)
+    a, b = (env.ObstacleTimeRamp([0.0, 0.0, 0.5], n, Tc=1e-3) for _ in range(2))
+    for k in range(400):
+        x = np.array([0.0, 0.0, 0.53 - 0.02 * np.sin(0.01 * k)])
+        out = np.empty(3)
+        environment_force(a.par, a.state, x, np.zeros(3), out)
+        np.testing.assert_array_equal(out, b.desired_force(x, np.zeros(3)))
+    assert a.magnitude == b.magnitude > 0
