@@ -337,8 +337,8 @@ class ImpedanceController:
         s["Kt"] = self.Kt
         if self.i_max is not None:
             s["i_max"], s["clamp"] = self.i_max, 1.0
-        # the signal layout: F_d, the estimated P, the commanded torque, every term of eq. 8.2
-        # per motor (those switched off stay zero), then the blocks' own signals
+        # the signal layout (the offsets SIG_*): F_d, the estimated P, the commanded torque, every
+        # term of eq. 8.2 per motor (those switched off stay zero), then the blocks' own signals
         motors = range(1, 5)
         names = [*(f"F_d_{a}_N" for a in AXES), *(f"P_est_{a}_m" for a in AXES),
                  *(f"tau_cmd_{k}_Nm" for k in motors), *(f"{t}_{k}_Nm" for t in NAMES for k in motors)]
@@ -347,8 +347,7 @@ class ImpedanceController:
         self.signal_names = tuple(names)
         self._sig = s["sig"][:len(names)]
         pid = next((b.pid for b in self.blocks if isinstance(b, ImpedancePID)), None)
-        pid_arrays = (pid._M, pid._z, pid._w) if pid is not None else (np.zeros((1, 1)), np.zeros((1, 3)),
-                                                                        np.zeros((1, 3)))
+        pid_arrays = pid.arrays if pid is not None else (np.zeros((1, 1)), np.zeros((1, 3)), np.zeros((1, 3)))
         im = next((b.im for b in self.blocks if isinstance(b, InternalMotion)), None)
         spectrum = im.spectrum_arrays() if im is not None else (np.zeros((3, 4)), np.zeros(1, dtype=np.int64),
                                                                 np.zeros((3, 3), dtype=complex),
@@ -357,6 +356,7 @@ class ImpedanceController:
             np.zeros(0), np.zeros(0))
         self._c = self.estimator.c
         self._args = (*pid_arrays, *spectrum, *law)
+        self._i_ref = s["i_ref"]
 
     def reset(self, reading: Reading) -> None:
         s = self._s
@@ -375,7 +375,7 @@ class ImpedanceController:
             st = _sample(TERMS_ONLY, self._state, self._c, reading.theta_mot, reading.force, *self._args)
         if st != kern.OK:
             raise KinematicsError(self._failure(st, reading))
-        return self._s["i_ref"].copy()
+        return self._i_ref.copy()
 
     def _failure(self, st: int, reading: Reading) -> str:
         q = self._s["q"].tolist()

@@ -42,6 +42,5 @@ class TorqueDisturbanceObserver:
 
     def step(self, tau_d: np.ndarray, tau_m_prev: np.ndarray) -> np.ndarray:
         """tau_oss (eq. 8.4-8.5), an array owned by the observer."""
-        Q = self.Q
-        observe(Q._M, Q._z, Q._w, np.asarray(tau_d, dtype=float), np.asarray(tau_m_prev, dtype=float), self._out)
+        observe(*self.Q.arrays, np.asarray(tau_d, dtype=float), np.asarray(tau_m_prev, dtype=float), self._out)
         return self._out

@@ -152,6 +152,11 @@ class DiscreteLTI:
         self.x, self._y = z[:ns], w[ns]
 
     @property
+    def arrays(self) -> tuple:
+        """(M, z, w): the arrays :func:`advance` steps (for a compiled caller)."""
+        return self._M, self._z, self._w
+
+    @property
     def n_states(self):
         return self.Ad.shape[0]
 
