@@ -115,7 +115,7 @@ class AccelerationSpectrum:
         self._buf = np.zeros((3, 2 * self.n_p))
         self._k = np.zeros(1, dtype=np.int64)  # where the next sample goes
         self._fbar = np.zeros(3)
-        self._ms_scale = 1.0 / float(self.window @ self.window)
+        self.ms_scale = 1.0 / float(self.window @ self.window)
         # sliding DFT: the bins 0 .. n_p/2 of the segment (rectangular window), their twiddles
         self._X = np.zeros((3, self.n_p // 2 + 1), dtype=complex)
         self._tw = np.exp(2j * np.pi * np.arange(self.n_p // 2 + 1) / self.n_p)
@@ -130,6 +130,12 @@ class AccelerationSpectrum:
     def push(self, a) -> None:
         """Append the sample a = (a_x, a_y, a_z) [m/s^2] and slide the DFT of the segment (:func:`push`)."""
         push(self._buf, self._k, np.asarray(a, dtype=float), self._X, self._tw)
+
+    @property
+    def arrays(self) -> tuple:
+        """(buf, k, X, tw, f_ext): the buffer, the next index, the DFT bins and twiddles, the
+        bins' frequencies (for a compiled caller: :func:`push`, :func:`_centroids`)."""
+        return self._buf, self._k, self._X, self._tw, self._f_ext
 
     def segment(self) -> np.ndarray:
         """The last n_p samples, oldest first, (3, n_p) (a view)."""
@@ -146,12 +152,12 @@ class AccelerationSpectrum:
     def update(self) -> np.ndarray:
         """f_bar_j (eq. 4.70) for j = x, y, z [Hz] from the sliding DFT (the controller's way,
         every sample); an array owned by the spectrum, overwritten by the next call."""
-        _centroids(self._X, self._f_ext, self.n_p, self.a_floor, self._ms_scale, self._fbar)
+        _centroids(self._X, self._f_ext, self.n_p, self.a_floor, self.ms_scale, self._fbar)
         return self._fbar
 
     def centroids(self) -> np.ndarray:
         """f_bar_j (eq. 4.70) for j = x, y, z [Hz] from a fresh FFT of the segment (the same
         numbers as :meth:`update` but for the sliding DFT's round-off)."""
-        _centroids(np.fft.rfft(self.segment(), axis=1), self._f_ext, self.n_p, self.a_floor, self._ms_scale,
+        _centroids(np.fft.rfft(self.segment(), axis=1), self._f_ext, self.n_p, self.a_floor, self.ms_scale,
                    self._fbar)
         return self._fbar

@@ -83,7 +83,7 @@ def failure_text(st: int, theta_mot, q) -> str:
 class Estimator:
     """``Estimator(Tc, velocity_filter_hz, params, dynamics)``: ``dynamics`` switches on
     q_ddot and the dynamics terms (a term of eq. 8.2 that needs them says so). ``bind(s)``
-    puts its constants and filters into the fields of the record s."""
+    puts its switch and its filters into the fields of the record s."""
 
     def __init__(self, Tc: float, velocity_filter_hz: float, params: HapticInterfaceParams = DEFAULT,
                  dynamics: bool = False):

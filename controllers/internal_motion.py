@@ -289,7 +289,7 @@ class InternalMotionControl:
         self.g, self.Tc, self.p = g, Tc, params
         self.spectrum = sp = AccelerationSpectrum(g.n_p, Tc, g.a_floor)
         self._c = consts(params)
-        self._arrays = {"im_gv": _gain_vector(g), "im_spectrum_par": np.array([sp.a_floor, sp._ms_scale]),
+        self._arrays = {"im_gv": _gain_vector(g), "im_spectrum_par": np.array([sp.a_floor, sp.ms_scale]),
                         **{f: np.zeros(shape) for f, shape in self.FIELDS[2:]}}
 
     def bind(self, s) -> None:
@@ -298,11 +298,6 @@ class InternalMotionControl:
             s[f] = arr
             self._arrays[f] = s[f]
 
-    def spectrum_arrays(self) -> tuple:
-        """(buf, k, X, tw, f_ext) of :func:`tau_n`."""
-        sp = self.spectrum
-        return sp._buf, sp._k, sp._X, sp._tw, sp._f_ext
-
     def reset(self) -> None:
         self.spectrum.reset()
         self._arrays["im_sig"][:] = 0.0
@@ -310,7 +305,7 @@ class InternalMotionControl:
     def step(self, q, qd, qdd: np.ndarray, J, dyn, force: np.ndarray) -> np.ndarray:
         w = self._arrays
         st = tau_n(dyn.q, dyn.qd, np.asarray(qdd, dtype=float), dyn.H, dyn.c, dyn.G, dyn.J, dyn.Jdot_qd,
-                   np.asarray(force, dtype=float), *self.spectrum_arrays(), w["im_spectrum_par"], w["im_gv"], self._c,
+                   np.asarray(force, dtype=float), *self.spectrum.arrays, w["im_spectrum_par"], w["im_gv"], self._c,
                    w["im_a"], w["im_F_ext"], w["im_n"], w["im_fbar"], w["im_Qn"], w["im_sig"])
         if st != kern.OK:
             raise K.KinematicsError(f"internal motion at q = {dyn.q.tolist()}: {kern.STATUS_TEXT[st]}")
