@@ -26,8 +26,9 @@ segment in O(n_p): X_m <- (X_m + x_new - x_oldest) e^{+j 2 pi m / n_p}), the Han
 applied in the frequency domain (periodic Hann: X_h,m = X_m/2 - (X_{m-1} + X_{m+1})/4, exact),
 and the moments of 4.70 come from X_h: one compiled pass for the three axes, about 5 us,
 instead of an FFT of n_p points per axis. The recursion's round-off is cleared by a fresh
-FFT of the segment once per n_p samples (NumPy's, from the compiled code in object mode). :meth:`centroids` computes the same numbers from a
-fresh FFT (the reference the tests compare against).
+FFT of the segment once per n_p samples (NumPy's, from the compiled code in object mode).
+:meth:`centroids` computes the same numbers from a fresh FFT (the reference the tests
+compare against).
 """
 from __future__ import annotations
 

@@ -54,7 +54,7 @@ def force_into(par, state, x, v, out):
             out[i] = -par[1] * v[i]
     elif kind == OBSTACLE or kind == OBSTACLE_TIME_RAMP:
         # par = [kind, point (3), normal (3), F_max, stiffness, (time ramp:) rate, Tc]; state = [|F_d|]
-        s = np.dot(par[4:7], x - par[1:4])
+        s = np.dot(par[4:7], np.subtract(x, par[1:4]))
         if kind == OBSTACLE:
             magnitude = min(max(par[8] * (par[7] / par[8] - s), 0.0), par[7])
         else:
@@ -84,9 +84,16 @@ class Law:
     par: np.ndarray
     state = np.zeros(0)
 
+    def _set(self, par) -> None:
+        """par (set once, by the constructor) and its floats, which desired_force reads."""
+        self.par = np.asarray(par, dtype=float)
+        self._floats = self.par.tolist()
+
     def desired_force(self, x, v) -> np.ndarray:
+        """force_into interpreted, on Python floats (the same IEEE operations as on arrays, and
+        cheaper); x and v are indexed as given (arrays or sequences of 3)."""
         out = np.empty(3)
-        force_into(self.par, self.state, _vec3(x), _vec3(v), out)
+        force_into(self._floats, self.state, x, v, out)
         return out
 
 
@@ -94,7 +101,7 @@ class NoEnvironment(Law):
     """Free space, Z_d = 0 so F_d = 0: the transparency test of §8.3.4 (Fig. 8.40)."""
 
     def __init__(self):
-        self.par = np.array([NONE])
+        self._set(np.array([NONE]))
 
 
 class Spring(Law):
@@ -104,7 +111,7 @@ class Spring(Law):
     """
 
     def __init__(self, K: float, anchor):
-        self.par = np.concatenate(([SPRING, float(K)], _vec3(anchor)))
+        self._set(np.concatenate(([SPRING, float(K)], _vec3(anchor))))
 
     K = property(lambda self: float(self.par[1]))
     anchor = property(lambda self: self.par[2:5])
@@ -117,7 +124,7 @@ class Damper(Law):
     """
 
     def __init__(self, B: float):
-        self.par = np.array([DAMPER, float(B)])
+        self._set(np.array([DAMPER, float(B)]))
 
     B = property(lambda self: float(self.par[1]))
 
@@ -150,7 +157,8 @@ class Obstacle(Law):
         n = _vec3(normal)
         if np.linalg.norm(n) == 0.0:
             raise ValueError("normal must be a non-zero 3-vector")
-        self.par = np.concatenate(([self._kind], _vec3(point), n / np.linalg.norm(n), [float(F_max), float(stiffness)]))
+        self._set(np.concatenate(([self._kind], _vec3(point), n / np.linalg.norm(n),
+                                  [float(F_max), float(stiffness)])))
 
     point = property(lambda self: self.par[1:4])
     normal = property(lambda self: self.par[4:7])
@@ -188,7 +196,7 @@ class ObstacleTimeRamp(Obstacle):
         if approach_speed <= 0.0 or Tc <= 0.0:
             raise ValueError("approach_speed and Tc must be > 0")
         self.approach_speed = float(approach_speed)
-        self.par = np.concatenate((self.par, [self.stiffness * self.approach_speed, float(Tc)]))
+        self._set(np.concatenate((self.par, [self.stiffness * self.approach_speed, float(Tc)])))
         self.state = np.zeros(1)  # |F_d| [N]
 
     rate = property(lambda self: float(self.par[9]))  #: d|F_d|/dt [N/s]
@@ -224,7 +232,7 @@ class Wall(Law):
         n = _vec3(normal)
         if np.linalg.norm(n) == 0.0:
             raise ValueError("normal must be a non-zero 3-vector")
-        self.par = np.concatenate(([WALL], _vec3(point), n / np.linalg.norm(n), [float(K), float(B)]))
+        self._set(np.concatenate(([WALL], _vec3(point), n / np.linalg.norm(n), [float(K), float(B)])))
 
     point = property(lambda self: self.par[1:4])
     normal = property(lambda self: self.par[4:7])
