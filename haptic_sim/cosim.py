@@ -512,7 +512,10 @@ def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases) -> 
     with phases("simulation set-up (plant, controller)"):
         sim = CoSimulation(scn, build_controller, warnings=warnings)
     with phases("controller warm-up (kernels load)"):
-        warm_up(lambda: build_controller(scn, sim.environment, sim.pl), sim.reading, sim.controller)
+        # the spare gets an environment of its own: its step must not advance the run's (a
+        # stateful law, the obstacle's time ramp, would start the run one sample in)
+        warm_up(lambda: build_controller(scn, scn.environment.build(sim.P0, sim.Tc), sim.pl), sim.reading,
+                sim.controller)
     if live is not None:
         live.start(sim)
     t_wall, c_loop = time.perf_counter(), time.process_time()

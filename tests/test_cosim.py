@@ -244,3 +244,23 @@ def test_true_desired_force_is_the_environment_at_the_plant_state():
     np.testing.assert_allclose(np.stack([log.column(f"F_err_true_{a}_N") for a in "xyz"], axis=1), F_true - F_m)
     F_d = np.stack([log.column(f"F_d_{a}_N") for a in "xyz"], axis=1)
     assert 0 < np.abs(F_d - F_true).max() < 0.05  # resolver quantisation and estimation, not a different law
+
+
+def test_the_warm_up_leaves_a_stateful_environment_untouched():
+    """The warm-up steps a spare controller before the clock starts; its environment must be
+    its own. An obstacle's time ramp (environments.ObstacleTimeRamp) starting in contact rises
+    by stiffness x approach speed x Tc per sample from its first call: the controller's F_d
+    and the loop's true F_d (an environment of its own, at the true P) read the same ramp at
+    every sample. A shared environment put the controller's one sample ahead (0.2 vs 0.1 N)."""
+    from haptic_sim.config.scenario import load_scenario
+    from haptic_sim.cosim import simulate
+
+    from haptic_sim.paths import SCENARIOS_DIR
+
+    scn = load_scenario(SCENARIOS_DIR / "thesis" / "obstacle_traj3_v005.yaml",
+                        ["duration=0.01", "environment.point=[0.0, 0.0, 0.521]"])  # P0 10 mm inside the ramp
+    log = simulate(scn).log
+    F_d, F_true = log.column("F_d_z_N"), log.column("F_d_true_z_N")
+    rate = 2000.0 * 0.05  # N/s
+    assert F_true[0] == pytest.approx(-rate * scn.rates.Tc, rel=1e-12)
+    np.testing.assert_array_equal(F_d, F_true)

@@ -140,9 +140,10 @@ class HapticSimEnv(dm_env.Environment):
         if self._reward == "none":
             return 0.0
         sim = self.sim
-        P, V = sim.P_now(), sim.V_now()
-        F_d = np.asarray(sim.environment.desired_force(P, V), dtype=float)
-        err = float(np.linalg.norm(F_d + sim.F_op))  # F_d - F_h, F_h = -F_op
+        # F_d at the true P, V of this sample: the loop's own evaluation (CoSimulation.check),
+        # by an environment of its own, so a stateful law (the obstacle's time ramp) is not
+        # stepped a second time per sample, neither the controller's
+        err = float(np.linalg.norm(sim.F_d_true + sim.F_op))  # F_d - F_h, F_h = -F_op
         return -err if np.isfinite(err) else -np.inf
 
     # ---- specs -----------------------------------------------------------------------------
@@ -205,13 +206,11 @@ class ControllerPolicy:
     def __call__(self, time_step: dm_env.TimeStep) -> np.ndarray:
         reading = reading_of(time_step.observation)
         if time_step.first() or self.controller is None:
-            sim = self.env.sim
-            def make():
-                return build_controller(self.env.scn, sim.environment, sim.pl)
-
-            self.controller = make()
+            sim, scn = self.env.sim, self.env.scn
+            self.controller = build_controller(scn, sim.environment, sim.pl)
             self.controller.reset(reading)
-            warm_up(make, reading, self.controller)
+            # the spare's step on an environment of its own (a stateful law is not advanced)
+            warm_up(lambda: build_controller(scn, scn.environment.build(sim.P0, sim.Tc), sim.pl), reading)
             sim.log_signals_of(self.controller)
         return self.controller.step(reading)
 
