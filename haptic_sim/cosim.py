@@ -19,7 +19,7 @@ import numba
 import numpy as np
 
 from haptic_sim.controllers.base import Reading
-from haptic_sim.controllers.impedance import ImpedanceController
+from haptic_sim.controllers.impedance import ImpedanceController, environment_force
 from haptic_sim.controllers.passive import Passive
 from haptic_sim.controllers.slave import SLAVE_CONTROLLERS, build_slave_controller
 from haptic_sim.controllers.virtual_wall import VirtualWall
@@ -245,7 +245,8 @@ class CoSimulation:
         self._contact = (self.F_hand, self.K_T, self.R_T, d.qpos, d.qvel, knob.qpos_adr, knob.dof_adr, knob.scale)
         self._motor_angles = (d.qpos, mot.qpos_adr, mot.scale)  # what the resolvers read
         self._contact_force(0, out=self.F_op)
-        self.F_d_true = self._environment_true.desired_force(self.P_now(), self.V_now())
+        self.F_d_true = np.zeros(3)
+        self._true_F_d()
         self._gap_bound = scn.divergence.max_constraint_violation_m
         self.monitor = StabilityMonitor(scn.divergence, self.Tc, [mo.i_peak for mo in self.motors], self.model)
         self.reading = self._read(0.0)
@@ -352,11 +353,17 @@ class CoSimulation:
         if self.status == "ok" and k > self._k_checked:  # once per sample: the true F_d is stateful
             self._k_checked = k
             self._operator_force()
-            self.F_d_true = self._environment_true.desired_force(self.P_now(), self.V_now())
+            self._true_F_d()
             why = self.monitor.check(t, self.i_hold, d.qpos, self.F_op)
             if why:
                 self.fail(why, "unstable")
         return self.status == "ok"
+
+    def _true_F_d(self) -> None:
+        """F_d of the environment at the plant's true P, V into F_d_true, by the environments'
+        compiled law (the controller's: environment_force); once per sample (it is stateful)."""
+        env = self._environment_true
+        environment_force(env.par, env.state, self.P_now(), self.V_now(), self.F_d_true)
 
     def _operator_force(self) -> None:
         """F_op of sample k into self.F_op, evaluated once per sample (check and sample both
