@@ -35,8 +35,10 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from haptic_sim.engine.jit import njit
 
-@numba.njit(cache=True, nogil=True)
+
+@njit
 def _push(buf, k, n_p, a, X, tw, slide):
     """Write sample a (3) at k and k + n_p of the doubled buffer and, if slide, take the
     sliding-DFT step X_m <- (X_m + x_new - x_oldest) tw_m for the three axes."""
@@ -49,7 +51,7 @@ def _push(buf, k, n_p, a, X, tw, slide):
                 X[j, m] = (X[j, m] + d) * tw[m]
 
 
-@numba.njit(cache=True)  # not nogil: the object-mode FFT takes the GIL
+@njit(nogil=False)  # not nogil: the object-mode FFT takes the GIL
 def push(buf, k, a, X, tw):
     """Append the sample a (3) to the doubled buffer buf (3, 2 n_p) at k[0], advance k[0] and
     slide the DFT bins X; once per window (k[0] back to 0) a fresh DFT of the segment instead
@@ -63,7 +65,7 @@ def push(buf, k, a, X, tw):
             X[:] = np.fft.rfft(buf[:, :n_p], axis=1)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _centroids(X, f, n_p, a_floor, ms_scale, out):
     """f_bar_j of eq. 4.70 into out (3) from the rectangular-window DFT bins X (3, n_p/2 + 1)
     of the segment: Hann-weighted bins X_h (periodic Hann in the frequency domain, with

@@ -16,13 +16,13 @@ compiled sample. The controller never reads the plant's state: only these estima
 """
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface import kinematics as K
 from haptic_sim.devices.haptic_interface.constants import consts
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
+from haptic_sim.engine.jit import njit
 from haptic_sim.engine.lti import DiscreteLTI, advance
 
 #: the estimator's fields of the controller's state record: (name, shape)
@@ -43,7 +43,7 @@ FIELDS = (
 RESOLVERS, DYNAMICS = 10, 20
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def estimate(s, c, theta_mot) -> int:
     """One sample's estimate into the record s (module docstring), c the device's constants
     (kernels.consts); returns kern.OK, or RESOLVERS / DYNAMICS + the kernel's status. (A field

@@ -36,13 +36,13 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import numba
 import numpy as np
 
 from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface.kinematics import KinematicsError
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
 from haptic_sim.engine import environments
+from haptic_sim.engine.jit import njit
 from haptic_sim.engine.lti import DiscreteLTI, advance
 
 from .base import Reading
@@ -55,8 +55,7 @@ if TYPE_CHECKING:
     from haptic_sim.config.scenario import ImpedanceControllerSpec
 
 AXES = ("x", "y", "z")
-_jit = numba.njit(cache=True, nogil=True)
-environment_force = _jit(environments.force_into)  #: the environments' laws, compiled
+environment_force = njit(environments.force_into)  #: the environments' laws, compiled
 
 # the terms' switches in the record's "switches": tau_f on; tau_d 0 off, 1 inverse dynamics, 2 gravity
 # compensation; tau_oss on; tau_n 1 internal motion, 0 the null-space PD
@@ -216,7 +215,7 @@ def term_blocks(c: ImpedanceControllerSpec, Tc: float, params: HapticInterfacePa
 
 
 # ----------------------------------------------------------------------------- one sample
-@_jit
+@njit
 def _add(term, i, tau, sig):
     """Term i of eq. 8.2 (the order of TERMS) into its signals and onto tau."""
     for j in range(4):
@@ -224,7 +223,7 @@ def _add(term, i, tau, sig):
         tau[j] += term[j]
 
 
-@numba.njit(cache=True)  # not nogil: the spectrum's object-mode FFT takes the GIL
+@njit(nogil=False)  # not nogil: the spectrum's object-mode FFT takes the GIL
 def _sample(stage, state, c, theta_mot, force, pid_M, pid_z, pid_w, buf, k, X, tw, f_ext, env_par, env_state):
     """One sample of eq. 8.2 on the record state[0], c the device's constants (stage WHOLE;
     TERMS_ONLY starts from F_d in the record): the estimate, F_d at the estimated P and velocity (env_par empty:

@@ -81,23 +81,22 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-import numba
 import numpy as np
 
 from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface.constants import consts
 from haptic_sim.devices.haptic_interface import kinematics as K
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
+from haptic_sim.engine.jit import dot, matvec, njit
 
 from .acceleration_spectrum import AccelerationSpectrum, _centroids, push
 
 if TYPE_CHECKING:
     from haptic_sim.config.scenario import InternalMotionSpec
 
-_jit = numba.njit(cache=True, nogil=True)
 
 
-@_jit
+@njit
 def G1_of(f_bar: float, f_cambio: float) -> float:
     """G_1j of eq. 4.71: the cubic a f^3 + b f^2 with a = -2/f_c^3, b = 3/f_c^2 (through the
     origin, 1 at f_cambio, zero slope at both ends; the thesis' a = 1/[(1 - 3/2) f_c^3],
@@ -110,7 +109,7 @@ def G1_of(f_bar: float, f_cambio: float) -> float:
     return x * x * (3.0 - 2.0 * x)
 
 
-@_jit
+@njit
 def G2_of(w4: float, w4_min: float, w4_max: float) -> float:
     """G_2 of eq. 4.73: 0 below w_4,min, 1 above w_4,max, between them the cubic
     a_2 w^3 + b_2 w^2 + c_2 w + d_2 of footnote 13 (value 0 and slope 0 at w_4,min, value 1 and
@@ -139,7 +138,7 @@ def _gain_vector(g: InternalMotionSpec) -> np.ndarray:
     return np.array([float(values[f]) for f in _GAINS])
 
 
-@_jit
+@njit
 def _keep_in_range(s, q, n, gv):
     """The working ranges on s_0. The self-motion moves joint j at the rate n_j s_0: where
     that drives a joint towards an end of its range, s_0 fades linearly to 0 over the
@@ -160,7 +159,7 @@ def _keep_in_range(s, q, n, gv):
     return s
 
 
-@_jit
+@njit
 def _tau_n_core(q, qd, J, H, F_ext, fbar, gv, c, s011_acc, n, Qn, sig):
     """Eq. 4.71-4.77 and 8.25-8.27 on the one-dimensional null space (module docstring):
     G1, G2, G3, the null vector n (into n), s_0 = n . q_ddot_0 / n^T n with the working
@@ -216,15 +215,15 @@ def _tau_n_core(q, qd, J, H, F_ext, fbar, gv, c, s011_acc, n, Qn, sig):
     return kern.OK
 
 
-@_jit
+@njit
 def _acceleration_gradient(q, qdd, H, cv, G, J, F_ext, gv, c, n):
     """(status, -k01 n . grad_qdd w_1) of eq. 4.63-4.64 at the task part of q_ddot
     (J_H^+ J q_ddot, eq. 4.61): n . H T_v^-1 C_m / w_1 = (T_v^-T H n) . C_m / w_1, with C_m the
     motor torques of the inverse dynamics against the operator's force (redundancy.motor_torque_norm)."""
     if not kern.null_vector(J, n):
         return kern.SINGULAR, math.nan
-    Hn = np.dot(H, n)
-    r = np.dot(Hn, qdd) / np.dot(n, Hn)
+    Hn = matvec(H, n, np.empty(4))
+    r = dot(Hn, qdd) / dot(n, Hn)
     qdd_task = np.empty(4)
     for j in range(4):
         qdd_task[j] = qdd[j] - n[j] * r
@@ -232,14 +231,14 @@ def _acceleration_gradient(q, qdd, H, cv, G, J, F_ext, gv, c, n):
     kern.inverse_dynamics(H, cv, G, J, qdd_task, F_ext, Q)
     C_m = np.empty(4)
     kern.motor_torques(Q, q[3], c, C_m)
-    w1 = math.sqrt(np.dot(C_m, C_m))
+    w1 = math.sqrt(dot(C_m, C_m))
     if not w1 > 0.0:
         return kern.OK, 0.0
     kern.motor_torques(Hn, q[3], c, Q)
-    return kern.OK, -gv[7] * np.dot(Q, C_m) / w1
+    return kern.OK, -gv[7] * dot(Q, C_m) / w1
 
 
-@numba.njit(cache=True)  # not nogil: the spectrum's object-mode FFT takes the GIL
+@njit(nogil=False)  # not nogil: the spectrum's object-mode FFT takes the GIL
 def tau_n(q, qd, qdd, H, cv, G, J, Jdot_qd, force, buf, k, X, tw, f_ext, spectrum_par, gv, c, a, F_ext, n, fbar, Qn,
           sig):
     """Q_n of eq. 8.27 (joint side) into Qn, the signals into sig; returns a status code.
@@ -250,9 +249,8 @@ def tau_n(q, qd, qdd, H, cv, G, J, Jdot_qd, force, buf, k, X, tw, f_ext, spectru
     (AccelerationSpectrum); gv the gains (_GAINS), c the device's constants; a, F_ext, n,
     fbar: work arrays (the end-effector acceleration, -F_m, the null vector, the centroids)."""
     # end-effector acceleration d/dt (J q_dot) = J q_ddot + dJ/dt q_dot and its spectrum (4.67-4.72)
-    Jq = np.dot(J, qdd)
     for j in range(3):
-        a[j] = Jq[j] + Jdot_qd[j]
+        a[j] = dot(J[j], qdd) + Jdot_qd[j]
         F_ext[j] = -force[j]  # the operator's force on the end-effector
     push(buf, k, a, X, tw)
     _centroids(X, f_ext, buf.shape[1] // 2, spectrum_par[0], spectrum_par[1], fbar)

@@ -9,13 +9,13 @@ model, d_hat = -Q d (eq. 8.5) and the output sees P (1 - Q) d instead of P d.
 """
 from __future__ import annotations
 
-import numba
 import numpy as np
 
+from haptic_sim.engine.jit import njit
 from haptic_sim.engine.lti import DiscreteLTI, advance
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def observe(M, z, w, tau_d, tau_m_prev, out):
     """tau_oss = -Q(z) (tau_d - tau_m) (eq. 8.4-8.5) into out, Q the block (M, z, w) of
     DiscreteLTI; tau_m_prev is the torque held over the sample that produced the measured

@@ -15,7 +15,6 @@ import time
 from dataclasses import dataclass, field
 
 import mujoco
-import numba
 import numpy as np
 
 from haptic_sim.controllers.base import Reading
@@ -26,6 +25,7 @@ from haptic_sim.controllers.virtual_wall import VirtualWall
 
 from haptic_sim import mujoco_log
 from haptic_sim.engine import actuators as act
+from haptic_sim.engine.jit import njit
 from .devices import KinematicsError, simulated_device
 from .devices.simulated import DeviceModelError, SimulatedDevice
 from haptic_sim.outputs.runlog import RunLog
@@ -94,7 +94,7 @@ def plant_columns(pl: SimulatedDevice) -> tuple[str, ...]:
     )
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _contact_force(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, out):
     """out = F_hand[k] - K_T P - R_T V: the operator contact of eq. 8.6 with the hand's part
     F_hand = K_T x_ref + R_T v_ref precomputed on the physics grid (k its step), the knob's
@@ -103,7 +103,7 @@ def _contact_force(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, out)
         out[a] = F_hand[k, a] - K_T * (knob_s[a] * qpos[knob_q[a]]) - R_T * (knob_s[a] * qvel[knob_v[a]])
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _physics_inputs(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v, motor_s, omega,
                     i_hold, mode, lin, w, y, i_peak, gain, ctrl):
     """What physics step k needs, in one compiled call: the hand's force on the knob F_knob
@@ -117,7 +117,7 @@ def _physics_inputs(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_k
     return act.drive(mode, lin, w, y, i_hold, omega, i_peak, gain, ctrl)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _plant_values(out, i, qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w, motor_v,
                   motor_s, values):
     """The block of :meth:`CoSimulation.plant_values` into out from index i, compiled: P,
@@ -136,7 +136,7 @@ def _plant_values(out, i, qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, mot
         out[i + j] = values[j]
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _record(row, t, gap, step_us, start, i_gap, i_us, n_plant, signals, xpos_row, xquat_row, xpos, xquat,
             qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w, motor_v, motor_s, values):
     """Log row of one sample, compiled (:meth:`CoSimulation.record`): time, the plant's block

@@ -33,17 +33,20 @@ def test_validating_a_scenario_loads_no_simulation_or_output_library(tmp_path):
     assert not _packages(loaded) & set(HEAVY), sorted(_packages(loaded) & set(HEAVY))
 
 
-def test_the_simulation_needs_neither_scipy_signal_nor_pandas():
+def test_the_simulation_needs_neither_scipy_nor_pandas():
     """The filter and PI designs are NumPy (engine/lti.py); the parquet file is written
-    from Arrow buffers (pyarrow would otherwise import pandas)."""
-    code = ("from haptic_sim.config.scenario import load_scenario\n"
+    from Arrow buffers (pyarrow would otherwise import pandas); numba starts without its
+    BLAS check and no kernel calls BLAS (engine/jit.py), so scipy.linalg (0.35-0.4 s) is not
+    loaded either, with every block of the full controller (inverse dynamics, observer,
+    internal motion) running."""
+    code = ("from haptic_sim.config.scenario import full_controller_overrides, load_scenario\n"
             "from haptic_sim.cosim import simulate\n"
             "from haptic_sim.outputs.metrics import compute\n"
-            "scn = load_scenario('scenarios/default.yaml', ['duration=0.05'])\n"
+            "scn = load_scenario('scenarios/default.yaml', ['duration=0.05', *full_controller_overrides()])\n"
             "res = simulate(scn)\n"
             "compute(res, scn)\n"
             "import tempfile, pathlib\n"
             "res.log.write_parquet(pathlib.Path(tempfile.mkdtemp()) / 't.parquet')")
     loaded = _loaded_after(code)
     assert "pandas" not in _packages(loaded)
-    assert "scipy.signal" not in loaded
+    assert not {"scipy.signal", "scipy.linalg"} & loaded, sorted({"scipy.signal", "scipy.linalg"} & loaded)

@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Callable
 
 import mujoco
-import numba
 import numpy as np
 
+from haptic_sim.engine.jit import njit
 from haptic_sim.engine.motors import BANDWIDTH_HZ, MotorParams
 from haptic_sim.paths import DATA_ROOT
 
@@ -164,7 +164,7 @@ def load_plant(scn, adjust: Callable[[mujoco.MjModel], None] | None = None,
     return model, data
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _largest_abs(x, rows):
     """max |x[rows]|, compiled: 0 for no rows, NaN where one is NaN (as numpy's max)."""
     m = 0.0

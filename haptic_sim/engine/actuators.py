@@ -18,9 +18,9 @@ loop's impulse without the O(dt) lead of an end-of-step sample.  Parameters come
 """
 
 
-import numba
 import numpy as np
 
+from haptic_sim.engine.jit import njit
 from haptic_sim.engine.lti import expm
 from haptic_sim.engine.motors import BANDWIDTH_HZ, MU_V, TAU_V
 
@@ -41,7 +41,7 @@ def design_pi(R, L, bandwidth_hz=BANDWIDTH_HZ, mu_v=MU_V, tau_v=TAU_V):
     return Kp, Kp * np.asarray(R) / np.asarray(L)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _linear_flow(lin, w, y, i_ref, omega, i_peak):
     """The common case of :meth:`CurrentLoop.step`, compiled: the inputs (i_ref clamped to
     +-i_peak, omega) into w, then y = [Phi Gamma; integral row; check rows] w per motor
@@ -71,7 +71,7 @@ def _linear_flow(lin, w, y, i_ref, omega, i_peak):
 IDEAL, MEAN, END = 0, 1, 2
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def drive(mode, lin, w, y, i_ref, omega, i_peak, gain, tau):
     """One step dt of the actuators of n motors, compiled, the torques into tau: IDEAL:
     i = i_ref clamped to +-i_peak, tau = gain i (gain = Kt); MEAN, END: the current loop's

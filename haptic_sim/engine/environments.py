@@ -54,7 +54,7 @@ def force_into(par, state, x, v, out):
             out[i] = -par[1] * v[i]
     elif kind == OBSTACLE or kind == OBSTACLE_TIME_RAMP:
         # par = [kind, point (3), normal (3), F_max, stiffness, (time ramp:) rate, Tc]; state = [|F_d|]
-        s = np.dot(par[4:7], np.subtract(x, par[1:4]))
+        s = par[4] * (x[0] - par[1]) + par[5] * (x[1] - par[2]) + par[6] * (x[2] - par[3])  # index order
         if kind == OBSTACLE:
             magnitude = min(max(par[8] * (par[7] / par[8] - s), 0.0), par[7])
         else:

@@ -16,8 +16,9 @@ preallocated arrays, with no allocation, so it can run at 1 kHz for every joint.
 
 import math
 
-import numba
 import numpy as np
+
+from haptic_sim.engine.jit import njit
 
 #: Padé [13/13] coefficients and the 1-norm up to which it is accurate to unit roundoff
 #: (Higham 2005, "The scaling and squaring method for the matrix exponential revisited",
@@ -77,7 +78,7 @@ def tf2ss(num, den):
     return A, B, C, np.array([[num[0]]])
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def advance(M, z, w, u):
     """[x+; y] = M [x; u] for every channel (columns of z), then x <- x+: one compiled pass
     (at these sizes NumPy's per-call overhead is most of the cost)."""

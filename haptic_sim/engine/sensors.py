@@ -7,9 +7,9 @@
 ``read`` returns an array owned by the sensor and overwritten by the next ``read``.
 """
 
-import numba
 import numpy as np
 
+from haptic_sim.engine.jit import njit
 from haptic_sim.engine.lti import DiscreteLTI
 
 RESOLVER_BITS = 16
@@ -19,7 +19,7 @@ mode (125 rev/s = 7500 rpm) still covers the 6230 rpm of the 1214 motors (Fig. 2
 thesis neglects quantisation (§8.1.8); this makes it a parameter."""
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _quantise(x, index, scale, lsb, out):
     """out = lsb round(scale x[index] / lsb) (round half to even, as numpy.rint), compiled."""
     for i in range(out.size):

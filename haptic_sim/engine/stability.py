@@ -42,14 +42,15 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from haptic_sim.engine.jit import njit
 
 #: what _check returns: nothing found, or which check failed (its details in out[])
 OK, SATURATION, STOP, FORCE, OSCILLATION = 0, 1, 2, 3, 4
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _check(t, i_ref, i_clamp, sat_since, qpos, j_adr, j_lo, j_hi, F, hist, lim, out):
     """The checks of the module docstring, compiled (one sample). State: sat_since (per
     motor, NaN when not at the clamp), hist = [F1 x, y, z, F2 x, y, z, envelope now,

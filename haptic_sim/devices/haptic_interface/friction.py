@@ -27,11 +27,11 @@ from __future__ import annotations
 import math
 
 import mujoco
-import numba
 import numpy as np
 
 from haptic_sim.engine import friction as law
 from .joint_map import CRANK_JOINTS, MOTOR_JOINTS
+from haptic_sim.engine.jit import njit
 
 #: the friction coordinate of each stage: tendon name -> [(joint, coefficient)]
 STAGE_TENDONS = {
@@ -158,7 +158,7 @@ class FrictionUpdate:
                             m.dof_frictionloss)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _stage_limits(qvel, dofs, coefs, tc, ts, ws, tids, out):
     """out[tid] = Stribeck curve of the tendon's speed (engine.friction.stribeck_limit)."""
     for k in range(tids.size):
@@ -167,7 +167,7 @@ def _stage_limits(qvel, dofs, coefs, tc, ts, ws, tids, out):
         out[tids[k]] = tc[k] + (ts[k] - tc[k]) * math.exp(-x * x)
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def _journal_limits(cfrc_int, xaxis, qvel, bodies, jnts, dofs, base, radius, mu_k, mu_s, omega_s, load, out):
     """load = |radial part of the force on the rod from its parent| (cfrc_int[:, 3:], minus its
     component along the hinge axis); out[dof] = base + mu(omega) r load

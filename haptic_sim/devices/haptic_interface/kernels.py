@@ -19,8 +19,9 @@ from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from haptic_sim.engine.jit import dot, njit
 
 
 OK, ROD_OPEN, SPHERES_ALIGNED, SPHERES_APART, SINGULAR = 0, 1, 2, 3, 4
@@ -39,17 +40,16 @@ STATUS_TEXT = {
 I_ARM, I_M, J_ING, J_MOT = 27, 28, 29, 30  # J_MOT: motors 1-3
 N_CONSTS = 33
 
-_jit = numba.njit(cache=True, nogil=True)
 
 
-@_jit
+@njit
 def beta(theta_m, k, m, n):
     """Rod angle, eq. 3.40."""
     return math.acos((k - m * math.sin(theta_m)) / n)
 
 
 # --------------------------------------------------------------------------- kinematics
-@_jit
+@njit
 def lower_dk(theta_m, c):
     """Crank lift, eq. 3.4-3.11 in the form of Gamma_4 (5.4): with s = (l - r) - m sin
     theta_m, p_z' = d - m cos theta_m + sqrt(n^2 - s^2) (the '+' root of 3.9).
@@ -64,12 +64,12 @@ def lower_dk(theta_m, c):
     return OK, phi_rod - theta_m, phi_rod - math.pi / 2, c[D] - cm + h, c[L] - c[M] * math.sin(theta_m), c[D] - cm
 
 
-@_jit
+@njit
 def _cross(u0, u1, u2, v0, v1, v2):
     return u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0
 
 
-@_jit
+@njit
 def delta_dk(t1, t2, t3, c):
     """P relative to O' from the arm angles (eq. 3.15-3.22): the intersection of the three
     spheres |p - (e_i + a_i)| = b (3.17) by trilateration (the planes 3.18 and the line
@@ -105,7 +105,7 @@ def delta_dk(t1, t2, t3, c):
     return OK, x0 + t * u0, x1 + t * u1, x2 + t * u2
 
 
-@_jit
+@njit
 def delta_parts(px, py, pz, t1, t2, t3, c, out):
     """Rows j_i of J_x and the diagonal of J_q (eq. 4.16-4.17) into out[0:9], out[9:12]:
     j_i = (C_i - B_i)/b = (p - e_i - a_i)/b (3.16), the unit vector B_i -> C_i, and
@@ -122,7 +122,7 @@ def delta_parts(px, py, pz, t1, t2, t3, c, out):
         out[9 + i] = a * (-(jx0 * cf + jx1 * sf) * st + jx2 * ct)
 
 
-@_jit
+@njit
 def inv3(m, out):
     """Inverse of the 3x3 matrix m (9 floats, row-major) by cofactors into out[0:9] (what
     App. B writes as J_cx / det J_x); returns False if it is singular."""
@@ -139,13 +139,13 @@ def inv3(m, out):
     return True
 
 
-@_jit
+@njit
 def lower_jacobian_parts(theta_m, theta_n, c):
     """J_x = n cos(theta_m + theta_n), J_q = -m n sin theta_n (eq. 4.24-4.25)."""
     return c[N] * math.cos(theta_m + theta_n), -c[M] * c[N] * math.sin(theta_n)
 
 
-@_jit
+@njit
 def jacobian(px, py, pz, q, theta_n, c, out):
     """J = [J_delta  J_base] (eq. 4.18, 4.26, 4.28) into out (3x4): J_delta = J_x^-1 J_q,
     J_base = J_q/J_x of the lower mechanism (4.25-4.26); p is P relative to O'."""
@@ -163,7 +163,7 @@ def jacobian(px, py, pz, q, theta_n, c, out):
     return OK
 
 
-@_jit
+@njit
 def null_space_column(J, out):
     """Last column of the projector N = I - J^T (J J^T)^-1 J into out (4): the joint
     torque direction that moves theta_m without a force at P (J is 3x4, eq. 4.28, with
@@ -185,7 +185,7 @@ def null_space_column(J, out):
 
 
 # --------------------------------------------------------------------------- transmission
-@_jit
+@njit
 def joint_angles(theta_mot, c, out):
     """q from the motor angles into out (4): eq. 3.30, 3.35 and 3.38 solved backwards."""
     dm = c[TAU_12] * theta_mot[3]
@@ -197,13 +197,13 @@ def joint_angles(theta_mot, c, out):
     out[3] = theta_m
 
 
-@_jit
+@njit
 def beta_dot_gain(theta_m, c):
     """d beta / d theta_m = m cos theta_m / (n sin beta), eq. 3.42."""
     return c[M] * math.cos(theta_m) / (c[N] * math.sin(beta(theta_m, c[K], c[M], c[N])))
 
 
-@_jit
+@njit
 def tv_entries(theta_m, c):
     """The three distinct entries of T_v: (d theta_mot_i/d theta_1i, d theta_mot_i/d theta_m,
     d theta_mot4/d theta_m), eq. 3.29, 3.33, 3.37 with d beta/d theta_m of 3.42."""
@@ -213,7 +213,7 @@ def tv_entries(theta_m, c):
     return t_ii, t_i3, 1 / c[TAU_12]
 
 
-@_jit
+@njit
 def motor_torques(Q, theta_m, c, out):
     """Motor torques that produce the joint torques Q into out (4): T_v^T tau = Q (virtual
     work, eq. 5.30-5.37), in closed form since only theta_m couples the motors."""
@@ -224,7 +224,7 @@ def motor_torques(Q, theta_m, c, out):
 
 
 # --------------------------------------------------------------------------- statics
-@_jit
+@njit
 def gravity_torques(q, Jz, payload_kg, c, out):
     """dU/dq of eq. 5.19-5.21 into out (4), Jz the z row of J: arm, sector 6 and B-ends of b
     turn about A_i (first moments k_a, k_v; the sector angle of 5.15 is theta_1i - phase0);
@@ -237,7 +237,7 @@ def gravity_torques(q, Jz, payload_kg, c, out):
 
 
 # --------------------------------------------------------------------------- dynamics
-@_jit
+@njit
 def lower_rates(theta_m, c):
     """(status, s, ds, bg, dbg): s = dp_z'/dtheta_m and bg = d beta/dtheta_m with their
     theta_m-derivatives, from Gamma_4 (5.4): p_z' = d - m cos theta_m + h,
@@ -256,7 +256,7 @@ def lower_rates(theta_m, c):
     return OK, s, mc + hpp, bg, (-c[M] * sm * h - mc * hp) / h2
 
 
-@_jit
+@njit
 def delta_rates(q, qd, px, py, pz, c, Jd, acc):
     """J_delta (3x3) into Jd and dJ_delta/dt theta_dot into acc (3) (eq. 4.16-4.18 and the
     second derivative of the closure |p - e_i - a_i| = b, eq. 3.17):
@@ -297,7 +297,7 @@ def delta_rates(q, qd, px, py, pz, c, Jd, acc):
     return OK
 
 
-@_jit
+@njit
 def dynamics_terms(q, qd, px, py, pz, payload_kg, c, H, cv, Gv, J, acc, Tv, rates):
     """H(q) (4x4), C(q, q_dot) q_dot (4), G(q) (4), J (3x4), dJ/dt q_dot (3), T_v (4x4) and
     (d^2 p_z'/dtheta_m^2, d omega_ing/dtheta_m_dot / dtheta_m, dT_v[i, 3]/dtheta_m) (3)
@@ -367,21 +367,18 @@ def dynamics_terms(q, qd, px, py, pz, payload_kg, c, H, cv, Gv, J, acc, Tv, rate
     return OK
 
 
-@_jit
+@njit
 def inverse_dynamics(H, cv, G, J, qdd, F_ext, out):
     """Q = H q_ddot + C q_dot + G - J^T F_ext (eq. 5.26-5.29) into out (4); F_ext empty: no
-    external force. The products are BLAS's (np.dot), so the numbers are NumPy's
-    H @ qdd + c + G - J.T @ F_ext to the bit."""
-    Hq = np.dot(H, qdd)
+    external force. Each product's sum runs in index order (engine.jit.dot)."""
     for r in range(4):
-        out[r] = Hq[r] + cv[r] + G[r]
+        out[r] = dot(H[r], qdd) + cv[r] + G[r]
     if F_ext.size:
-        JF = np.dot(J.T, F_ext)
         for r in range(4):
-            out[r] -= JF[r]
+            out[r] -= dot(J[:, r], F_ext)
 
 
-@_jit
+@njit
 def motor_side_split(theta_m, H, qdd, cv, Gv, J, F_ext, c, tau_inert, tau_rest):
     """The motor torques of the inverse dynamics (eq. 5.26-5.37) in two parts, into
     tau_inert (4) = T^-1 H q_ddot and tau_rest (4) = T^-1 (C q_dot + G - J^T F_ext)."""
@@ -395,7 +392,7 @@ def motor_side_split(theta_m, H, qdd, cv, Gv, J, F_ext, c, tau_inert, tau_rest):
 
 
 # --------------------------------------------------------------------------- redundancy
-@_jit
+@njit
 def ict(J):
     """ICT = sigma_min/sigma_max of J (3x4; eq. 4.34, A.27) from the eigenvalues of the
     symmetric 3x3 J J^T in closed form (trigonometric solution of the characteristic cubic);
@@ -422,7 +419,7 @@ def ict(J):
     return math.sqrt(max(lam_min, 0.0) / lam_max)
 
 
-@_jit
+@njit
 def ict_along(Q, c, out):
     """ICT (eq. 4.34, :func:`ict`) at each row q of Q (n x 4: theta_11, theta_12, theta_13,
     theta_m), into out (n); NaN where the kinematics fail (the direct kinematics of
@@ -440,7 +437,7 @@ def ict_along(Q, c, out):
         out[k] = ict(J)
 
 
-@_jit
+@njit
 def null_vector(J, out):
     """n with J n = 0 and n_4 = 1 into out (4): J = [J_delta, J_base e_z] (eq. 4.28), so
     n_1..3 = -J_base J_delta^-1 e_z, the arm rates that keep P still while theta_m turns at
@@ -457,7 +454,7 @@ def null_vector(J, out):
     return True
 
 
-@_jit
+@njit
 def rest_torque_norm(q, J, F_ext, c):
     """w_1 of eq. 4.62 at rest (q_dot = q_ddot = 0): |T^-1 (G(q) - J^T F_ext)|, the motor torques
     that hold the interface at q against gravity (5.19-5.21) and the force F_ext on P."""
@@ -470,7 +467,7 @@ def rest_torque_norm(q, J, F_ext, c):
     return math.sqrt(tau[0] * tau[0] + tau[1] * tau[1] + tau[2] * tau[2] + tau[3] * tau[3])
 
 
-@_jit
+@njit
 def self_motion_slopes(q, n, F_ext, h, c):
     """(status, n . grad w_4, n . grad w_1,rest) at q by the centred difference of eq. 4.44
     along n, (w(q + h n) - w(q - h n)) / 2h: the slopes of the ICT (4.58) and of the
@@ -498,7 +495,7 @@ def self_motion_slopes(q, n, F_ext, h, c):
 
 
 # --------------------------------------------------------------------------- one sample
-@_jit
+@njit
 def controller_state(theta_mot, c, q, P, p_rel, J, Qg):
     """Everything the controller needs from the resolvers at one sample: q (joint_angles),
     P (eq. 3.26: p_ztot = p_z' + p_z) and P relative to O', J (eq. 4.28) and the gravity

@@ -22,14 +22,14 @@ platform. ``terms_kernel`` evaluates M, C q' + G + b q' and G for a controller a
 """
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from .kinematics import KinematicsError, _Ru, motion_kernel
 from .params import DEFAULT, SlothParams
+from haptic_sim.engine.jit import njit
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def terms_kernel(q, qd, Ru, L, m_C, m_rot, m_P, b, g, P, Pd, D, Dinv, J, Jdqd, M, h, G):
     """(D.2)-(D.4) at (q, q') into M, h = C q' + G + b q' and G (and the kinematics of
     motion_kernel into P, Pd, D, Dinv, J, Jdqd); m_rot = J_axis (2 pi/p)².

@@ -32,10 +32,10 @@ dimensionless and well defined).
 """
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from haptic_sim.devices import KinematicsError  # raised where the pose is out of reach or singular
+from haptic_sim.engine.jit import njit
 
 from .params import DEFAULT, SlothParams
 
@@ -45,7 +45,7 @@ def _Ru(p: SlothParams) -> np.ndarray:
     return p.R * p.u
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def ik_kernel(P, Ru, L, out):
     """(K.2) into out; returns False if a chain cannot reach P."""
     for i in range(3):
@@ -57,7 +57,7 @@ def ik_kernel(P, Ru, L, out):
     return True
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def dk_kernel(q, Ru, L, out):
     """(K.3) into out (the lower solution); returns False if the spheres do not meet."""
     # 2 (C_i - C_1) . P = |C_i|² - |C_1|², i = 2, 3: [a_i b_i] [x y]^T = e_i - c_i z
@@ -83,7 +83,7 @@ def dk_kernel(q, Ru, L, out):
     return True
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def inv3(A, out):
     """out = A^-1 (3x3, cofactors); returns det A."""
     c00 = A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]
@@ -105,7 +105,7 @@ def inv3(A, out):
     return det
 
 
-@numba.njit(cache=True, nogil=True)
+@njit
 def motion_kernel(q, qd, Ru, L, P, D, Dinv, J, Jdqd, Pd):
     """From the carriage heights and speeds: P (K.3), D and D^-1, J (K.4), J' q' (K.5) and
     P' = J q', into the given arrays. Returns det D (0: singular or unreachable)."""
