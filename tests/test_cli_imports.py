@@ -7,8 +7,9 @@ import sys
 from haptic_sim.paths import REPO_ROOT
 
 #: libraries a command that never simulates must not pay for (numba, mujoco and scipy
-#: cost 0.2-0.8 s each to import; matplotlib, rerun and pandas are for the outputs)
-HEAVY = ("numba", "mujoco", "scipy", "matplotlib", "rerun", "pandas", "pyarrow")
+#: cost 0.2-0.8 s each to import, numpy 0.1-0.2 s; matplotlib, rerun and pandas are for
+#: the outputs)
+HEAVY = ("numpy", "numba", "mujoco", "scipy", "matplotlib", "rerun", "pandas", "pyarrow")
 
 
 def _loaded_after(code: str) -> set[str]:

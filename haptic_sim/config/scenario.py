@@ -10,6 +10,10 @@ known only once the device model is loaded, hence the ``build(P0)`` methods.
     scenario = load_scenario("scenarios/x.yaml", ["environment.K=300"])
     x_ref = scenario.operator.trajectory.build(P0)
     environment = scenario.environment.build(P0)
+
+Validating a file loads no NumPy (nor anything compiled): the ``build`` methods import NumPy
+and the engine's trajectories and environments when a run builds them, so that a file with
+an error is answered without them (issue 14: the invalid file's exit in 0.3 s).
 """
 
 from __future__ import annotations
@@ -19,7 +23,6 @@ import math
 from pathlib import Path
 from typing import Annotated, Iterable, Literal, Union
 
-import numpy as np
 from pydantic import (AfterValidator, BeforeValidator, Discriminator, Field, Tag,
                       ValidationError, model_validator)
 
@@ -29,7 +32,6 @@ from haptic_sim.config.errors import describe_errors
 from haptic_sim.config.friction import FrictionSpec
 from haptic_sim.config.teleop import TeleopSpec
 from haptic_sim.controllers.terms import ADDED_TERMS, BY_NAME
-from haptic_sim.engine import environments, trajectories
 from haptic_sim.engine.motors import TAU_V
 
 
@@ -247,6 +249,9 @@ class _Trajectory(_Model):
 
     def build(self, P0) -> trajectories.Trajectory:
         """The hand reference x_ref(t), starting at P0 at t = 0."""
+        import numpy as np
+        from haptic_sim.engine import trajectories
+
         P0 = np.asarray(P0, dtype=float).reshape(3)
         trajectory = self._build(P0 + np.asarray(self.start_offset))
         if self.ramp_duration:
@@ -267,6 +272,9 @@ class ApproachSpec(_Model):
     duration: float = Field(gt=0, description="s")
 
     def build(self, P0) -> trajectories.Trajectory:
+        import numpy as np
+        from haptic_sim.engine import trajectories
+
         P0 = np.asarray(P0, dtype=float).reshape(3)
         return trajectories.Polynomial345(P0, P0 + np.asarray(self.target_offset), self.duration)
 
@@ -277,6 +285,8 @@ class Traj1Spec(_Trajectory):
     type: Literal["traj1"]
 
     def _build(self, start):
+        from haptic_sim.engine import trajectories
+
         return trajectories.trajectory_1(start)
 
 
@@ -286,6 +296,8 @@ class Traj2Spec(_Trajectory):
     type: Literal["traj2"]
 
     def _build(self, start):
+        from haptic_sim.engine import trajectories
+
         return trajectories.trajectory_2(start)
 
 
@@ -298,6 +310,8 @@ class Traj3Spec(_Trajectory):
     rise_time: float = Field(0.5, gt=0, description="s")
 
     def _build(self, start):
+        from haptic_sim.engine import trajectories
+
         return trajectories.CycloidalRise(start, self.displacement, self.rise_time)
 
 
@@ -311,6 +325,8 @@ class Traj4Spec(_Trajectory):
     turns: float | None = Field(2.0, gt=0, description="turns before holding (§4.7: 2); null: never stop")
 
     def _build(self, start):
+        from haptic_sim.engine import trajectories
+
         return trajectories.Spiral(start, self.turns_per_second, self.radius_per_turn, self.pitch, self.turns)
 
 
@@ -324,6 +340,8 @@ class SineSpec(_Trajectory):
     axis: Axis = Field((0.0, 0.0, 1.0), description='direction: "x", "y", "z" or a 3-vector')
 
     def _build(self, start):
+        from haptic_sim.engine import trajectories
+
         return trajectories.Sine(start, self.amplitude, self.frequency, self.phase, self.axis)
 
 
@@ -333,6 +351,8 @@ class HoldSpec(_Trajectory):
     type: Literal["hold"]
 
     def _build(self, start):
+        from haptic_sim.engine import trajectories
+
         return trajectories.Hold(start)
 
 
@@ -351,6 +371,9 @@ class WaypointsSpec(_Trajectory):
         return self
 
     def _build(self, start):
+        import numpy as np
+        from haptic_sim.engine import trajectories
+
         return trajectories.Waypoints([start, *(start + np.asarray(self.points))], self.durations)
 
 
@@ -374,6 +397,8 @@ class PickPlaceSpec(_Trajectory):
         return self
 
     def _build(self, start):
+        from haptic_sim.engine import trajectories
+
         return trajectories.PickPlace(start, self.stroke, self.lift, self.frequency, self.pause, self.axis,
                                       self.cycles)
 
@@ -409,6 +434,8 @@ class SpringSpec(_Model):
     anchor: Vec3 | None = Field(None, description="spring rest point in frame O, m; null: P0")
 
     def build(self, P0, Tc: float = 1e-3) -> environments.Spring:
+        from haptic_sim.engine import environments
+
         return environments.Spring(self.K, P0 if self.anchor is None else self.anchor)
 
 
@@ -419,6 +446,8 @@ class DamperSpec(_Model):
     B: float = Field(ge=0, description="N·s/m")
 
     def build(self, P0, Tc: float = 1e-3) -> environments.Damper:
+        from haptic_sim.engine import environments
+
         return environments.Damper(self.B)
 
 
@@ -444,6 +473,8 @@ class ObstacleSpec(_Model):
                                   "approach_speed) s)")
 
     def build(self, P0, Tc: float = 1e-3) -> environments.Obstacle:
+        from haptic_sim.engine import environments
+
         if self.law == "distance":
             return environments.Obstacle(self.point, self.normal, self.F_max, self.stiffness)
         return environments.ObstacleTimeRamp(self.point, self.normal, self.F_max, self.stiffness,
@@ -462,6 +493,8 @@ class WallSpec(_Model):
     normal: Axis = Field(description='outward normal (towards free space): "x", "y", "z" or a 3-vector')
 
     def build(self, P0, Tc: float = 1e-3) -> environments.Wall:
+        from haptic_sim.engine import environments
+
         return environments.Wall(self.K, self.B, P0 if self.point is None else self.point, self.normal)
 
 
@@ -471,6 +504,8 @@ class NoEnvironmentSpec(_Model):
     type: Literal["none"]
 
     def build(self, P0, Tc: float = 1e-3) -> environments.NoEnvironment:
+        from haptic_sim.engine import environments
+
         return environments.NoEnvironment()
 
 

@@ -5,9 +5,8 @@ the scenario schema and the device models read it without loading the compiled c
 loop of :mod:`haptic_sim.engine.actuators`.
 """
 
+import math
 from dataclasses import dataclass
-
-import numpy as np
 
 MU_V = 1.0
 """Amplifier gain mu_v [V/V] (thesis §8.1.7)."""
@@ -47,7 +46,7 @@ class MotorParams:
     @property
     def omega_max(self):
         """speed_max_rpm in rad/s."""
-        return self.speed_max_rpm * 2.0 * np.pi / 60.0
+        return self.speed_max_rpm * 2.0 * math.pi / 60.0
 
 
 KOLLMORGEN_1214 = MotorParams(
