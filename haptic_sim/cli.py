@@ -446,6 +446,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    if argv is None and args.func in (cmd_run, cmd_sweep):  # the program itself, headless
+        # MuJoCo's own switch: no OpenGL context class, so no GLFW loaded at its import (0.1 s
+        # of every run and sweep worker; none of them renders). A value the user set is kept.
+        os.environ.setdefault("MUJOCO_GL", "disable")
     code = _main(args)
     if argv is None and args.func is cmd_run and args.live is None:  # the program itself, not a caller
         _exit_now(code)
