@@ -113,5 +113,5 @@ def write_report(path, log: RunLog, ratings: dict | None = None, title: str = ""
         fig = build_figure(log, ratings, title)
     path = Path(path)
     with atomic_output(path) as tmp:
-        fig.savefig(tmp, format="png")
+        fig.savefig(tmp, format="png", pil_kwargs={"compress_level": 1})
     return path
