@@ -10,6 +10,7 @@ from haptic_sim.devices.haptic_interface import mjcf
 from haptic_sim.devices.haptic_interface.params import DEFAULT as P
 from haptic_sim.devices.haptic_interface.plant import Indices
 from haptic_sim.paths import DEFAULT_MODEL, MODELS_DIR
+from model_text import differences
 
 
 @pytest.fixture(scope="module")
@@ -18,8 +19,10 @@ def results():
 
 
 def test_committed_model_is_the_generated_one():
-    """models/haptic_interface/haptic_interface.xml must not drift from params.py/mjcf.py."""
-    assert (MODELS_DIR / "haptic_interface" / "haptic_interface.xml").read_text() == mjcf.generate()
+    """models/haptic_interface/haptic_interface.xml must not drift from params.py/mjcf.py
+    (equal to round-off: tests/model_text.py)."""
+    committed = (MODELS_DIR / "haptic_interface" / "haptic_interface.xml").read_text()
+    assert not differences(committed, mjcf.generate())
 
 
 def test_contract_names():

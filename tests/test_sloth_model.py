@@ -10,12 +10,14 @@ from haptic_sim.devices.sloth.checks import random_configurations
 from haptic_sim.devices.sloth.params import DEFAULT as p
 from haptic_sim.engine.trajectories import PickPlace
 from haptic_sim.paths import MODELS_DIR
+from model_text import differences
 
 SCENE = MODELS_DIR / "sloth" / "scene.xml"
 
 
 def test_committed_model_is_what_the_generator_writes():
-    assert (MODELS_DIR / "sloth" / "sloth.xml").read_text() == mjcf.xml_text()
+    """Equal to round-off (tests/model_text.py)."""
+    assert not differences((MODELS_DIR / "sloth" / "sloth.xml").read_text(), mjcf.xml_text())
 
 
 def test_check_model_passes():

@@ -32,67 +32,67 @@
       <geom name="screw_1" size="0.01 0.525" pos="0 0 -0.525" type="cylinder" mass="0" material="screw" />
       <geom name="flag_1" size="0.025 0.004 0.004" pos="0.02 0 0.125" type="box" mass="0" material="carriage" />
     </body>
-    <body name="carriage_1" pos="0.25 0.0 0.749323706252">
+    <body name="carriage_1" pos="0.25 0.0 0.7493237062523876">
       <inertial pos="0.0 0.0 0.0" mass="0.6" diaginertia="0.001 0.001 0.001" />
-      <joint name="carriage_1" type="slide" solreflimit="0.002" range="0.472163735325 0.93701318924" ref="0.749323706252" damping="5" limited="true" />
+      <joint name="carriage_1" type="slide" solreflimit="0.002" range="0.47216373532487793 0.9370131892398609" ref="0.7493237062523876" damping="5" limited="true" />
       <geom name="carriage_1" size="0.03 0.045 0.03" pos="0.02 0 0" type="box" mass="0" material="carriage" />
-      <body name="rod_11" pos="0.0 -0.03 0.0" quat="0.969366328522 0.0 0.245619464066 0.0">
-        <inertial pos="0.0 0.0 -0.21" mass="0.055" diaginertia="0.0024255 0.0024255 1e-12" />
-        <joint name="rod_11_a" ref="0.496317362125" axis="0.0 1.0 0.0" />
+      <body name="rod_11" pos="0.0 -0.03 0.0" quat="0.9693663285218288 0.0 0.24561946406608304 0.0">
+        <inertial pos="0.0 0.0 -0.21" mass="0.055" diaginertia="0.0024254999999999997 0.0024254999999999997 1e-12" />
+        <joint name="rod_11_a" ref="0.4963173621254668" axis="0.0 1.0 0.0" />
         <joint name="rod_11_b" axis="1.0 0.0 0.0" />
         <geom name="rod_11" size="0.006 0.21" pos="0 0 -0.21" type="capsule" mass="0" material="rod" />
       </body>
-      <body name="rod_12" pos="0.0 0.03 0.0" quat="0.969366328522 0.0 0.245619464066 0.0">
-        <inertial pos="0.0 0.0 -0.21" mass="0.055" diaginertia="0.0024255 0.0024255 1e-12" />
-        <joint name="rod_12_a" ref="0.496317362125" axis="0.0 1.0 0.0" />
+      <body name="rod_12" pos="0.0 0.03 0.0" quat="0.9693663285218288 0.0 0.24561946406608304 0.0">
+        <inertial pos="0.0 0.0 -0.21" mass="0.055" diaginertia="0.0024254999999999997 0.0024254999999999997 1e-12" />
+        <joint name="rod_12_a" ref="0.4963173621254668" axis="0.0 1.0 0.0" />
         <joint name="rod_12_b" axis="1.0 0.0 0.0" />
         <geom name="rod_12" size="0.006 0.21" pos="0 0 -0.21" type="capsule" mass="0" material="rod" />
       </body>
     </body>
-    <body name="rotor_2" pos="-0.125 0.216506350946 1.1" quat="0.5 0.0 0.0 0.866025403784">
+    <body name="rotor_2" pos="-0.12499999999999994 0.21650635094610968 1.1" quat="0.5000000000000001 0.0 0.0 0.8660254037844386">
       <inertial pos="0.0 0.0 0.0" mass="2.5" diaginertia="0.0001326 0.0001326 0.0001326" />
       <joint name="motor_2" />
       <geom name="motor_2" size="0.03 0.06" pos="0 0 0.06" type="cylinder" mass="0" material="motor" />
       <geom name="screw_2" size="0.01 0.525" pos="0 0 -0.525" type="cylinder" mass="0" material="screw" />
       <geom name="flag_2" size="0.025 0.004 0.004" pos="0.02 0 0.125" type="box" mass="0" material="carriage" />
     </body>
-    <body name="carriage_2" pos="-0.125 0.216506350946 0.749323706252" quat="0.5 0.0 0.0 0.866025403784">
+    <body name="carriage_2" pos="-0.12499999999999994 0.21650635094610968 0.7493237062523878" quat="0.5000000000000001 0.0 0.0 0.8660254037844386">
       <inertial pos="0.0 0.0 0.0" mass="0.6" diaginertia="0.001 0.001 0.001" />
-      <joint name="carriage_2" type="slide" solreflimit="0.002" range="0.472163735325 0.93701318924" ref="0.749323706252" damping="5" limited="true" />
+      <joint name="carriage_2" type="slide" solreflimit="0.002" range="0.47216373532487793 0.9370131892398609" ref="0.7493237062523878" damping="5" limited="true" />
       <geom name="carriage_2" size="0.03 0.045 0.03" pos="0.02 0 0" type="box" mass="0" material="carriage" />
-      <body name="rod_21" pos="0.0 -0.03 0.0" quat="0.969366328522 0.0 0.245619464066 0.0">
-        <inertial pos="0.0 0.0 -0.21" mass="0.055" diaginertia="0.0024255 0.0024255 1e-12" />
-        <joint name="rod_21_a" ref="0.496317362125" axis="0.0 1.0 0.0" />
+      <body name="rod_21" pos="0.0 -0.03 0.0" quat="0.9693663285218289 3.662946502519197e-18 0.24561946406608293 -9.281227647172583e-19">
+        <inertial pos="0.0 0.0 -0.21" mass="0.055" diaginertia="0.0024254999999999997 0.0024254999999999997 1e-12" />
+        <joint name="rod_21_a" ref="0.49631736212546657" axis="0.0 1.0 -7.557404037552584e-18" />
         <joint name="rod_21_b" axis="1.0 0.0 0.0" />
         <geom name="rod_21" size="0.006 0.21" pos="0 0 -0.21" type="capsule" mass="0" material="rod" />
       </body>
-      <body name="rod_22" pos="0.0 0.03 0.0" quat="0.969366328522 0.0 0.245619464066 0.0">
-        <inertial pos="0.0 0.0 -0.21" mass="0.055" diaginertia="0.0024255 0.0024255 1e-12" />
-        <joint name="rod_22_a" ref="0.496317362125" axis="0.0 1.0 0.0" />
+      <body name="rod_22" pos="0.0 0.03 0.0" quat="0.9693663285218289 3.662946502519197e-18 0.24561946406608293 -9.281227647172583e-19">
+        <inertial pos="0.0 0.0 -0.21" mass="0.055" diaginertia="0.0024254999999999997 0.0024254999999999997 1e-12" />
+        <joint name="rod_22_a" ref="0.49631736212546657" axis="0.0 1.0 -7.557404037552584e-18" />
         <joint name="rod_22_b" axis="1.0 0.0 0.0" />
         <geom name="rod_22" size="0.006 0.21" pos="0 0 -0.21" type="capsule" mass="0" material="rod" />
       </body>
     </body>
-    <body name="rotor_3" pos="-0.125 -0.216506350946 1.1" quat="-0.5 0.0 0.0 0.866025403784">
+    <body name="rotor_3" pos="-0.1250000000000001 -0.2165063509461096 1.1" quat="-0.4999999999999998 0.0 0.0 0.8660254037844387">
       <inertial pos="0.0 0.0 0.0" mass="2.5" diaginertia="0.0001326 0.0001326 0.0001326" />
       <joint name="motor_3" />
       <geom name="motor_3" size="0.03 0.06" pos="0 0 0.06" type="cylinder" mass="0" material="motor" />
       <geom name="screw_3" size="0.01 0.525" pos="0 0 -0.525" type="cylinder" mass="0" material="screw" />
       <geom name="flag_3" size="0.025 0.004 0.004" pos="0.02 0 0.125" type="box" mass="0" material="carriage" />
     </body>
-    <body name="carriage_3" pos="-0.125 -0.216506350946 0.749323706252" quat="-0.5 0.0 0.0 0.866025403784">
+    <body name="carriage_3" pos="-0.1250000000000001 -0.2165063509461096 0.7493237062523878" quat="-0.4999999999999998 0.0 0.0 0.8660254037844387">
       <inertial pos="0.0 0.0 0.0" mass="0.6" diaginertia="0.001 0.001 0.001" />
-      <joint name="carriage_3" type="slide" solreflimit="0.002" range="0.472163735325 0.93701318924" ref="0.749323706252" damping="5" limited="true" />
+      <joint name="carriage_3" type="slide" solreflimit="0.002" range="0.47216373532487793 0.9370131892398609" ref="0.7493237062523878" damping="5" limited="true" />
       <geom name="carriage_3" size="0.03 0.045 0.03" pos="0.02 0 0" type="box" mass="0" material="carriage" />
-      <body name="rod_31" pos="0.0 -0.03 0.0" quat="0.969366328522 0.0 0.245619464066 0.0">
-        <inertial pos="0.0 0.0 -0.21" mass="0.055" diaginertia="0.0024255 0.0024255 1e-12" />
-        <joint name="rod_31_a" ref="0.496317362125" axis="0.0 1.0 0.0" />
+      <body name="rod_31" pos="0.0 -0.03 0.0" quat="0.9693663285218289 7.325893005038437e-18 0.24561946406608293 -1.8562455294345277e-18">
+        <inertial pos="0.0 0.0 -0.21" mass="0.055" diaginertia="0.0024254999999999997 0.0024254999999999997 1e-12" />
+        <joint name="rod_31_a" ref="0.49631736212546657" axis="0.0 1.0 -1.5114808075105257e-17" />
         <joint name="rod_31_b" axis="1.0 0.0 0.0" />
         <geom name="rod_31" size="0.006 0.21" pos="0 0 -0.21" type="capsule" mass="0" material="rod" />
       </body>
-      <body name="rod_32" pos="0.0 0.03 0.0" quat="0.969366328522 0.0 0.245619464066 0.0">
-        <inertial pos="0.0 0.0 -0.21" mass="0.055" diaginertia="0.0024255 0.0024255 1e-12" />
-        <joint name="rod_32_a" ref="0.496317362125" axis="0.0 1.0 0.0" />
+      <body name="rod_32" pos="0.0 0.03 0.0" quat="0.9693663285218289 7.325893005038437e-18 0.24561946406608293 -1.8562455294345277e-18">
+        <inertial pos="0.0 0.0 -0.21" mass="0.055" diaginertia="0.0024254999999999997 0.0024254999999999997 1e-12" />
+        <joint name="rod_32_a" ref="0.49631736212546657" axis="0.0 1.0 -1.5114808075105257e-17" />
         <joint name="rod_32_b" axis="1.0 0.0 0.0" />
         <geom name="rod_32" size="0.006 0.21" pos="0 0 -0.21" type="capsule" mass="0" material="rod" />
       </body>
@@ -101,13 +101,13 @@
   <equality>
     <connect name="close_11" body1="rod_11" body2="platform" anchor="0.0 0.0 -0.42" solref="0.001" solimp="0.9999 0.99999 0.0001" />
     <connect name="close_12" body1="rod_12" body2="platform" anchor="0.0 0.0 -0.42" solref="0.001" solimp="0.9999 0.99999 0.0001" />
-    <joint name="screw_1" joint1="motor_1" joint2="carriage_1" polycoef="0.0 157.079632679 0.0 0.0 0.0" solref="0.001" solimp="0.9999 0.99999 0.0001" />
+    <joint name="screw_1" joint1="motor_1" joint2="carriage_1" polycoef="0.0 157.07963267948966 0.0 0.0 0.0" solref="0.001" solimp="0.9999 0.99999 0.0001" />
     <connect name="close_21" body1="rod_21" body2="platform" anchor="0.0 0.0 -0.42" solref="0.001" solimp="0.9999 0.99999 0.0001" />
     <connect name="close_22" body1="rod_22" body2="platform" anchor="0.0 0.0 -0.42" solref="0.001" solimp="0.9999 0.99999 0.0001" />
-    <joint name="screw_2" joint1="motor_2" joint2="carriage_2" polycoef="0.0 157.079632679 0.0 0.0 0.0" solref="0.001" solimp="0.9999 0.99999 0.0001" />
+    <joint name="screw_2" joint1="motor_2" joint2="carriage_2" polycoef="0.0 157.07963267948966 0.0 0.0 0.0" solref="0.001" solimp="0.9999 0.99999 0.0001" />
     <connect name="close_31" body1="rod_31" body2="platform" anchor="0.0 0.0 -0.42" solref="0.001" solimp="0.9999 0.99999 0.0001" />
     <connect name="close_32" body1="rod_32" body2="platform" anchor="0.0 0.0 -0.42" solref="0.001" solimp="0.9999 0.99999 0.0001" />
-    <joint name="screw_3" joint1="motor_3" joint2="carriage_3" polycoef="0.0 157.079632679 0.0 0.0 0.0" solref="0.001" solimp="0.9999 0.99999 0.0001" />
+    <joint name="screw_3" joint1="motor_3" joint2="carriage_3" polycoef="0.0 157.07963267948966 0.0 0.0 0.0" solref="0.001" solimp="0.9999 0.99999 0.0001" />
   </equality>
   <actuator>
     <general name="motor_1" joint="motor_1" ctrlrange="-4.46 4.46" ctrllimited="true" />
@@ -118,6 +118,6 @@
     <text name="haptic_sim.device" data="sloth" />
   </custom>
   <keyframe>
-    <key name="home" qpos="0.0 0.0 0.38 1.0 0.0 0.0 0.0 0.0 0.749323706252 0.496317362125 0.0 0.496317362125 0.0 0.0 0.749323706252 0.496317362125 0.0 0.496317362125 0.0 0.0 0.749323706252 0.496317362125 0.0 0.496317362125 0.0" />
+    <key name="home" qpos="0.0 0.0 0.38 1.0 0.0 0.0 0.0 0.0 0.7493237062523876 0.4963173621254668 0.0 0.4963173621254668 0.0 0.0 0.7493237062523878 0.49631736212546657 7.557404037552584e-18 0.49631736212546657 7.557404037552584e-18 0.0 0.7493237062523878 0.49631736212546657 1.5114808075105257e-17 0.49631736212546657 1.5114808075105257e-17" />
   </keyframe>
 </mujoco>

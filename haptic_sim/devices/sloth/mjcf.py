@@ -172,19 +172,8 @@ def _uj_quat(th1: float, th2: float) -> list[float]:
     return q.tolist()
 
 
-SIGNIFICANT = 12
-"""Digits the full-precision writer keeps: 1e-12 relative, a thousand times finer than the
-1e-9 the analytic model is checked to, and coarse enough that the file does not depend on
-the machine that wrote it (libm, BLAS and the CPU's FMA move the last one or two digits of
-a rotation; a zero by symmetry came out as 7.6e-18 on one machine and 0.0 on another)."""
-
-
 def _fmt(values) -> str:
-    """The numbers of one attribute, each to :data:`SIGNIFICANT` digits; a component below
-    10^-SIGNIFICANT of the attribute's largest is written 0.0 (round-off of a zero)."""
-    v = np.atleast_1d(np.asarray(values, dtype=float))
-    tiny = 10.0 ** -SIGNIFICANT * float(np.max(np.abs(v), initial=0.0))
-    return " ".join(repr(0.0 if abs(x) < tiny else float(f"{x:.{SIGNIFICANT}g}")) for x in v)
+    return " ".join(repr(float(v)) for v in np.atleast_1d(values))
 
 
 def full_precision(xml: str, spec: mujoco.MjSpec) -> str:
