@@ -3,6 +3,22 @@
 ``physics``: microseconds per ``mj_step`` of a scene at its default timestep and at 1/2
 and 1/4 of it, median of repeated runs: the physical limit every other benchmark is
 measured against.
+
+``scenario``: the co-simulation loop's wall time against two bare-physics baselines, both
+shown because they answer different questions:
+
+- free fall: ``mj_step(m, d, n)`` from the keyframe with zero torque and no hand, the
+  figure reported since the first benchmark (kept so older numbers stay comparable). Its
+  trajectory is not the run's: the device falls to its stops, with fewer active
+  contacts and constraint rows than a run on the hand's trajectory, so a step costs less
+  (about 39 vs 45 us on the default scenario) and loop / free fall overstates the glue.
+- replay: the run's own physics inputs (ctrl and xfrc_applied of every physics step,
+  recorded from one loop run) replayed through MuJoCo's C mj_step in one compiled loop
+  from the run's initial state, checked to reproduce the run's final qpos bit for bit.
+  Same trajectory, same steps, nothing else: loop / replay is the loop's glue alone (1 =
+  none). Not available where the device changes its model between steps (a ``pre_step``,
+  e.g. state-dependent friction limits): replaying ctrl and forces alone would not
+  reproduce the run.
 """
 from __future__ import annotations
 
@@ -11,6 +27,8 @@ import time
 from pathlib import Path
 
 import mujoco
+import numba
+import numpy as np
 
 
 def step_cost_us(model: mujoco.MjModel, dt: float, sim_time: float = 0.5, repeats: int = 5) -> float:
@@ -49,16 +67,96 @@ def format_physics(res: dict) -> str:
     return "\n".join(lines)
 
 
+class _InputRecorder:
+    """The physics inputs of one loop run (``simulate(scn, live=recorder)``): the initial
+    state (mjSTATE_INTEGRATION, as the loop's clock starts), ctrl and xfrc_applied of every
+    physics step (MuJoCo's control callback, which runs inside each mj_step after the loop
+    set them), and the final qpos."""
+
+    SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+
+    def __init__(self):
+        self.ctrl, self.xfrc, self.on = [], [], False
+        self.state0 = self.qpos_end = None
+        self.pre_step = False
+
+    def _control(self, m, d) -> None:
+        if self.on:
+            self.ctrl.append(d.ctrl.copy())
+            self.xfrc.append(d.xfrc_applied.copy())
+
+    def start(self, sim) -> None:
+        m, d = sim.model, sim.data
+        self.state0 = np.empty(mujoco.mj_stateSize(m, self.SPEC))
+        mujoco.mj_getState(m, d, self.state0, self.SPEC)
+        self.pre_step = sim._pre_step is not None
+        self.on = True
+
+    def update(self, sim) -> None:
+        pass
+
+    def finish(self, sim) -> None:
+        self.on = False
+        self.qpos_end, self.n_steps = sim.data.qpos.copy(), sim.k_phys
+
+
+def recorded_inputs(scn) -> dict | None:
+    """One loop run's physics inputs (:class:`_InputRecorder`), one ctrl and xfrc_applied per
+    physics step (a multi-stage integrator, RK4, calls the control callback once per stage:
+    every stage's are the same, the first is kept); None where the device runs a
+    ``pre_step`` (its model changes between steps: not a replay of inputs alone)."""
+    from .cosim import simulate
+
+    rec = _InputRecorder()
+    previous = mujoco.get_mjcb_control()
+    mujoco.set_mjcb_control(rec._control)
+    try:
+        simulate(scn, live=rec)
+    finally:
+        mujoco.set_mjcb_control(previous)
+    if rec.pre_step or not rec.n_steps:
+        return None
+    calls = len(rec.ctrl) // rec.n_steps
+    if calls * rec.n_steps != len(rec.ctrl):
+        raise RuntimeError(f"replay: {len(rec.ctrl)} control callbacks for {rec.n_steps} physics steps")
+    return {"state0": rec.state0, "ctrl": np.array(rec.ctrl[::calls]), "xfrc": np.array(rec.xfrc[::calls]),
+            "qpos_end": rec.qpos_end}
+
+
+@numba.njit(cache=True)
+def _replay(mj_step, m, d, ctrl_in, xfrc_in, ctrl, xfrc):
+    """Physics step k on ctrl_in[k], xfrc_in[k] through MuJoCo's C mj_step (engine.mjc)."""
+    for k in range(ctrl_in.shape[0]):
+        ctrl[:] = ctrl_in[k]
+        xfrc[:, :] = xfrc_in[k]
+        mj_step(m, d)
+
+
+def replay_s(model: mujoco.MjModel, data: mujoco.MjData, inputs: dict) -> float:
+    """Wall time [s] of replaying ``inputs`` (:func:`recorded_inputs`) from their initial
+    state; raises where the replay does not reproduce the run's final qpos bit for bit."""
+    from .engine import mjc
+
+    mujoco.mj_setState(model, data, inputs["state0"], _InputRecorder.SPEC)
+    args = (mjc.mj_step, *mjc.addresses(model, data), inputs["ctrl"], inputs["xfrc"], data.ctrl, data.xfrc_applied)
+    t0 = time.perf_counter()
+    _replay(*args)
+    wall = time.perf_counter() - t0
+    if not np.array_equal(data.qpos, inputs["qpos_end"]):
+        raise RuntimeError("replay: the run's inputs replayed do not reproduce its final qpos")
+    return wall
+
+
 def bench_scenario(scenario_path: str | Path, repeats: int = 5, overrides=()) -> dict:
     """Realtime factor of a scenario's co-simulation (no recording written), the bare
-    ``mj_step`` cost at the same dt over the same simulated time, their ratio, and the
-    controller step time (p50, p99 of one run's samples), over ``repeats`` interleaved runs.
+    ``mj_step`` cost over the same simulated time on two trajectories (a free fall, and a
+    replay of the run's own inputs: the module docstring), the loop's ratios to both, and
+    the controller step time (p50, p99 of one run's samples), over ``repeats`` interleaved
+    runs.
 
     The headline figures are the best run's (the least disturbed: on a shared machine
     every other process only adds time, so the minimum estimates the cost itself, as
     ``timeit`` advises); the medians over the runs are reported beside them."""
-    import numpy as np
-
     from .cosim import build_plant, simulate
     from haptic_sim.config.scenario import load_scenario
 
@@ -66,8 +164,11 @@ def bench_scenario(scenario_path: str | Path, repeats: int = 5, overrides=()) ->
     pl = build_plant(scn)
     n = int(round(scn.duration / scn.rates.dt))
     key = mujoco.mj_name2id(pl.model, mujoco.mjtObj.mjOBJ_KEY, scn.device.keyframe)
-    walls, bare, p50, p99 = [], [], [], []
-    for _ in range(repeats):  # loop and bare physics interleaved, so both see the same machine
+    inputs = recorded_inputs(scn)
+    if inputs is not None:
+        replay_s(pl.model, pl.data, inputs)  # the replay kernel loads (or compiles) before the clock
+    walls, bare, replay, p50, p99 = [], [], [], [], []
+    for _ in range(repeats):  # loop and bare physics interleaved, so all see the same machine
         res = simulate(scn)
         walls.append(res.wall_time_s)
         step = res.log.column("controller_step_us")[1:]
@@ -77,6 +178,8 @@ def bench_scenario(scenario_path: str | Path, repeats: int = 5, overrides=()) ->
         t0 = time.perf_counter()
         mujoco.mj_step(pl.model, pl.data, n)
         bare.append(time.perf_counter() - t0)
+        if inputs is not None:
+            replay.append(replay_s(pl.model, pl.data, inputs))
     ratios = [w / b for w, b in zip(walls, bare)]
     wall, bare_s = min(walls), min(bare)
     return {
@@ -85,9 +188,13 @@ def bench_scenario(scenario_path: str | Path, repeats: int = 5, overrides=()) ->
         "wall_time_s": wall, "realtime_factor": scn.duration / wall,
         "bare_mj_step_s": bare_s, "bare_realtime_factor": scn.duration / bare_s,
         "loop_over_bare_physics": wall / bare_s,
+        "replay_mj_step_s": min(replay) if replay else None,
+        "loop_over_replay": wall / min(replay) if replay else None,
         "controller_step_us": {"p50": min(p50), "p99": min(p99)},
         "median": {"realtime_factor": scn.duration / statistics.median(walls),
                    "loop_over_bare_physics": statistics.median(ratios),
+                   "loop_over_replay": (statistics.median([w / r for w, r in zip(walls, replay)])
+                                        if replay else None),
                    "controller_step_us": {"p50": statistics.median(p50), "p99": statistics.median(p99)}},
         "repeats": repeats,
     }
@@ -115,14 +222,22 @@ def profile_scenario(scenario_path: str | Path, top: int = 15, overrides=()) -> 
 def format_scenario(res: dict) -> str:
     c, med = res["controller_step_us"], res["median"]
     mc = med["controller_step_us"]
+    replay = ("  replay mj_step     n/a (the device changes its model between steps: pre_step)"
+              if res["replay_mj_step_s"] is None else
+              f"  replay mj_step     {res['replay_mj_step_s']:.3f} s   realtime "
+              f"x{res['sim_time_s'] / res['replay_mj_step_s']:.2f} (the run's own inputs)")
     return "\n".join([
         f"{res['scenario']}{(' with ' + ' '.join(res['overrides'])) if res['overrides'] else ''}: "
         f"{res['sim_time_s']:g} s simulated, dt = {res['dt_s']:g} s, Tc = {res['Tc_s']:g} s "
         f"(best of {res['repeats']} runs; median in brackets)",
         f"  co-simulation      {res['wall_time_s']:.3f} s   realtime x{res['realtime_factor']:.2f} "
         f"({med['realtime_factor']:.2f})",
-        f"  bare mj_step       {res['bare_mj_step_s']:.3f} s   realtime x{res['bare_realtime_factor']:.2f}",
-        f"  loop / bare        {res['loop_over_bare_physics']:.2f} ({med['loop_over_bare_physics']:.2f})",
+        f"  bare mj_step       {res['bare_mj_step_s']:.3f} s   realtime x{res['bare_realtime_factor']:.2f} "
+        f"(free fall)",
+        replay,
+        f"  loop / bare        {res['loop_over_bare_physics']:.2f} ({med['loop_over_bare_physics']:.2f}) free fall"
+        + ("" if res["loop_over_replay"] is None else
+           f";  {res['loop_over_replay']:.2f} ({med['loop_over_replay']:.2f}) replay"),
         f"  controller step    p50 {c['p50']:.1f} us   p99 {c['p99']:.1f} us "
         f"({mc['p50']:.1f}, {mc['p99']:.1f})",
     ])

@@ -26,6 +26,7 @@ from haptic_sim.controllers.virtual_wall import VirtualWall
 
 from haptic_sim import mujoco_log
 from haptic_sim.engine import actuators as act
+from haptic_sim.engine import mjc
 from .devices import KinematicsError, simulated_device
 from .devices.simulated import DeviceModelError, SimulatedDevice
 from haptic_sim.outputs.runlog import RunLog
@@ -115,6 +116,22 @@ def _physics_inputs(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_k
     for j in range(omega.size):
         omega[j] = motor_s[j] * qvel[motor_v[j]]
     return act.drive(mode, lin, w, y, i_hold, omega, i_peak, gain, ctrl)
+
+
+@numba.njit(cache=True, nogil=True)
+def _physics_steps(k, stop, mj_step, m, d, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v,
+                   motor_s, omega, i_hold, mode, lin, w, y, i_peak, gain, ctrl):
+    """Physics steps k, k + 1, ... up to stop (excluded) in one compiled call: each one
+    :func:`_physics_inputs`, then MuJoCo's C mj_step (haptic_sim.engine.mjc, on the C
+    addresses m, d). Returns the step it stopped at: stop, or a step whose current loop
+    saturates (its inputs computed, not stepped: the caller finishes it)."""
+    while k < stop:
+        if not _physics_inputs(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v, motor_s,
+                               omega, i_hold, mode, lin, w, y, i_peak, gain, ctrl):
+            return k
+        mj_step(m, d)
+        k += 1
+    return k
 
 
 @numba.njit(cache=True, nogil=True)
@@ -260,12 +277,14 @@ class CoSimulation:
         mode, lin, w, y, i_peak, gain = _built("actuators", self.actuators.kernel, dt)
         head = (*self._contact, self.F_knob, mot.dof_adr, mot.scale, np.zeros(len(self.motors)), self.i_hold, mode, lin)
         self._physics = (*head, w, y, i_peak, gain, d.ctrl)
+        self._steps = (mjc.mj_step, *mjc.addresses(self.model, d), *self._physics)
         self._plant = (d.qpos, d.qvel, knob.qpos_adr, knob.scale, self.F_op)
         self._poses = (d.xpos, d.xquat)
         self._motors = (self._motor_force, self.i_hold, w, mot.dof_adr, mot.scale)
         # the kernels load (or compile, on a machine's first run) now, before a run's clock
         # starts, each called once on copies of the state it would change
         _physics_inputs(0, *head, w.copy(), y, i_peak, gain, d.ctrl.copy())
+        _physics_steps(0, 0, *self._steps)  # stops at once: loads, steps nothing
         log = self.log
         _record(np.zeros(log.data.shape[1]), 0.0, 0.0, 0.0, self._per_sample.start, self._i_gap, self._i_us,
                 self.n_plant, self._no_signals, log.body_xpos[0].copy(), log.body_xquat[0].copy(), d.xpos, d.xquat,
@@ -428,15 +447,25 @@ class CoSimulation:
 
     def advance(self) -> None:
         """The physics substeps from k Tc to (k + 1) Tc: the hand's force on the knob, the
-        current loops on the held references (MuJoCo clamps ctrl to ctrlrange = C_max)."""
-        m, d, args, pre_step = self.model, self.data, self._physics, self._pre_step
+        current loops on the held references (MuJoCo clamps ctrl to ctrlrange = C_max).
+        Compiled (:func:`_physics_steps`) between changes of the held references, up to a
+        step whose current loop saturates (finished here: Actuators.saturated_step); one
+        step at a time where the device runs a ``pre_step``."""
+        m, d, pre_step = self.model, self.data, self._pre_step
         pending, i_hold, k_phys = self._pending, self.i_hold, self.k_phys
-        for _ in range(self.n_sub):
+        end = k_phys + self.n_sub
+        while k_phys < end:
             while pending and pending[0][0] <= k_phys:
                 i_hold[:] = pending.pop(0)[1]
-            if not _physics_inputs(k_phys, *args):
+            if pre_step is None:
+                stop = min(end, pending[0][0]) if pending else end
+                k_phys = _physics_steps(k_phys, stop, *self._steps)
+                if k_phys == stop:
+                    continue
                 self.actuators.saturated_step(self.dt, d.ctrl)
-            if pre_step is not None:
+            else:
+                if not _physics_inputs(k_phys, *self._physics):
+                    self.actuators.saturated_step(self.dt, d.ctrl)
                 pre_step()
             mujoco.mj_step(m, d)
             k_phys += 1

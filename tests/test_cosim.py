@@ -93,15 +93,27 @@ def test_sampling_instants_and_zero_order_hold(monkeypatch, da, comp, shift):
     controllers = []
     monkeypatch.setattr(cosim, "build_controller",
                         lambda *a: controllers.append(_Probe(probes[-1].d)) or controllers[-1])
-    real_inputs = cosim._physics_inputs  # the held references each physics step of the plant gets
+    # the held references each physics step of the plant gets: the compiled steps
+    # (_physics_steps, here one step per call) and the steps taken one at a time
+    real_inputs, real_steps = cosim._physics_inputs, cosim._physics_steps
     i_hold = list(inspect.signature(real_inputs.py_func).parameters).index("i_hold")
+    i_hold_steps = list(inspect.signature(real_steps.py_func).parameters).index("i_hold")
 
     def physics_inputs(*a):
         if np.shares_memory(a[-1], probes[-1].d.ctrl):  # not the kernel's warm-up (on a copy of ctrl)
             seen.append(a[i_hold].copy())
         return real_inputs(*a)
 
+    def physics_steps(k, stop, *a):
+        while k < stop:
+            seen.append(a[i_hold_steps - 2].copy())
+            if real_steps(k, k + 1, *a) == k:  # a current loop saturated: the caller finishes the step
+                return k
+            k += 1
+        return k
+
     monkeypatch.setattr(cosim, "_physics_inputs", physics_inputs)
+    monkeypatch.setattr(cosim, "_physics_steps", physics_steps)
     cosim.simulate(scn)
     probe = controllers[0]
     k = np.arange(len(probe.t))
@@ -183,13 +195,23 @@ def test_mujoco_reset_on_a_bad_state_stops_the_run_at_once(monkeypatch):
         box["pl"] = real_build_plant(s)
         return box["pl"]
 
-    def mj_step(m, d, *a):
+    real_steps = cosim._physics_steps
+
+    def spoil(d):
         if abs(d.time - 0.1) < 1e-9:
             d.qvel[0] = np.nan
+
+    def mj_step(m, d, *a):  # a step taken by the bindings (one at a time)
+        spoil(d)
         real_step(m, d, *a)
+
+    def physics_steps(*a):  # the compiled steps of one sample, from t = k Tc
+        spoil(box["pl"].data)
+        return real_steps(*a)
 
     monkeypatch.setattr(cosim, "build_plant", build_plant)
     monkeypatch.setattr(cosim.mujoco, "mj_step", mj_step)
+    monkeypatch.setattr(cosim, "_physics_steps", physics_steps)
     res = cosim.simulate(scn)
     assert res.status == "diverged" and "0.1010" in res.reason, res.reason
     t = res.log.column("t_s")
