@@ -30,6 +30,8 @@ import mujoco
 import numba
 import numpy as np
 
+from . import mujoco_c
+
 
 def step_cost_us(model: mujoco.MjModel, dt: float, sim_time: float = 0.5, repeats: int = 5) -> float:
     """Median µs per mj_step over ``repeats`` runs of ``sim_time`` from keyframe 0 (or qpos0)."""
@@ -125,20 +127,18 @@ def recorded_inputs(scn) -> dict | None:
 
 @numba.njit(cache=True)
 def _replay(mj_step, m, d, ctrl_in, xfrc_in, ctrl, xfrc):
-    """Physics step k on ctrl_in[k], xfrc_in[k] through MuJoCo's C mj_step (engine.mjc)."""
+    """Physics step k on ctrl_in[k], xfrc_in[k] through MuJoCo's C mj_step (haptic_sim.mujoco_c)."""
     for k in range(ctrl_in.shape[0]):
         ctrl[:] = ctrl_in[k]
         xfrc[:, :] = xfrc_in[k]
-        mj_step(m, d)
+        mujoco_c.step(mj_step, m, d)
 
 
 def replay_s(model: mujoco.MjModel, data: mujoco.MjData, inputs: dict) -> float:
     """Wall time [s] of replaying ``inputs`` (:func:`recorded_inputs`) from their initial
     state; raises where the replay does not reproduce the run's final qpos bit for bit."""
-    from .engine import mjc
-
     mujoco.mj_setState(model, data, inputs["state0"], _InputRecorder.SPEC)
-    args = (mjc.mj_step, *mjc.addresses(model, data), inputs["ctrl"], inputs["xfrc"], data.ctrl, data.xfrc_applied)
+    args = (*mujoco_c.addresses(model, data), inputs["ctrl"], inputs["xfrc"], data.ctrl, data.xfrc_applied)
     t0 = time.perf_counter()
     _replay(*args)
     wall = time.perf_counter() - t0

@@ -26,14 +26,14 @@ from haptic_sim.controllers.virtual_wall import VirtualWall
 
 from haptic_sim import mujoco_log
 from haptic_sim.engine import actuators as act
-from haptic_sim.engine import mjc
+from haptic_sim import mujoco_c
 from .devices import KinematicsError, simulated_device
 from .devices.simulated import DeviceModelError, SimulatedDevice
 from haptic_sim.outputs.runlog import RunLog
 from haptic_sim.config.scenario import Scenario, ScenarioError
 from haptic_sim.phases import NoPhases, Phases
 from haptic_sim.engine.sensors import ForceSensor, Resolver
-from haptic_sim.engine.stability import StabilityMonitor
+from haptic_sim.engine.stability import StabilityMonitor, _check as _stability_check
 
 AXES = ("x", "y", "z")
 #: the reading of a device without a force sensor
@@ -119,17 +119,32 @@ def _physics_inputs(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_k
 
 
 @numba.njit(cache=True, nogil=True)
+def _sample_checks(k, t, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_op, env_par, env_state, P, V,
+                   F_d_true, i_hold, i_clamp, sat_since, j_adr, j_lo, j_hi, hist, lim, out):
+    """The numbers of sample k that :meth:`CoSimulation.check` needs, in one compiled call: the
+    contact force F_op of physics step k (eq. 8.6, :func:`_contact_force`), the true F_d of the
+    environment's compiled law at the knob's true P, V (environment_force, stateful: once per
+    sample), and the instability checks on them (engine.stability._check, the monitor's
+    arguments from StabilityMonitor.kernel). Returns the check's code."""
+    _contact_force(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_op)
+    for a in range(3):
+        P[a], V[a] = knob_s[a] * qpos[knob_q[a]], knob_s[a] * qvel[knob_v[a]]
+    environment_force(env_par, env_state, P, V, F_d_true)
+    return _stability_check(t, i_hold, i_clamp, sat_since, qpos, j_adr, j_lo, j_hi, F_op, hist, lim, out)
+
+
+@numba.njit(cache=True, nogil=True)
 def _physics_steps(k, stop, mj_step, m, d, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v,
                    motor_s, omega, i_hold, mode, lin, w, y, i_peak, gain, ctrl):
     """Physics steps k, k + 1, ... up to stop (excluded) in one compiled call: each one
-    :func:`_physics_inputs`, then MuJoCo's C mj_step (haptic_sim.engine.mjc, on the C
-    addresses m, d). Returns the step it stopped at: stop, or a step whose current loop
+    :func:`_physics_inputs`, then MuJoCo's C mj_step (haptic_sim.mujoco_c.step, on the
+    addresses mj_step, m, d). Returns the step it stopped at: stop, or a step whose current loop
     saturates (its inputs computed, not stepped: the caller finishes it)."""
     while k < stop:
         if not _physics_inputs(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v, motor_s,
                                omega, i_hold, mode, lin, w, y, i_peak, gain, ctrl):
             return k
-        mj_step(m, d)
+        mujoco_c.step(mj_step, m, d)
         k += 1
     return k
 
@@ -154,11 +169,12 @@ def _plant_values(out, i, qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, mot
 
 
 @numba.njit(cache=True, nogil=True)
-def _record(row, t, gap, step_us, start, i_gap, i_us, n_plant, signals, xpos_row, xquat_row, xpos, xquat,
+def _record(rows, n, t, gap, step_us, start, i_gap, i_us, n_plant, signals, body_xpos, body_xquat, xpos, xquat,
             qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w, motor_v, motor_s, values):
-    """Log row of one sample, compiled (:meth:`CoSimulation.record`): time, the plant's block
+    """Log row n of one sample, compiled (:meth:`CoSimulation.record`): time, the plant's block
     from column ``start`` (:func:`_plant_values`), the constraint gap, the controller's step
-    time and signals (from column n_plant); the body poses into their rows."""
+    time and signals (from column n_plant); the body poses into their rows n (RunLog's arrays)."""
+    row, xpos_row, xquat_row = rows[n], body_xpos[n], body_xquat[n]
     row[0], row[i_gap], row[i_us] = t, gap, step_us
     _plant_values(row, start, qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w,
                   motor_v, motor_s, values)
@@ -261,9 +277,11 @@ class CoSimulation:
         self.F_op = np.zeros(3)
         self._contact = (self.F_hand, self.K_T, self.R_T, d.qpos, d.qvel, knob.qpos_adr, knob.dof_adr, knob.scale)
         self._motor_angles = (d.qpos, mot.qpos_adr, mot.scale)  # what the resolvers read
+        self._F_hand_side = np.zeros(3)  # -F_op, what the force sensor measures
         self._contact_force(0, out=self.F_op)
-        self.F_d_true = np.zeros(3)
-        self._true_F_d()
+        self.F_d_true = np.zeros(3)  # of sample 0 now, then by check() (_sample_checks)
+        env = self._environment_true
+        environment_force(env.par, env.state, self.P_now(), self.V_now(), self.F_d_true)
         self._gap_bound = scn.divergence.max_constraint_violation_m
         self.monitor = StabilityMonitor(scn.divergence, self.Tc, [mo.i_peak for mo in self.motors], self.model)
         self.reading = self._read(0.0)
@@ -277,18 +295,24 @@ class CoSimulation:
         mode, lin, w, y, i_peak, gain = _built("actuators", self.actuators.kernel, dt)
         head = (*self._contact, self.F_knob, mot.dof_adr, mot.scale, np.zeros(len(self.motors)), self.i_hold, mode, lin)
         self._physics = (*head, w, y, i_peak, gain, d.ctrl)
-        self._steps = (mjc.mj_step, *mjc.addresses(self.model, d), *self._physics)
+        self._steps = (*mujoco_c.addresses(self.model, d), *self._physics)
         self._plant = (d.qpos, d.qvel, knob.qpos_adr, knob.scale, self.F_op)
         self._poses = (d.xpos, d.xquat)
         self._motors = (self._motor_force, self.i_hold, w, mot.dof_adr, mot.scale)
+        self._checks = (*self._contact, self.F_op, env.par, env.state, np.zeros(3), np.zeros(3), self.F_d_true,
+                        self.i_hold, *self.monitor.kernel())
         # the kernels load (or compile, on a machine's first run) now, before a run's clock
         # starts, each called once on copies of the state it would change
         _physics_inputs(0, *head, w.copy(), y, i_peak, gain, d.ctrl.copy())
         _physics_steps(0, 0, *self._steps)  # stops at once: loads, steps nothing
+        i_clamp, sat_since, j_adr, j_lo, j_hi, hist, lim, out = self.monitor.kernel()
+        _sample_checks(0, 0.0, *self._contact, self.F_op.copy(), env.par, env.state.copy(), np.zeros(3), np.zeros(3),
+                       np.zeros(3), self.i_hold, i_clamp, sat_since.copy(), j_adr, j_lo, j_hi, hist.copy(), lim,
+                       out.copy())
         log = self.log
-        _record(np.zeros(log.data.shape[1]), 0.0, 0.0, 0.0, self._per_sample.start, self._i_gap, self._i_us,
-                self.n_plant, self._no_signals, log.body_xpos[0].copy(), log.body_xquat[0].copy(), d.xpos, d.xquat,
-                *self._plant, self.reading.force, self.F_d_true, *self._motors, pl.values())
+        _record(np.zeros_like(log.data[:1]), 0, 0.0, 0.0, 0.0, self._per_sample.start, self._i_gap, self._i_us,
+                self.n_plant, self._no_signals, np.zeros_like(log.body_xpos[:1]), np.zeros_like(log.body_xquat[:1]),
+                d.xpos, d.xquat, *self._plant, self.reading.force, self.F_d_true, *self._motors, pl.values())
         pl.gap()
         self._pending: list[tuple[int, np.ndarray]] = []
         self.status, self.reason = "ok", ""
@@ -314,6 +338,7 @@ class CoSimulation:
         self.log = log = RunLog(list(self._plant_columns) + list(self.signal_names), self.n_samples // decim + 2,
                                 m.nbody, [m.body(b).name for b in range(m.nbody)])
         self._i_gap, self._i_us = log.index["eq_gap_m"], log.index["controller_step_us"]
+        self._decimation = decim
         self._no_signals = np.zeros(0)
 
     @property
@@ -336,8 +361,10 @@ class CoSimulation:
     def _read(self, t):
         # the force sensor measures what the knob applies on the hand: -F_op (§8.1.5);
         # the sensors' output buffers are reused, so the reading keeps copies
-        return Reading(t, self.resolver.read_joints(*self._motor_angles).copy(),
-                       self.force_sensor.read(np.negative(self.F_op)).copy() if self.force_sensor else NO_FORCE)
+        theta = self.resolver.read_joints(*self._motor_angles).copy()
+        if self.force_sensor is None:
+            return Reading(t, theta, NO_FORCE)
+        return Reading(t, theta, self.force_sensor.read(np.negative(self.F_op, out=self._F_hand_side)).copy())
 
     def fail(self, reason: str, status: str = "diverged") -> None:
         """Stop the run here as diverged (e.g. the controller failed) or unstable."""
@@ -370,19 +397,11 @@ class CoSimulation:
             if self.status == "ok" and new_text:
                 self.fail(f"MuJoCo warning at t = {t:.4f} s: {self.warnings[self._n_warnings0]}")
         if self.status == "ok" and k > self._k_checked:  # once per sample: the true F_d is stateful
-            self._k_checked = k
-            self._operator_force()
-            self._true_F_d()
-            why = self.monitor.check(t, self.i_hold, d.qpos, self.F_op)
-            if why:
-                self.fail(why, "unstable")
+            self._k_checked = self._k_contact = k
+            code = _sample_checks(self.k_phys, t, *self._checks)  # F_op, F_d_true, the monitor's checks
+            if code:
+                self.fail(self.monitor.reason(code, t), "unstable")
         return self.status == "ok"
-
-    def _true_F_d(self) -> None:
-        """F_d of the environment at the plant's true P, V into F_d_true, by the environments'
-        compiled law (the controller's: environment_force); once per sample (it is stateful)."""
-        env = self._environment_true
-        environment_force(env.par, env.state, self.P_now(), self.V_now(), self.F_d_true)
 
     def _operator_force(self) -> None:
         """F_op of sample k into self.F_op, evaluated once per sample (check and sample both
@@ -433,17 +452,15 @@ class CoSimulation:
     def record(self) -> None:
         """Log row of sample k (every ``logging.decimation``-th sample, and the last one
         of a diverged run), with the signals of the loop's controller (log_signals_of)."""
-        if self.k % self.scn.logging.decimation and self.status == "ok":
+        if self.k % self._decimation and self.status == "ok":
             return
-        self._record(*self.log.next_sample())
-        self.log.n += 1
-        self.step_us = float("nan")
-
-    def _record(self, row, xpos_row, xquat_row) -> None:
+        log = self.log
         sig = self._no_signals if self._signals is None else self._signals.signals()
-        _record(row, self.t, self.gap, self.step_us, self._per_sample.start, self._i_gap, self._i_us, self.n_plant,
-                sig, xpos_row, xquat_row, *self._poses, *self._plant, self.reading.force, self.F_d_true,
-                *self._motors, self.pl.values())
+        _record(log.data, log.n, self.k * self.Tc, self.gap, self.step_us, self._per_sample.start, self._i_gap,
+                self._i_us, self.n_plant, sig, log.body_xpos, log.body_xquat, *self._poses, *self._plant,
+                self.reading.force, self.F_d_true, *self._motors, self.pl.values())
+        log.n += 1
+        self.step_us = float("nan")
 
     def advance(self) -> None:
         """The physics substeps from k Tc to (k + 1) Tc: the hand's force on the knob, the

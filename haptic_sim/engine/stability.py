@@ -129,8 +129,17 @@ class StabilityMonitor:
                self.j_adr, self.j_lo, self.j_hi, np.zeros(3), self.hist.copy(), self.lim, self.out)  # load the kernel
 
     def check(self, t: float, i_ref, qpos, F_op) -> str:
-        code = _check(t, i_ref, self.i_clamp, self.sat_since, qpos, self.j_adr, self.j_lo, self.j_hi, F_op,
-                      self.hist, self.lim, self.out)
+        return self.reason(_check(t, i_ref, self.i_clamp, self.sat_since, qpos, self.j_adr, self.j_lo, self.j_hi,
+                                  F_op, self.hist, self.lim, self.out), t)
+
+    def kernel(self) -> tuple:
+        """The monitor's own arguments of :func:`_check` (its state and limits: i_clamp,
+        sat_since, j_adr, j_lo, j_hi, hist, lim, out), for a loop that calls it from its own
+        compiled code and hands the code to :meth:`reason`."""
+        return self.i_clamp, self.sat_since, self.j_adr, self.j_lo, self.j_hi, self.hist, self.lim, self.out
+
+    def reason(self, code: int, t: float) -> str:
+        """The reason of a :func:`_check` code at time t ("" for OK)."""
         if code == OK:
             return ""
         s, o = self.spec, self.out

@@ -1,0 +1,66 @@
+"""MuJoCo's C ``mj_step``, callable from compiled (numba) code: the loop's physics substeps
+run in one compiled call per sample instead of one Python call per step (haptic_sim.cosim).
+
+The function is the C library's that the ``mujoco`` bindings load (``libmujoco.so.<version>``
+in the package folder: the same loaded library, so its warning handler, set by
+haptic_sim.mujoco_log, and its warning counters are the bindings' own), ``void
+mj_step(const mjModel* m, mjData* d)``, on the addresses of the bindings' structs
+(``MjModel._address``, ``MjData._address``). It is the function ``mujoco.mj_step`` calls,
+so a trajectory is bit-identical either way. A kernel gets the three addresses
+(:func:`addresses`: the function's, the model's, the data's) as integers and calls
+:func:`step`: numba caches such a kernel (a ctypes function read as a global would be
+compiled in, its address differing from process to process), and a call costs no ctypes
+conversion (a ctypes function passed as an argument costs a ``ctypes.cast`` per call).
+A warning's Python handler runs inside the step as it does under the bindings (it takes
+the GIL the kernel released).
+
+One difference from the bindings: a fatal MuJoCo error (mju_error, e.g. its stack out of
+memory) inside this call is not turned into ``mujoco.FatalError``; MuJoCo's default
+handler prints it and ends the process. Warnings (bad states, full constraint buffers)
+are unaffected.
+"""
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+
+import mujoco
+import numba
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
+
+def _library() -> ctypes.CDLL:
+    folder = Path(mujoco.__file__).parent
+    path = folder / f"libmujoco.so.{mujoco.__version__}"
+    if not path.is_file():
+        raise ImportError(f"haptic_sim.mujoco_c: no {path.name} in {folder} (the mujoco package's C library)")
+    return ctypes.CDLL(str(path))
+
+
+#: the address of the C mj_step
+MJ_STEP = ctypes.cast(_library().mj_step, ctypes.c_void_p).value
+
+
+def addresses(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[int, int, int]:
+    """(C mj_step, the bindings' mjModel, their mjData) as addresses: the arguments of :func:`step`."""
+    return MJ_STEP, model._address, data._address
+
+
+@intrinsic
+def _call(typingctx, fn, a, b):
+    """fn(a, b), fn the address of a C function ``void (void*, void*)``, a and b addresses."""
+    def codegen(context, builder, signature, args):
+        ptr = ir.IntType(8).as_pointer()
+        f = builder.inttoptr(args[0], ir.FunctionType(ir.VoidType(), [ptr, ptr]).as_pointer())
+        builder.call(f, [builder.inttoptr(args[1], ptr), builder.inttoptr(args[2], ptr)])
+        return context.get_dummy_value()
+
+    return types.void(types.intp, types.intp, types.intp), codegen
+
+
+@numba.njit(cache=True, nogil=True)
+def step(mj_step, m, d):
+    """One MuJoCo step, compiled: the C ``mj_step(m, d)`` on the addresses of :func:`addresses`."""
+    _call(mj_step, m, d)
