@@ -72,33 +72,32 @@ def format_physics(res: dict) -> str:
 class _InputRecorder:
     """The physics inputs of one loop run (``simulate(scn, live=recorder)``): the initial
     state (mjSTATE_INTEGRATION, as the loop's clock starts), ctrl and xfrc_applied of every
-    physics step (MuJoCo's control callback, which runs inside each mj_step after the loop
-    set them), and the final qpos."""
+    physics step (MuJoCo's control callback, set from the loop's start to its end: it runs
+    inside each mj_step, after the loop set them), and the final qpos."""
 
     SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 
     def __init__(self):
-        self.ctrl, self.xfrc, self.on = [], [], False
+        self.ctrl, self.xfrc = [], []
         self.state0 = self.qpos_end = None
-        self.pre_step = False
+        self.pre_step, self.n_steps = False, 0
 
     def _control(self, m, d) -> None:
-        if self.on:
-            self.ctrl.append(d.ctrl.copy())
-            self.xfrc.append(d.xfrc_applied.copy())
+        self.ctrl.append(d.ctrl.copy())
+        self.xfrc.append(d.xfrc_applied.copy())
 
     def start(self, sim) -> None:
         m, d = sim.model, sim.data
         self.state0 = np.empty(mujoco.mj_stateSize(m, self.SPEC))
         mujoco.mj_getState(m, d, self.state0, self.SPEC)
         self.pre_step = sim._pre_step is not None
-        self.on = True
+        mujoco.set_mjcb_control(self._control)
 
     def update(self, sim) -> None:
         pass
 
     def finish(self, sim) -> None:
-        self.on = False
+        mujoco.set_mjcb_control(None)
         self.qpos_end, self.n_steps = sim.data.qpos.copy(), sim.k_phys
 
 
@@ -110,12 +109,10 @@ def recorded_inputs(scn) -> dict | None:
     from .cosim import simulate
 
     rec = _InputRecorder()
-    previous = mujoco.get_mjcb_control()
-    mujoco.set_mjcb_control(rec._control)
     try:
         simulate(scn, live=rec)
     finally:
-        mujoco.set_mjcb_control(previous)
+        mujoco.set_mjcb_control(None)
     if rec.pre_step or not rec.n_steps:
         return None
     calls = len(rec.ctrl) // rec.n_steps
