@@ -36,6 +36,10 @@ from haptic_sim.engine.sensors import ForceSensor, Resolver
 from haptic_sim.engine.stability import StabilityMonitor, _check as _stability_check
 
 AXES = ("x", "y", "z")
+#: the part of MuJoCo's arena a run may have used (MjData.maxuse_arena) for its steps to run
+#: compiled: the compiled step cannot turn a fatal MuJoCo error, its arena full, into
+#: mujoco.FatalError (haptic_sim.mujoco_c), so past it the bindings' mj_step takes over
+ARENA_COMPILED = 0.5
 #: the reading of a device without a force sensor
 NO_FORCE = np.full(3, np.nan)
 #: MuJoCo's warning counters are compared every 10 samples (a warning is reported within
@@ -296,6 +300,7 @@ class CoSimulation:
         head = (*self._contact, self.F_knob, mot.dof_adr, mot.scale, np.zeros(len(self.motors)), self.i_hold, mode, lin)
         self._physics = (*head, w, y, i_peak, gain, d.ctrl)
         self._steps = (*mujoco_c.addresses(self.model, d), *self._physics)
+        self._arena_compiled = ARENA_COMPILED * self.model.narena
         self._plant = (d.qpos, d.qvel, knob.qpos_adr, knob.scale, self.F_op)
         self._poses = (d.xpos, d.xquat)
         self._motors = (self._motor_force, self.i_hold, w, mot.dof_adr, mot.scale)
@@ -467,14 +472,16 @@ class CoSimulation:
         current loops on the held references (MuJoCo clamps ctrl to ctrlrange = C_max).
         Compiled (:func:`_physics_steps`) between changes of the held references, up to a
         step whose current loop saturates (finished here: Actuators.saturated_step); one
-        step at a time where the device runs a ``pre_step``."""
+        step at a time, through the bindings' mj_step, where the device runs a ``pre_step``
+        or once the run has used half of MuJoCo's arena (a fatal error there then raises
+        mujoco.FatalError instead of ending the process)."""
         m, d, pre_step = self.model, self.data, self._pre_step
         pending, i_hold, k_phys = self._pending, self.i_hold, self.k_phys
         end = k_phys + self.n_sub
         while k_phys < end:
             while pending and pending[0][0] <= k_phys:
                 i_hold[:] = pending.pop(0)[1]
-            if pre_step is None:
+            if pre_step is None and d.maxuse_arena < self._arena_compiled:
                 stop = min(end, pending[0][0]) if pending else end
                 k_phys = _physics_steps(k_phys, stop, *self._steps)
                 if k_phys == stop:
@@ -483,7 +490,8 @@ class CoSimulation:
             else:
                 if not _physics_inputs(k_phys, *self._physics):
                     self.actuators.saturated_step(self.dt, d.ctrl)
-                pre_step()
+                if pre_step is not None:
+                    pre_step()
             mujoco.mj_step(m, d)
             k_phys += 1
         self.k_phys = k_phys

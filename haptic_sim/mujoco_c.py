@@ -17,7 +17,9 @@ the GIL the kernel released).
 One difference from the bindings: a fatal MuJoCo error (mju_error, e.g. its stack out of
 memory) inside this call is not turned into ``mujoco.FatalError``; MuJoCo's default
 handler prints it and ends the process. Warnings (bad states, full constraint buffers)
-are unaffected.
+are unaffected. In mj_step such an error is its arena running out, so the loop steps
+through the bindings once a run's high-water mark (``MjData.maxuse_arena``) passes half of
+the arena (cosim.CoSimulation.advance); the haptic interface uses 0.3 % of it.
 """
 from __future__ import annotations
 

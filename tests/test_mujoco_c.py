@@ -58,3 +58,20 @@ def test_replay_of_a_runs_inputs_reproduces_its_final_state():
     pl = cosim.build_plant(scn)
     assert bench.replay_s(pl.model, pl.data, inputs) > 0
     assert np.array_equal(pl.data.qpos, inputs["qpos_end"])
+
+
+def test_past_half_the_arena_the_loop_steps_through_the_bindings(monkeypatch):
+    """Once a run's arena high-water mark passes cosim.ARENA_COMPILED of MuJoCo's arena, the
+    loop steps with mujoco.mj_step (a fatal error would raise mujoco.FatalError there, not
+    end the process): no compiled step is taken, and the run is the compiled one's bit for bit."""
+    scn = validate_scenario(SCENARIO)
+    compiled = cosim.simulate(scn)
+    calls = []
+    monkeypatch.setattr(cosim, "_physics_steps", lambda *a: calls.append(a) or a[0])
+    monkeypatch.setattr(cosim, "ARENA_COMPILED", 0.0)  # as if the arena were used up
+    bindings = cosim.simulate(scn)
+    assert not [a for a in calls if a[0] < a[1]], "a compiled step was taken"  # (the kernel's warm-up call steps none)
+    assert bindings.status == "ok"
+    for c in compiled.log.columns:
+        if c != "controller_step_us":
+            assert np.array_equal(bindings.log.column(c), compiled.log.column(c), equal_nan=True), c
