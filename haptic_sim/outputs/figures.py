@@ -34,13 +34,13 @@ DEFAULT_RATINGS = {
 _AXES = ("x", "y", "z")
 
 
-def _forces(fig, grid, log: RunLog) -> None:
-    for j, a in enumerate(_AXES):
-        ax = fig.add_subplot(grid[0, 4 * j: 4 * j + 4])
+def _forces(axes, log: RunLog) -> None:
+    for a in _AXES:
+        ax = next(axes)
         series(ax, log, f"F_d_{a}_N", f"F_d,{a} desired", color="C0")
         series(ax, log, f"F_m_{a}_N", f"F_m,{a} measured", color="C1", alpha=0.8)
         finish(ax, f"force {a}", "F [N]")
-        ax = fig.add_subplot(grid[1, 4 * j: 4 * j + 4])
+        ax = next(axes)
         col = f"F_err_{a}_N"
         if col in log.index and np.isfinite(log.column(col)).any():  # all NaN: no force sensor
             peak = np.nanmax(np.abs(log.column(col)))
@@ -48,9 +48,9 @@ def _forces(fig, grid, log: RunLog) -> None:
         finish(ax, f"force error {a} = F_d - F_m", "F_err [N]")
 
 
-def _torques(fig, grid, log: RunLog, ratings: dict) -> None:
+def _torques(axes, log: RunLog, ratings: dict) -> None:
     for k in range(len(ratings["C_nom"])):
-        ax = fig.add_subplot(grid[2, 3 * k: 3 * k + 3])
+        ax = next(axes)
         series(ax, log, f"tau_m_{k + 1}_Nm", f"tau_m,{k + 1}", color="C2")
         for key, style in (("C_nom", "--"), ("C_max", ":")):
             c = ratings[key][k]
@@ -63,42 +63,59 @@ CONTRIBUTIONS = tuple((t.name, f"{t.name} {t.label}") for t in TERMS)
 """The terms of eq. 8.2 as the controller logs them (``<name>_<k>_Nm``), with their labels."""
 
 
-def _contributions(fig, grid, log: RunLog) -> None:
+def _contributions(axes, log: RunLog) -> None:
     for k in range(4):
-        ax = fig.add_subplot(grid[3, 3 * k: 3 * k + 3])
+        ax = next(axes)
         for j, (name, label) in enumerate(CONTRIBUTIONS):
             series(ax, log, f"{name}_{k + 1}_Nm", label, color=f"C{j}")
         finish(ax, f"motor {k + 1}: terms of eq. 8.2", "tau [N·m]")
 
 
-def _posture(fig, grid, log: RunLog) -> None:
-    ax = fig.add_subplot(grid[4, 0:6])
+def _posture(axes, log: RunLog) -> None:
+    ax = next(axes)
     series(ax, log, "theta_m_rad", "theta_m", scale=180.0 / np.pi, color="C4")
     finish(ax, "median-base angle theta_m", "theta_m [deg]")
-    ax = fig.add_subplot(grid[4, 6:12])
+    ax = next(axes)
     series(ax, log, "ict", "ICT", color="C5")
     finish(ax, "inverse condition number of J", "ICT [-]")
 
 
-def build_figure(log: RunLog, ratings: dict | None = None, title: str = "") -> Figure:
-    """The report as a bare Agg ``Figure`` (no pyplot state): forces and force errors, motor
-    torques against ``ratings`` (default :data:`DEFAULT_RATINGS`), the terms of eq. 8.2 per
-    motor, theta_m and the ICT."""
-    ratings = DEFAULT_RATINGS if ratings is None else ratings
+def empty_figure(n_motors: int = 4) -> tuple[Figure, list]:
+    """The report's bare Agg ``Figure`` (no pyplot state) and its empty panels, in the order
+    the panels are drawn: force and force error per axis, the motor torques (``n_motors``),
+    the terms of eq. 8.2 per motor, theta_m and the ICT. Creating the 16 panels is most of
+    building the figure and needs no data: report.png's child makes them while the run is
+    simulated (outputs.forked_writers)."""
     fig = Figure(figsize=(16, 16), dpi=100)
     FigureCanvasAgg(fig)
     # fixed margins for 5 rows of titled panels with tick labels, axis labels and legends
     grid = fig.add_gridspec(5, 12, left=0.045, right=0.99, bottom=0.035, top=0.945, wspace=1.6, hspace=0.42)
-    _forces(fig, grid, log)
-    _torques(fig, grid, log, ratings)
-    _contributions(fig, grid, log)
-    _posture(fig, grid, log)
+    slots = [grid[r, 4 * j: 4 * j + 4] for j in range(3) for r in (0, 1)]
+    slots += [grid[2, 3 * k: 3 * k + 3] for k in range(n_motors)]
+    slots += [grid[3, 3 * k: 3 * k + 3] for k in range(4)]
+    slots += [grid[4, 0:6], grid[4, 6:12]]
+    return fig, [fig.add_subplot(slot) for slot in slots]
+
+
+def build_figure(log: RunLog, ratings: dict | None = None, title: str = "",
+                 empty: tuple[Figure, list] | None = None) -> Figure:
+    """The report (:func:`empty_figure`'s panels, or ``empty``, one made earlier for as many
+    motors): forces and force errors, motor torques against ``ratings`` (default
+    :data:`DEFAULT_RATINGS`), the terms of eq. 8.2 per motor, theta_m and the ICT."""
+    ratings = DEFAULT_RATINGS if ratings is None else ratings
+    fig, made = empty_figure(len(ratings["C_nom"])) if empty is None else empty
+    axes = iter(made)
+    _forces(axes, log)
+    _torques(axes, log, ratings)
+    _contributions(axes, log)
+    _posture(axes, log)
     if title:
         fig.suptitle(title)
     return fig
 
 
-def write_report(path, log: RunLog, ratings: dict | None = None, title: str = "") -> Path:
+def write_report(path, log: RunLog, ratings: dict | None = None, title: str = "",
+                 empty: tuple[Figure, list] | None = None) -> Path:
     """Write the PNG summary of ``log`` to ``path`` (atomically); return the path.
 
     ``ratings`` = {"C_nom": [one per motor], "C_max": [one per motor]} in N·m (at most 4
@@ -106,11 +123,16 @@ def write_report(path, log: RunLog, ratings: dict | None = None, title: str = ""
     panels; default :data:`DEFAULT_RATINGS` (the haptic interface). A position-controlled
     device's log (a platform reference in it, the S.L.O.T.H.) gets the tracking panels of
     :mod:`haptic_sim.outputs.tracking_figure` instead (its ratings are required).
+    ``empty``: :func:`empty_figure`'s result, made earlier for as many motors (else made here;
+    unused for a tracking log).
     """
     if tracking_figure.is_tracking_log(log) and ratings is not None:
         fig = tracking_figure.build_figure(log, ratings, title)
     else:
-        fig = build_figure(log, ratings, title)
+        ratings = DEFAULT_RATINGS if ratings is None else ratings
+        if empty is not None and len(empty[1]) != 12 + len(ratings["C_nom"]):
+            empty = None  # made for another number of motors
+        fig = build_figure(log, ratings, title, empty)
     path = Path(path)
     with atomic_output(path) as tmp:
         fig.savefig(tmp, format="png", pil_kwargs={"compress_level": 1})

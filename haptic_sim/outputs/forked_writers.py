@@ -4,7 +4,8 @@ the caller writes in-process.
 
 report.png (:class:`ReportProcess`): drawing is the largest phase of a short run. The parent
 forks before the simulation (one thread then: nothing but this process's own state is
-copied), so the child imports matplotlib while the parent simulates; the parent sends the
+copied), so the child imports matplotlib and makes the figure's empty panels (most of
+building it: figures.empty_figure) while the parent simulates; the parent sends the
 finished log through a pipe (a small pickled header, then the samples as raw float64
 bytes, no copy) and waits for the child at the end.
 
@@ -50,8 +51,9 @@ def _read_exactly(fd: int, view: memoryview) -> bool:
 
 def _child(fd: int) -> int:
     try:
-        from haptic_sim.outputs.figures import write_report  # matplotlib, while the parent simulates
+        from haptic_sim.outputs.figures import empty_figure, write_report  # matplotlib, while the parent simulates
 
+        empty = empty_figure()  # the haptic interface's panels, meanwhile too
         head = bytearray(_LEN.size)
         if not _read_exactly(fd, memoryview(head)):
             return 0  # the parent stopped before a log existed: nothing to draw
@@ -62,7 +64,7 @@ def _child(fd: int) -> int:
         if not _read_exactly(fd, memoryview(log.data).cast("B")):
             return 1
         log.n = n
-        write_report(path, log, ratings, title=title)
+        write_report(path, log, ratings, title=title, empty=empty)
         return 0
     except BaseException:  # noqa: BLE001 - reported on stderr, the exit code tells the parent
         traceback.print_exc()
