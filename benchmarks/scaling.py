@@ -7,11 +7,20 @@ size of the log the run keeps. Prints the figures; asserts nothing.
 
 Each point is one `python -m haptic_sim.cli run S --set duration=D --set logging.decimation=N`
 in a fresh process (every output written; --no-rrd passes --no-rrd to it), its wall time,
-CPU time and peak resident memory (ru_maxrss of that process, from os.wait4). The log of a run holds, per
-logged sample, every column (float64) and the pose of every body (xpos 3 + xquat 4 float64):
-bytes per logged sample = 8 (columns + 7 bodies). "growth" is the peak memory above that of
-a 0.05 s run of the same scenario (the libraries and the model), to set against the log's
-bytes: a run whose memory grows faster than its log keeps something per physics step.
+CPU time (its own and its children's, from os.wait4) and its memory. The log of a run holds,
+per logged sample, every column (float64) and the pose of every body (xpos 3 + xquat 4
+float64): bytes per logged sample = 8 (columns + 7 bodies).
+
+Memory is the peak, over the run, of the proportional set size (Pss, /proc/PID/smaps_rollup)
+summed over the run's process and its children (the report.png and run.rrd writers it
+forks), sampled every 20 ms: the pages the whole run holds, a page shared by a parent and a
+forked child counted once. Not ru_maxrss: that is the largest of the processes, not their
+sum, it counts a child's copy-on-write pages it shares with its parent as its own, and it
+starts at the launcher's own resident size (exec records the high-water mark of the memory
+it replaces: vfork's, the launcher's); it is printed beside ("maxrss"), with the figures
+computed in a subprocess so that this launcher stays small. "growth" is the peak above that
+of a 0.05 s run of the same scenario (the libraries and the model), to set against the
+log's bytes: a run whose memory grows faster than its log keeps something per physics step.
 """
 from __future__ import annotations
 
@@ -21,10 +30,47 @@ import os
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
 from haptic_sim.paths import REPO_ROOT, SCENARIOS_DIR
+
+
+def tree_pss(pid: int) -> int:
+    """Pss of process ``pid`` and its descendants [B] (0 for those gone meanwhile)."""
+    total, todo = 0, [pid]
+    while todo:
+        p = todo.pop()
+        try:
+            with open(f"/proc/{p}/smaps_rollup") as f:
+                total += next(int(line.split()[1]) for line in f if line.startswith("Pss:")) * 1024
+            for task in os.listdir(f"/proc/{p}/task"):
+                with open(f"/proc/{p}/task/{task}/children") as f:
+                    todo += [int(c) for c in f.read().split()]
+        except (OSError, StopIteration, ValueError):
+            continue
+    return total
+
+
+class PeakPss:
+    """The peak of :func:`tree_pss` of ``pid``, sampled every ``interval`` s in a thread until stop()."""
+
+    def __init__(self, pid: int, interval: float = 0.02):
+        self.peak, self._pid, self._interval = 0, pid, interval
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self):
+        while not self._stop.is_set():
+            self.peak = max(self.peak, tree_pss(self._pid))
+            self._stop.wait(self._interval)
+
+    def stop(self) -> int:
+        self._stop.set()
+        self._thread.join()
+        return self.peak
 
 
 def one_run(scenario: Path, out: Path, overrides: list[str], outputs: bool) -> dict:
@@ -35,25 +81,28 @@ def one_run(scenario: Path, out: Path, overrides: list[str], outputs: bool) -> d
         argv.append("--no-rrd")
     t0 = time.perf_counter()
     p = subprocess.Popen(argv, cwd=REPO_ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    sampler = PeakPss(p.pid)
+    err = p.stderr.read().decode()  # until the run closes it (exits), so that a long traceback cannot block it
     _, status, ru = os.wait4(p.pid, 0)
     wall = time.perf_counter() - t0
+    peak = sampler.stop()
     p.returncode = os.waitstatus_to_exitcode(status)
-    err = p.stderr.read().decode()
     if p.returncode not in (0, 3):
         raise RuntimeError(f"{argv}: exit {p.returncode}\n{err}")
     m = json.loads((out / "metrics.json").read_text())
     files = {f.name: f.stat().st_size for f in out.iterdir() if f.is_file()}
-    return {"wall_s": wall, "cpu_s": ru.ru_utime + ru.ru_stime, "peak_rss_B": ru.ru_maxrss * 1024,
+    return {"wall_s": wall, "cpu_s": ru.ru_utime + ru.ru_stime, "peak_pss_B": peak, "maxrss_B": ru.ru_maxrss * 1024,
             "loop_s": m["wall_time_s"], "samples": m["samples"], "status": m["status"], "files_B": files}
 
 
 def bytes_per_sample(scenario: Path) -> int:
-    """8 (columns + 7 bodies) for the scenario's log, read from a log the loop builds."""
-    from haptic_sim.config.scenario import load_scenario
-    from haptic_sim.cosim import simulate
-
-    log = simulate(load_scenario(scenario, ["duration=0.01"])).log
-    return (log.data.nbytes + log.body_xpos.nbytes + log.body_xquat.nbytes) // log.n_max
+    """8 (columns + 7 bodies) for the scenario's log, read from a log the loop builds, in a
+    subprocess (this process stays small: see the module's docstring)."""
+    code = ("import sys; from haptic_sim.config.scenario import load_scenario; from haptic_sim.cosim import simulate; "
+            "log = simulate(load_scenario(sys.argv[1], ['duration=0.01'])).log; "
+            "print((log.data.nbytes + log.body_xpos.nbytes + log.body_xquat.nbytes) // log.n_max)")
+    return int(subprocess.run([sys.executable, "-c", code, str(scenario)], cwd=REPO_ROOT, check=True,
+                              capture_output=True, text=True).stdout.split()[-1])
 
 
 def _floats(text):
@@ -87,21 +136,21 @@ def main(argv=None) -> int:
             res["decimation"].append({"decimation": int(n), "duration_s": args.decimation_duration, **r})
     for r in res["duration"] + res["decimation"]:
         r["log_B"] = r["samples"] * bps
-        r["growth_B"] = r["peak_rss_B"] - floor["peak_rss_B"]
+        r["growth_B"] = r["peak_pss_B"] - floor["peak_pss_B"]
     if args.json:
         print(json.dumps(res, indent=2))
         return 0
     mb = 1e6
-    print(f"{scenario.name}: {bps} bytes per logged sample; a 0.05 s run peaks at {floor['peak_rss_B'] / mb:.0f} MB "
+    print(f"{scenario.name}: {bps} bytes per logged sample; a 0.05 s run peaks at {floor['peak_pss_B'] / mb:.0f} MB "
           f"({'every output' if outputs else 'no run.rrd'})")
     print(f"{'point':<22}{'wall s':>9}{'CPU s':>9}{'loop s':>9}{'samples':>9}{'log MB':>9}{'peak MB':>9}"
-          f"{'growth MB':>10}{'growth/log':>11}  files MB")
+          f"{'growth MB':>10}{'growth/log':>11}{'maxrss MB':>10}  files MB")
     for key, label in (("duration", "duration {duration_s:g} s"), ("decimation", "decimation {decimation}")):
         for r in res[key]:
             files = ", ".join(f"{k} {v / mb:.1f}" for k, v in sorted(r["files_B"].items()) if v > 1e5)
             print(f"{label.format(**r):<22}{r['wall_s']:>9.2f}{r['cpu_s']:>9.2f}{r['loop_s']:>9.2f}{r['samples']:>9d}"
-                  f"{r['log_B'] / mb:>9.1f}{r['peak_rss_B'] / mb:>9.0f}{r['growth_B'] / mb:>10.0f}"
-                  f"{r['growth_B'] / r['log_B']:>11.2f}  {files}")
+                  f"{r['log_B'] / mb:>9.1f}{r['peak_pss_B'] / mb:>9.0f}{r['growth_B'] / mb:>10.0f}"
+                  f"{r['growth_B'] / r['log_B']:>11.2f}{r['maxrss_B'] / mb:>10.0f}  {files}")
     return 0
 
 

@@ -26,6 +26,7 @@ from haptic_sim.controllers.virtual_wall import VirtualWall
 
 from haptic_sim import mujoco_log
 from haptic_sim.engine import actuators as act
+from haptic_sim.engine.hand import BLOCK_STEPS, HandOnGrid
 from .devices import KinematicsError, simulated_device
 from .devices.simulated import DeviceModelError, SimulatedDevice
 from haptic_sim.outputs.runlog import RunLog
@@ -97,7 +98,8 @@ def plant_columns(pl: SimulatedDevice) -> tuple[str, ...]:
 @numba.njit(cache=True, nogil=True)
 def _contact_force(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, out):
     """out = F_hand[k] - K_T P - R_T V: the operator contact of eq. 8.6 with the hand's part
-    F_hand = K_T x_ref + R_T v_ref precomputed on the physics grid (k its step), the knob's
+    F_hand = K_T x_ref + R_T v_ref evaluated on the physics grid (engine.hand.HandOnGrid's
+    block, k the step's row in it), the knob's
     P, V = knob_s qpos[knob_q], knob_s qvel[knob_v] (devices.simulated.JointSignals)."""
     for a in range(3):
         out[a] = F_hand[k, a] - K_T * (knob_s[a] * qpos[knob_q[a]]) - R_T * (knob_s[a] * qvel[knob_v[a]])
@@ -205,18 +207,18 @@ class CoSimulation:
                                     bias=np.asarray(fs.bias_N), bandwidth_hz=fs.bandwidth_hz, Tc=self.Tc, seed=scn.seed)
                              if pl.force_sensor else None)
 
-        # the hand on the physics grid, evaluated once (vectorised); no operator: no hand force
+        # the hand on the physics grid, a block of steps at a time (engine.hand); no operator: no hand force
         dt, n_sub = self.dt, self.n_sub
-        t_phys = np.arange(self.n_samples * n_sub + 1) * dt
+        trajectory = None
         if scn.operator is not None:
             if pl.knob is None:
                 raise ScenarioError(f"operator: the {scn.device.type} device has no knob to hold; set operator: null")
-            hand = _built("operator.trajectory", scn.operator.trajectory.build, P0)
+            trajectory = _built("operator.trajectory", scn.operator.trajectory.build, P0)
             self.K_T, self.R_T = scn.operator.K_T, scn.operator.R_T
-            self.x_ref, v_ref = _built("operator.trajectory", hand.position, t_phys), hand.velocity(t_phys)
         else:
             self.K_T = self.R_T = 0.0
-            self.x_ref, v_ref = np.full((t_phys.size, 3), np.nan), np.zeros((t_phys.size, 3))
+        self.hand = _built("operator.trajectory", HandOnGrid, trajectory, self.K_T, self.R_T, dt,
+                           self.n_samples * n_sub, max(BLOCK_STEPS, n_sub))
 
         # output timing: which physics step a new output becomes active at
         self.delay_steps = (n_sub // 2 if scn.rates.da_delay else 0) + (n_sub if scn.rates.compute_delay else 0)
@@ -239,10 +241,9 @@ class CoSimulation:
         self._warn0 = self._warnings.copy()
         self._n_warnings0 = len(self.warnings)  # those of loading the model are kept, not failures
 
-        # F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5), with the hand's part precomputed
-        self.F_hand = self.K_T * self.x_ref + self.R_T * v_ref if scn.operator is not None else np.zeros_like(v_ref)
+        # F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5), with the hand's part F_hand on the grid
         self.F_op = np.zeros(3)
-        self._contact = (self.F_hand, self.K_T, self.R_T, d.qpos, d.qvel, knob.qpos_adr, knob.dof_adr, knob.scale)
+        self._contact = (self.hand.F, self.K_T, self.R_T, d.qpos, d.qvel, knob.qpos_adr, knob.dof_adr, knob.scale)
         self._motor_angles = (d.qpos, mot.qpos_adr, mot.scale)  # what the resolvers read
         self._contact_force(0, out=self.F_op)
         self.F_d_true = np.zeros(3)
@@ -312,7 +313,8 @@ class CoSimulation:
         return self.status != "ok" or self.k >= self.n_samples
 
     def _contact_force(self, k, out):
-        _contact_force(k, *self._contact, out)
+        """F_op at physics step k into out (eq. 8.6)."""
+        _contact_force(k - self.hand.cover(k, k), *self._contact, out)
 
     def _read(self, t):
         # the force sensor measures what the knob applies on the hand: -F_op (§8.1.5);
@@ -431,10 +433,11 @@ class CoSimulation:
         current loops on the held references (MuJoCo clamps ctrl to ctrlrange = C_max)."""
         m, d, args, pre_step = self.model, self.data, self._physics, self._pre_step
         pending, i_hold, k_phys = self._pending, self.i_hold, self.k_phys
+        first = self.hand.cover(k_phys, k_phys + self.n_sub - 1)  # the hand's rows of these steps
         for _ in range(self.n_sub):
             while pending and pending[0][0] <= k_phys:
                 i_hold[:] = pending.pop(0)[1]
-            if not _physics_inputs(k_phys, *args):
+            if not _physics_inputs(k_phys - first, *args):
                 self.actuators.saturated_step(self.dt, d.ctrl)
             if pre_step is not None:
                 pre_step()
@@ -446,7 +449,7 @@ class CoSimulation:
     def result(self, wall_time_s: float) -> RunResult:
         """The finished run: the post-run columns filled (force error, the device's own)."""
         log = self.log
-        _fill_derived(log, self.x_ref, self.dt, self.signal_names)
+        _fill_derived(log, self.hand.x_ref, self.dt, self.signal_names)
         try:
             with np.errstate(all="ignore"):
                 self.pl.finish(log)
@@ -546,14 +549,14 @@ def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases) -> 
     return result
 
 
-def _fill_derived(log: RunLog, x_ref: np.ndarray, dt: float, signal_names) -> None:
+def _fill_derived(log: RunLog, x_ref, dt: float, signal_names) -> None:
     """The columns computed after the run from what the loop logged: the hand reference
-    (x_ref on the physics grid of step dt), the force error F_d - F_m (F_d = 0 for a
+    (``x_ref(k)`` at the logged samples' physics steps k, dt the step), the force error F_d - F_m (F_d = 0 for a
     controller without one) and F_d_true - F_m (the same for a controller without F_d); the
     device fills its own (SimulatedDevice.finish)."""
     col, data = log.index, log.data[: log.n]
     k_phys = np.rint(data[:, col["t_s"]] / dt).astype(int)
-    data[:, [col[f"x_ref_{a}_m"] for a in AXES]] = x_ref[k_phys]
+    data[:, [col[f"x_ref_{a}_m"] for a in AXES]] = x_ref(k_phys)
     F_m = data[:, [col[f"F_m_{a}_N"] for a in AXES]]
     F_d = data[:, [col[f"F_d_{a}_N"] for a in AXES]] if "F_d_x_N" in signal_names else 0.0
     data[:, [col[f"F_err_{a}_N"] for a in AXES]] = F_d - F_m
