@@ -47,10 +47,12 @@ class RunLog:
     def as_dict(self) -> dict[str, np.ndarray]:
         return {c: self.data[: self.n, k] for k, c in enumerate(self.columns)}
 
-    def write_parquet(self, path: Path, rows_per_group: int = 8192) -> None:
+    def write_parquet(self, path: Path, rows_per_group: int = 2048) -> None:
         """Atomic: written to a temporary name, then renamed. Written a row group of
         ``rows_per_group`` samples at a time, so that the copies a write needs (contiguous
-        columns, the encoder's buffers) are those of one group, not of the whole log. Each
+        columns, the encoder's buffers, which Arrow's pool keeps) are those of one group, not of
+        the whole log: 2048 rows hold 12 MB less than 8192 on a 100 s run, for the same write time
+        and a file no larger (issue 14, item 4). Each
         column goes to Arrow as a float64 buffer (``pa.Array.from_buffers``): ``pa.array(ndarray)``
         would import pandas (about 0.3 s) only to check the array is not a pandas object."""
         import pyarrow as pa
