@@ -186,10 +186,12 @@ class CoSimulation:
     """
 
     def __init__(self, scn: Scenario, controller=None, plant: SimulatedDevice | None = None,
-                 warnings: list | None = None):
+                 warnings: list | None = None, log_buffer: np.ndarray | None = None):
         """``warnings``: the list MuJoCo's warning texts go to (mujoco_log.captured()); one
-        arriving during the run stops it as diverged."""
+        arriving during the run stops it as diverged. ``log_buffer``: the memory the log's
+        rows are kept in (RunLog.buffer)."""
         self.scn = scn
+        self._log_buffer = log_buffer
         self.warnings = [] if warnings is None else warnings
         self.pl = pl = _built("device", build_plant, scn) if plant is None else plant
         self.model, self.data = pl.model, pl.data
@@ -294,7 +296,7 @@ class CoSimulation:
         m, decim = self.model, self.scn.logging.decimation
         # every decim-th sample, and the sample a divergence stops at (which may fall between)
         self.log = log = RunLog(list(self._plant_columns) + list(self.signal_names), self.n_samples // decim + 2,
-                                m.nbody, [m.body(b).name for b in range(m.nbody)])
+                                m.nbody, [m.body(b).name for b in range(m.nbody)], buffer=self._log_buffer)
         self._i_gap, self._i_us = log.index["eq_gap_m"], log.index["controller_step_us"]
         self._no_signals = np.zeros(0)
 
@@ -476,7 +478,8 @@ def warm_up(make, reading: Reading, own=None) -> None:
         pass
 
 
-def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = None) -> RunResult:
+def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = None,
+             log_buffer: np.ndarray | None = None) -> RunResult:
     """Run the scenario; stops early, keeping what was logged until then, with status
     "diverged" on NaN/Inf, an exploding constraint violation or a MuJoCo solver warning,
     and "unstable" when the StabilityMonitor finds the closed loop unstable (sustained
@@ -486,6 +489,8 @@ def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = No
     ``progress(k, n)`` is called after each sample; ``live`` (e.g.
     haptic_sim.outputs.live.LiveStream) gets ``start(sim)`` before the clock starts,
     ``update(sim)`` after each logged sample and ``finish(sim)`` with the finished log.
+    ``log_buffer``: the memory the log's rows are kept in (RunLog.buffer), e.g. pages shared
+    with the child that draws report.png (outputs.forked_writers.ReportProcess.buffer).
 
     Python's garbage collector is paused during the run, as in a real-time loop: its
     pauses would otherwise land inside the 1 kHz cycle (the loop allocates little)."""
@@ -496,7 +501,7 @@ def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = No
     gc.disable()
     try:
         with mujoco_log.captured() as warnings:
-            return _simulate(scn, progress, live, warnings, NoPhases() if phases is None else phases)
+            return _simulate(scn, progress, live, warnings, NoPhases() if phases is None else phases, log_buffer)
     finally:
         if enabled:
             gc.enable()
@@ -515,12 +520,12 @@ def _built(section: str, build, *args, **kwargs):
                             f"{str(exc)[:200]} (bring the section's values to a physical range)") from None
 
 
-def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases) -> RunResult:
+def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases, log_buffer=None) -> RunResult:
     """The run of :func:`simulate`; ``phases`` (haptic_sim.phases) records the set-up (plant
     build, controller, sensors), the controller's warm-up (its compiled kernels load), the
     loop and the columns filled after it."""
     with phases("simulation set-up (plant, controller)"):
-        sim = CoSimulation(scn, build_controller, warnings=warnings)
+        sim = CoSimulation(scn, build_controller, warnings=warnings, log_buffer=log_buffer)
     with phases("controller warm-up (kernels load)"):
         # the spare gets an environment of its own: its step must not advance the run's (a
         # stateful law, the obstacle's time ramp, would start the run one sample in)

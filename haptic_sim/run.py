@@ -50,7 +50,9 @@ def run_scenario(scn: Scenario, out_dir: Path, rrd: bool = True, spawn: bool = F
     ph = NoPhases() if phases is None else phases
     child = None
     if parallel and report:  # before any thread exists (the live stream's, the recording's)
-        child = forked_writers.ReportProcess() if forked_writers.available() else None
+        # the log's rows in pages the child reads: no copy of them goes through the pipe
+        rows = int(round(scn.duration / scn.rates.Tc)) // scn.logging.decimation + 2
+        child = forked_writers.ReportProcess(rows) if forked_writers.available() else None
     try:
         stream = None
         if live is not None:
@@ -60,7 +62,8 @@ def run_scenario(scn: Scenario, out_dir: Path, rrd: bool = True, spawn: bool = F
         n = int(round(scn.duration / scn.rates.Tc))
         bar, update = _progress_bar(n)
         try:
-            result = simulate(scn, progress=update, live=stream, phases=ph)
+            result = simulate(scn, progress=update, live=stream, phases=ph,
+                              log_buffer=None if child is None else child.buffer)
         finally:
             if bar is not None:
                 bar.close()

@@ -20,6 +20,34 @@ def test_the_child_draws_the_same_png_as_the_process(tmp_path):
     assert a["force_error_max_N"] == b["force_error_max_N"]
 
 
+def _wave_log(buffer=None) -> RunLog:
+    cols = ["t_s", "F_m_x_N", "tau_m_1_Nm"]
+    log = RunLog(cols, 3000, n_bodies=0, buffer=buffer)
+    t = np.arange(3000) * 1e-3
+    for k in range(3000):
+        log.append(np.array([t[k], np.sin(7 * t[k]), 0.1 * np.cos(3 * t[k])]), np.zeros((0, 3)), np.zeros((0, 4)))
+    return log
+
+
+def test_rows_in_the_shared_pages_draw_what_rows_sent_through_the_pipe_draw(tmp_path):
+    """A log kept in ReportProcess.buffer is read by the child where it is (nothing sent but
+    the header) and gives the PNG of the same log sent through the pipe; a buffer too small
+    for the rows (more columns than reserved) leaves the log its own memory."""
+    ratings = {"C_nom": [0.3], "C_max": [0.6]}
+    shared = forked_writers.ReportProcess(3000)
+    log = _wave_log(shared.buffer)
+    assert np.shares_memory(log.data, shared.buffer)
+    shared.send(tmp_path / "shared.png", log, ratings, "wave")
+    shared.wait()
+    piped = forked_writers.ReportProcess()
+    piped.send(tmp_path / "piped.png", _wave_log(), ratings, "wave")
+    piped.wait()
+    assert (tmp_path / "shared.png").read_bytes() == (tmp_path / "piped.png").read_bytes()
+    small = forked_writers.ReportProcess(10)
+    assert not np.shares_memory(_wave_log(small.buffer).data, small.buffer)
+    small.cancel()
+
+
 def test_a_failing_child_fails_the_run(tmp_path):
     log = RunLog(["t_s", "tau_m_1_Nm"], 5, n_bodies=0)
     for k in range(5):

@@ -4,9 +4,13 @@ the caller writes in-process.
 
 report.png (:class:`ReportProcess`): drawing is the largest phase of a short run. The parent
 forks before the simulation (one thread then: nothing but this process's own state is
-copied), so the child imports matplotlib while the parent simulates; the parent sends the
-finished log through a pipe (a small pickled header, then the samples as raw float64
-bytes, no copy) and waits for the child at the end.
+copied), so the child imports matplotlib while the parent simulates. The log's rows are
+kept in a shared mapping reserved before the fork (:attr:`ReportProcess.buffer`, pages
+taken as the rows are written, MAP_NORESERVE): the parent sends a small pickled header
+through a pipe and the child reads the rows where they are, so that the drawing costs no
+second copy of the log (60 MB on a 100 s run, issue 14 item 4); a log kept elsewhere (more
+columns than reserved) goes through the pipe as raw float64 bytes. The parent waits for the
+child at the end.
 
 run.rrd (:class:`RrdProcess`): the parent forks once the log is finished, and the child reads
 the log and the model where they are (copy-on-write: nothing is copied or sent, so the
@@ -21,6 +25,7 @@ and exits 1, which :meth:`_Child.wait` turns into an error of the run.
 from __future__ import annotations
 
 import importlib.abc
+import mmap
 import os
 import pickle
 import sys
@@ -32,6 +37,10 @@ import numpy as np
 from haptic_sim.outputs.runlog import RunLog
 
 _LEN = struct.Struct("<Q")
+#: columns of the log rows the shared mapping reserves room for (the haptic interface with
+#: the full controller logs 75): address space only, pages are taken as rows are written
+MAX_SHARED_COLUMNS = 256
+_MAP_NORESERVE = getattr(mmap, "MAP_NORESERVE", 0x4000)  # Linux's value
 
 
 def available() -> bool:
@@ -48,7 +57,7 @@ def _read_exactly(fd: int, view: memoryview) -> bool:
     return True
 
 
-def _child(fd: int) -> int:
+def _child(fd: int, shared: np.ndarray | None) -> int:
     try:
         from haptic_sim.outputs.figures import write_report  # matplotlib, while the parent simulates
 
@@ -57,10 +66,14 @@ def _child(fd: int) -> int:
             return 0  # the parent stopped before a log existed: nothing to draw
         meta = bytearray(_LEN.unpack(head)[0])
         _read_exactly(fd, memoryview(meta))
-        path, columns, n, ratings, title = pickle.loads(meta)
-        log = RunLog(columns, n, 0)
-        if not _read_exactly(fd, memoryview(log.data).cast("B")):
-            return 1
+        path, columns, n, ratings, title, in_shared = pickle.loads(meta)
+        if in_shared:  # the parent's rows, where it wrote them
+            log = RunLog(columns, 0, 0)
+            log.data, log.n_max = shared[: n * len(columns)].reshape(n, len(columns)), n
+        else:
+            log = RunLog(columns, n, 0)
+            if not _read_exactly(fd, memoryview(log.data).cast("B")):
+                return 1
         log.n = n
         write_report(path, log, ratings, title=title)
         return 0
@@ -70,29 +83,38 @@ def _child(fd: int) -> int:
 
 
 class ReportProcess:
-    """A child process that will draw report.png: start it with ``ReportProcess()`` before the
-    simulation, hand it the log with :meth:`send`, collect it with :meth:`wait` (which raises
-    if the child failed); :meth:`cancel` when there is nothing to draw."""
+    """A child process that will draw report.png: start it with ``ReportProcess(rows)`` before
+    the simulation (``rows``: the most log rows, 0: nothing shared), keep the log's rows in
+    :attr:`buffer` (RunLog.buffer), hand it the log with :meth:`send`, collect it with
+    :meth:`wait` (which raises if the child failed); :meth:`cancel` when there is nothing to draw."""
 
-    def __init__(self):
+    def __init__(self, rows: int = 0):
+        #: float64 memory shared with the child, room for ``rows`` rows of MAX_SHARED_COLUMNS
+        self.buffer = None
+        if rows > 0:
+            size = rows * MAX_SHARED_COLUMNS * 8
+            shared = mmap.mmap(-1, size, flags=mmap.MAP_SHARED | mmap.MAP_ANONYMOUS | _MAP_NORESERVE)
+            self.buffer = np.frombuffer(shared, dtype=np.float64)
         r, w = os.pipe()
         pid = os.fork()
         if pid == 0:  # the child
             os.close(w)
-            code = _child(r)
+            code = _child(r, self.buffer)
             os._exit(code)
         os.close(r)
         self.pid, self._w = pid, w
 
     def send(self, path, log: RunLog, ratings: dict, title: str) -> None:
-        """The log's samples (data[:n], contiguous rows) and what write_report needs."""
-        meta = pickle.dumps((str(path), list(log.columns), log.n, ratings, title))
-        data = np.ascontiguousarray(log.data[: log.n])
+        """What write_report needs, and the log's samples (data[:n], contiguous rows) where
+        they are not in :attr:`buffer`. The parent leaves them as they are until :meth:`wait`."""
+        in_shared = self.buffer is not None and log.data.ctypes.data == self.buffer.ctypes.data
+        meta = pickle.dumps((str(path), list(log.columns), log.n, ratings, title, in_shared))
         with os.fdopen(self._w, "wb") as f:
             self._w = None
             f.write(_LEN.pack(len(meta)))
             f.write(meta)
-            f.write(memoryview(data).cast("B"))
+            if not in_shared:
+                f.write(memoryview(np.ascontiguousarray(log.data[: log.n])).cast("B"))
 
     def cancel(self) -> None:
         if self._w is not None:

@@ -23,10 +23,18 @@ class RunLog:
     n_bodies: int
     body_names: list[str] = field(default_factory=list)
     n: int = 0
+    #: float64 memory the sample rows are kept in, from its start, when it is large enough
+    #: (forked_writers.ReportProcess.buffer: pages a forked child reads); None: their own
+    buffer: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         self.index = {c: k for k, c in enumerate(self.columns)}
-        self.data = np.full((self.n_max, len(self.columns)), np.nan)
+        shape = (self.n_max, len(self.columns))
+        if self.buffer is not None and self.buffer.size >= shape[0] * shape[1]:
+            self.data = self.buffer[: shape[0] * shape[1]].reshape(shape)
+            self.data.fill(np.nan)
+        else:
+            self.data = np.full(shape, np.nan)
         self.body_xpos = np.zeros((self.n_max, self.n_bodies, 3))
         self.body_xquat = np.zeros((self.n_max, self.n_bodies, 4))
 
