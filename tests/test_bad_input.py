@@ -104,7 +104,7 @@ def test_the_size_limits_can_be_raised(tmp_path):
     f = _write(tmp_path, "s.yaml", SCENARIO)
     scn = load_scenario(f, ["duration=5000", "limits.max_memory_MB=40000"])
     steps, mb = scn.size_estimate()
-    assert steps == pytest.approx(5000 / 5e-4) and 30000 < mb < 40000
+    assert steps == pytest.approx(5000 / 5e-4) and mb == pytest.approx(5000 / 1e-3 * 3040 / 1e6, rel=1e-3)
 
 
 def test_a_normal_that_underflows_is_refused(tmp_path):

@@ -679,12 +679,11 @@ class Divergence(_Model):
 
 
 #: bytes per logged sample: the log row (up to 100 columns) and the body poses (up to 40
-#: bodies x 7), float64, twice (the log and its copy in timeseries.parquet); the haptic
-#: interface with the full controller logs 78 columns and 34 bodies
-LOG_BYTES_PER_SAMPLE = 2 * 8 * (100 + 40 * 7)
-#: bytes per physics step held for the whole run: the hand reference on the physics grid
-#: (t, x_ref, v_ref, F_hand: 10 float64) and its temporaries
-BYTES_PER_STEP = 8 * 12
+#: bodies x 7), float64, held once (the report.png and run.rrd writers read the log where it
+#: is, timeseries.parquet is written a row group at a time; the hand reference is evaluated
+#: a block of physics steps at a time: nothing is held per physics step; issue 14, item 4);
+#: the haptic interface's default run logs 75 columns and 34 bodies, 2504 B
+LOG_BYTES_PER_SAMPLE = 8 * (100 + 40 * 7)
 
 
 class LimitsSpec(_Model):
@@ -694,8 +693,8 @@ class LimitsSpec(_Model):
 
     max_steps: int = Field(10_000_000, ge=1, description="most physics steps (duration / rates.dt) of a run: "
                            "5000 s at the default dt, hours of wall time")
-    max_memory_MB: float = Field(4000.0, gt=0, description="most memory the run's log and hand reference may "
-                                 "take, MB (estimated: 6.1 kB per logged sample, 96 B per physics step)")
+    max_memory_MB: float = Field(4000.0, gt=0, description="most memory the run's log may take, MB (estimated: "
+                                 "3.04 kB per logged sample)")
 
 
 class PassiveSpec(_Model):
@@ -808,7 +807,7 @@ class Scenario(_Model):
         """(physics steps, memory in MB) the run will need (see LimitsSpec)."""
         steps = self.duration / self.rates.dt
         samples = self.duration / self.rates.Tc / self.logging.decimation
-        return steps, (steps * BYTES_PER_STEP + samples * LOG_BYTES_PER_SAMPLE) / 1e6
+        return steps, samples * LOG_BYTES_PER_SAMPLE / 1e6
 
     @model_validator(mode="after")
     def _size_within_limits(self):
