@@ -55,19 +55,22 @@ class RunLog:
     def as_dict(self) -> dict[str, np.ndarray]:
         return {c: self.data[: self.n, k] for k, c in enumerate(self.columns)}
 
-    def write_parquet(self, path: Path, rows_per_group: int = 2048) -> None:
+    def write_parquet(self, path: Path, rows_per_group: int = 8192) -> None:
         """Atomic: written to a temporary name, then renamed. Written a row group of
         ``rows_per_group`` samples at a time, so that the copies a write needs (contiguous
-        columns, the encoder's buffers, which Arrow's pool keeps) are those of one group, not of
-        the whole log: 2048 rows hold 12 MB less than 8192 on a 100 s run, for the same write time
-        and a file no larger (issue 14, item 4). Each
-        column goes to Arrow as a float64 buffer (``pa.Array.from_buffers``): ``pa.array(ndarray)``
-        would import pandas (about 0.3 s) only to check the array is not a pandas object."""
+        columns, the encoder's buffers) are those of one group, not of the whole log. Plain
+        encoding, no dictionary: a dictionary per float64 column (Arrow's default) is
+        abandoned once it fills, after costing its memory and its time; on a 100 s run's log
+        the dictionaries took 14 MB more (31 against 17 MB above the log), a file 14 % larger
+        (55.0 against 48.1 MB) and 3.6 times the time (2.4 against 0.65 s; issue 14, item 4).
+        Each column goes to Arrow as a float64 buffer (``pa.Array.from_buffers``):
+        ``pa.array(ndarray)`` would import pandas (about 0.3 s) only to check the array is not
+        a pandas object."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
         schema = pa.schema([(c, pa.float64()) for c in self.columns])
-        with atomic_output(path) as tmp, pq.ParquetWriter(tmp, schema) as writer:
+        with atomic_output(path) as tmp, pq.ParquetWriter(tmp, schema, use_dictionary=False) as writer:
             for a in range(0, max(self.n, 1), rows_per_group):
                 block = self.data[a: min(self.n, a + rows_per_group)]
                 arrays = [pa.Array.from_buffers(pa.float64(), len(block), [None, pa.py_buffer(np.ascontiguousarray(v))])
