@@ -3,7 +3,7 @@ against the simulated duration (1, 10, 100 s) and against the logging decimation
 size of the log the run keeps. Prints the figures; asserts nothing.
 
     PYTHONPATH=$PWD python benchmarks/scaling.py [--scenario S] [--durations 1,10,100]
-        [--decimations 1,10,100] [--decimation-duration 10] [--no-rrd] [--json]
+        [--decimations 1,10,100] [--decimation-duration 10] [--floor-repeats 3] [--no-rrd] [--json]
 
 Each point is one `python -m haptic_sim.cli run S --set duration=D --set logging.decimation=N`
 in a fresh process (every output written; --no-rrd passes --no-rrd to it), its wall time,
@@ -19,8 +19,10 @@ sum, it counts a child's copy-on-write pages it shares with its parent as its ow
 starts at the launcher's own resident size (exec records the high-water mark of the memory
 it replaces: vfork's, the launcher's); it is printed beside ("maxrss"), with the figures
 computed in a subprocess so that this launcher stays small. "growth" is the peak above that
-of a 0.05 s run of the same scenario (the libraries and the model), to set against the
-log's bytes: a run whose memory grows faster than its log keeps something per physics step.
+of a 0.05 s run of the same scenario (the libraries and the model; the largest of
+--floor-repeats such runs: how far the parent and its two writers overlap varies from run
+to run by up to 80 MB, and a long run has them all at once), to set against the log's
+bytes: a run whose memory grows faster than its log keeps something per physics step.
 """
 from __future__ import annotations
 
@@ -115,6 +117,7 @@ def main(argv=None) -> int:
     ap.add_argument("--durations", default="1,10,100")
     ap.add_argument("--decimations", default="1,10,100")
     ap.add_argument("--decimation-duration", type=float, default=10.0)
+    ap.add_argument("--floor-repeats", type=int, default=3, help="0.05 s runs whose largest peak is the floor")
     ap.add_argument("--no-rrd", action="store_true", help="the runs write no run.rrd")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
@@ -125,7 +128,10 @@ def main(argv=None) -> int:
            "duration": [], "decimation": []}
     with tempfile.TemporaryDirectory(prefix="scaling-") as tmp:
         one_run(scenario, Path(tmp) / "warm", ["duration=0.05"], outputs)  # numba cache warm
-        floor = one_run(scenario, Path(tmp) / "floor", ["duration=0.05"], outputs)
+        floors = [one_run(scenario, Path(tmp) / f"floor{i}", ["duration=0.05"], outputs)
+                  for i in range(max(1, args.floor_repeats))]
+        floor = max(floors, key=lambda r: r["peak_pss_B"])
+        floor["peaks_pss_B"] = [r["peak_pss_B"] for r in floors]
         res["floor"] = floor
         for d in _floats(args.durations):
             r = one_run(scenario, Path(tmp) / f"d{d:g}", [f"duration={d}"], outputs)
@@ -142,6 +148,7 @@ def main(argv=None) -> int:
         return 0
     mb = 1e6
     print(f"{scenario.name}: {bps} bytes per logged sample; a 0.05 s run peaks at {floor['peak_pss_B'] / mb:.0f} MB "
+          f"(the largest of {', '.join(f'{v / mb:.0f}' for v in floor['peaks_pss_B'])}) "
           f"({'every output' if outputs else 'no run.rrd'})")
     print(f"{'point':<22}{'wall s':>9}{'CPU s':>9}{'loop s':>9}{'samples':>9}{'log MB':>9}{'peak MB':>9}"
           f"{'growth MB':>10}{'growth/log':>11}{'maxrss MB':>10}  files MB")
