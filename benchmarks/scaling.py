@@ -11,10 +11,13 @@ CPU time (its own and its children's, from os.wait4) and its memory. The log of 
 per logged sample, every column (float64) and the pose of every body (xpos 3 + xquat 4
 float64): bytes per logged sample = 8 (columns + 7 bodies).
 
-Memory is the peak, over the run, of the proportional set size (Pss, /proc/PID/smaps_rollup)
-summed over the run's process and its children (the report.png and run.rrd writers it
-forks), sampled every 20 ms: the pages the whole run holds, a page shared by a parent and a
-forked child counted once. Not ru_maxrss: that is the largest of the processes, not their
+Memory is the peak, over the run, of the memory the run allocates, summed over its process
+and its children (the report.png and run.rrd writers it forks), sampled every 20 ms: the
+proportional set size of its anonymous and shared-memory pages (Pss_Anon + Pss_Shmem,
+/proc/PID/smaps_rollup; heap, arrays, the log), a page shared by a parent and a forked
+child counted once. The libraries' file pages are left out: they are the same in every run,
+and their Pss depends on the other processes of the machine that map the same files
+(another user's Python). Not ru_maxrss: that is the largest of the processes, not their
 sum, it counts a child's copy-on-write pages it shares with its parent as its own, and it
 starts at the launcher's own resident size (exec records the high-water mark of the memory
 it replaces: vfork's, the launcher's); it is printed beside ("maxrss"), with the figures
@@ -40,17 +43,17 @@ from haptic_sim.paths import REPO_ROOT, SCENARIOS_DIR
 
 
 def tree_pss(pid: int) -> int:
-    """Pss of process ``pid`` and its descendants [B] (0 for those gone meanwhile)."""
+    """Pss_Anon + Pss_Shmem of process ``pid`` and its descendants [B] (0 for those gone meanwhile)."""
     total, todo = 0, [pid]
     while todo:
         p = todo.pop()
         try:
             with open(f"/proc/{p}/smaps_rollup") as f:
-                total += next(int(line.split()[1]) for line in f if line.startswith("Pss:")) * 1024
+                total += sum(int(line.split()[1]) for line in f if line.startswith(("Pss_Anon:", "Pss_Shmem:"))) * 1024
             for task in os.listdir(f"/proc/{p}/task"):
                 with open(f"/proc/{p}/task/{task}/children") as f:
                     todo += [int(c) for c in f.read().split()]
-        except (OSError, StopIteration, ValueError):
+        except (OSError, ValueError):
             continue
     return total
 
