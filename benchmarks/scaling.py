@@ -9,7 +9,7 @@ Each point is one `python -m haptic_sim.cli run S --set duration=D --set logging
 in a fresh process (every output written; --no-rrd passes --no-rrd to it), its wall time,
 CPU time (its own and its children's, from os.wait4) and its memory. The log of a run holds,
 per logged sample, every column (float64) and the pose of every body (xpos 3 + xquat 4
-float64): bytes per logged sample = 8 (columns + 7 bodies).
+float64): bytes per logged sample = 8 (columns + 7 bodies), 2504 B for the default run.
 
 Memory is the peak, over the run, of the memory the run allocates, summed over its process
 and its children (the report.png and run.rrd writers it forks), sampled every 20 ms: the
