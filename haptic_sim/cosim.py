@@ -25,6 +25,7 @@ from haptic_sim.controllers.virtual_wall import VirtualWall
 
 from haptic_sim import mujoco_log
 from haptic_sim.engine import actuators as act
+from haptic_sim.engine.hand import BLOCK_STEPS, HandOnGrid
 from haptic_sim.engine.jit import njit
 from haptic_sim import mujoco_c
 from .devices import KinematicsError, simulated_device
@@ -102,7 +103,8 @@ def plant_columns(pl: SimulatedDevice) -> tuple[str, ...]:
 @njit
 def _contact_force(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, out):
     """out = F_hand[k] - K_T P - R_T V: the operator contact of eq. 8.6 with the hand's part
-    F_hand = K_T x_ref + R_T v_ref precomputed on the physics grid (k its step), the knob's
+    F_hand = K_T x_ref + R_T v_ref evaluated on the physics grid (engine.hand.HandOnGrid's
+    block, k the step's row in it), the knob's
     P, V = knob_s qpos[knob_q], knob_s qvel[knob_v] (devices.simulated.JointSignals)."""
     for a in range(3):
         out[a] = F_hand[k, a] - K_T * (knob_s[a] * qpos[knob_q[a]]) - R_T * (knob_s[a] * qvel[knob_v[a]])
@@ -138,15 +140,16 @@ def _sample_checks(k, t, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F
 
 
 @njit
-def _physics_steps(k, stop, mj_step, m, d, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v,
+def _physics_steps(k, stop, first, mj_step, m, d, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v,
                    motor_s, omega, i_hold, mode, lin, w, y, i_peak, gain, ctrl):
     """Physics steps k, k + 1, ... up to stop (excluded) in one compiled call: each one
     :func:`_physics_inputs`, then MuJoCo's C mj_step (haptic_sim.mujoco_c.step, on the
-    addresses mj_step, m, d). Returns the step it stopped at: stop, or a step whose current loop
-    saturates (its inputs computed, not stepped: the caller finishes it)."""
+    addresses mj_step, m, d); F_hand holds the hand's block from step ``first``
+    (engine.hand.HandOnGrid). Returns the step it stopped at: stop, or a step whose current
+    loop saturates (its inputs computed, not stepped: the caller finishes it)."""
     while k < stop:
-        if not _physics_inputs(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v, motor_s,
-                               omega, i_hold, mode, lin, w, y, i_peak, gain, ctrl):
+        if not _physics_inputs(k - first, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v,
+                               motor_s, omega, i_hold, mode, lin, w, y, i_peak, gain, ctrl):
             return k
         mujoco_c.step(mj_step, m, d)
         k += 1
@@ -221,10 +224,12 @@ class CoSimulation:
     """
 
     def __init__(self, scn: Scenario, controller=None, plant: SimulatedDevice | None = None,
-                 warnings: list | None = None):
+                 warnings: list | None = None, log_buffer: np.ndarray | None = None):
         """``warnings``: the list MuJoCo's warning texts go to (mujoco_log.captured()); one
-        arriving during the run stops it as diverged."""
+        arriving during the run stops it as diverged. ``log_buffer``: the memory the log's
+        rows are kept in (RunLog.buffer)."""
         self.scn = scn
+        self._log_buffer = log_buffer
         self.warnings = [] if warnings is None else warnings
         self.pl = pl = _built("device", build_plant, scn) if plant is None else plant
         self.model, self.data = pl.model, pl.data
@@ -242,18 +247,18 @@ class CoSimulation:
                                     bias=np.asarray(fs.bias_N), bandwidth_hz=fs.bandwidth_hz, Tc=self.Tc, seed=scn.seed)
                              if pl.force_sensor else None)
 
-        # the hand on the physics grid, evaluated once (vectorised); no operator: no hand force
+        # the hand on the physics grid, a block of steps at a time (engine.hand); no operator: no hand force
         dt, n_sub = self.dt, self.n_sub
-        t_phys = np.arange(self.n_samples * n_sub + 1) * dt
+        trajectory = None
         if scn.operator is not None:
             if pl.knob is None:
                 raise ScenarioError(f"operator: the {scn.device.type} device has no knob to hold; set operator: null")
-            hand = _built("operator.trajectory", scn.operator.trajectory.build, P0)
+            trajectory = _built("operator.trajectory", scn.operator.trajectory.build, P0)
             self.K_T, self.R_T = scn.operator.K_T, scn.operator.R_T
-            self.x_ref, v_ref = _built("operator.trajectory", hand.position, t_phys), hand.velocity(t_phys)
         else:
             self.K_T = self.R_T = 0.0
-            self.x_ref, v_ref = np.full((t_phys.size, 3), np.nan), np.zeros((t_phys.size, 3))
+        self.hand = _built("operator.trajectory", HandOnGrid, trajectory, self.K_T, self.R_T, dt,
+                           self.n_samples * n_sub, max(BLOCK_STEPS, n_sub))
 
         # output timing: which physics step a new output becomes active at
         self.delay_steps = (n_sub // 2 if scn.rates.da_delay else 0) + (n_sub if scn.rates.compute_delay else 0)
@@ -276,10 +281,9 @@ class CoSimulation:
         self._warn0 = self._warnings.copy()
         self._n_warnings0 = len(self.warnings)  # those of loading the model are kept, not failures
 
-        # F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5), with the hand's part precomputed
-        self.F_hand = self.K_T * self.x_ref + self.R_T * v_ref if scn.operator is not None else np.zeros_like(v_ref)
+        # F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5), with the hand's part F_hand on the grid
         self.F_op = np.zeros(3)
-        self._contact = (self.F_hand, self.K_T, self.R_T, d.qpos, d.qvel, knob.qpos_adr, knob.dof_adr, knob.scale)
+        self._contact = (self.hand.F, self.K_T, self.R_T, d.qpos, d.qvel, knob.qpos_adr, knob.dof_adr, knob.scale)
         self._motor_angles = (d.qpos, mot.qpos_adr, mot.scale)  # what the resolvers read
         self._F_hand_side = np.zeros(3)  # -F_op, what the force sensor measures
         self._contact_force(0, out=self.F_op)
@@ -309,7 +313,7 @@ class CoSimulation:
         # the kernels load (or compile, on a machine's first run) now, before a run's clock
         # starts, each called once on copies of the state it would change
         _physics_inputs(0, *head, w.copy(), y, i_peak, gain, d.ctrl.copy())
-        _physics_steps(0, 0, *self._steps)  # stops at once: loads, steps nothing
+        _physics_steps(0, 0, 0, *self._steps)  # stops at once: loads, steps nothing
         i_clamp, sat_since, j_adr, j_lo, j_hi, hist, lim, out = self.monitor.kernel()
         _sample_checks(0, 0.0, *self._contact, self.F_op.copy(), env.par, env.state.copy(), np.zeros(3), np.zeros(3),
                        np.zeros(3), self.i_hold, i_clamp, sat_since.copy(), j_adr, j_lo, j_hi, hist.copy(), lim,
@@ -341,7 +345,7 @@ class CoSimulation:
         m, decim = self.model, self.scn.logging.decimation
         # every decim-th sample, and the sample a divergence stops at (which may fall between)
         self.log = log = RunLog(list(self._plant_columns) + list(self.signal_names), self.n_samples // decim + 2,
-                                m.nbody, [m.body(b).name for b in range(m.nbody)])
+                                m.nbody, [m.body(b).name for b in range(m.nbody)], buffer=self._log_buffer)
         self._i_gap, self._i_us = log.index["eq_gap_m"], log.index["controller_step_us"]
         self._decimation = decim
         self._no_signals = np.zeros(0)
@@ -361,7 +365,8 @@ class CoSimulation:
         return self.status != "ok" or self.k >= self.n_samples
 
     def _contact_force(self, k, out):
-        _contact_force(k, *self._contact, out)
+        """F_op at physics step k into out (eq. 8.6)."""
+        _contact_force(k - self.hand.cover(k, k), *self._contact, out)
 
     def _read(self, t):
         # the force sensor measures what the knob applies on the hand: -F_op (§8.1.5);
@@ -403,7 +408,8 @@ class CoSimulation:
                 self.fail(f"MuJoCo warning at t = {t:.4f} s: {self.warnings[self._n_warnings0]}")
         if self.status == "ok" and k > self._k_checked:  # once per sample: the true F_d is stateful
             self._k_checked = self._k_contact = k
-            code = _sample_checks(self.k_phys, t, *self._checks)  # F_op, F_d_true, the monitor's checks
+            row = self.k_phys - self.hand.cover(self.k_phys, self.k_phys)  # the step's row of the hand's block
+            code = _sample_checks(row, t, *self._checks)  # F_op, F_d_true, the monitor's checks
             if code:
                 self.fail(self.monitor.reason(code, t), "unstable")
         return self.status == "ok"
@@ -478,17 +484,18 @@ class CoSimulation:
         m, d, pre_step = self.model, self.data, self._pre_step
         pending, i_hold, k_phys = self._pending, self.i_hold, self.k_phys
         end = k_phys + self.n_sub
+        first = self.hand.cover(k_phys, end - 1)  # the hand's rows of these steps
         while k_phys < end:
             while pending and pending[0][0] <= k_phys:
                 i_hold[:] = pending.pop(0)[1]
             if pre_step is None and d.maxuse_arena < self._arena_compiled:
                 stop = min(end, pending[0][0]) if pending else end
-                k_phys = _physics_steps(k_phys, stop, *self._steps)
+                k_phys = _physics_steps(k_phys, stop, first, *self._steps)
                 if k_phys == stop:
                     continue
                 self.actuators.saturated_step(self.dt, d.ctrl)
             else:
-                if not _physics_inputs(k_phys, *self._physics):
+                if not _physics_inputs(k_phys - first, *self._physics):
                     self.actuators.saturated_step(self.dt, d.ctrl)
                 if pre_step is not None:
                     pre_step()
@@ -500,7 +507,7 @@ class CoSimulation:
     def result(self, wall_time_s: float) -> RunResult:
         """The finished run: the post-run columns filled (force error, the device's own)."""
         log = self.log
-        _fill_derived(log, self.x_ref, self.dt, self.signal_names)
+        _fill_derived(log, self.hand.x_ref, self.dt, self.signal_names)
         try:
             with np.errstate(all="ignore"):
                 self.pl.finish(log)
@@ -527,7 +534,8 @@ def warm_up(make, reading: Reading, own=None) -> None:
         pass
 
 
-def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = None) -> RunResult:
+def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = None,
+             log_buffer: np.ndarray | None = None) -> RunResult:
     """Run the scenario; stops early, keeping what was logged until then, with status
     "diverged" on NaN/Inf, an exploding constraint violation or a MuJoCo solver warning,
     and "unstable" when the StabilityMonitor finds the closed loop unstable (sustained
@@ -537,6 +545,8 @@ def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = No
     ``progress(k, n)`` is called after each sample; ``live`` (e.g.
     haptic_sim.outputs.live.LiveStream) gets ``start(sim)`` before the clock starts,
     ``update(sim)`` after each logged sample and ``finish(sim)`` with the finished log.
+    ``log_buffer``: the memory the log's rows are kept in (RunLog.buffer), e.g. pages shared
+    with the child that draws report.png (outputs.forked_writers.ReportProcess.buffer).
 
     Python's garbage collector is paused during the run, as in a real-time loop: its
     pauses would otherwise land inside the 1 kHz cycle (the loop allocates little)."""
@@ -547,7 +557,7 @@ def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = No
     gc.disable()
     try:
         with mujoco_log.captured() as warnings:
-            return _simulate(scn, progress, live, warnings, NoPhases() if phases is None else phases)
+            return _simulate(scn, progress, live, warnings, NoPhases() if phases is None else phases, log_buffer)
     finally:
         if enabled:
             gc.enable()
@@ -566,12 +576,12 @@ def _built(section: str, build, *args, **kwargs):
                             f"{str(exc)[:200]} (bring the section's values to a physical range)") from None
 
 
-def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases) -> RunResult:
+def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases, log_buffer=None) -> RunResult:
     """The run of :func:`simulate`; ``phases`` (haptic_sim.phases) records the set-up (plant
     build, controller, sensors), the controller's warm-up (its compiled kernels load), the
     loop and the columns filled after it."""
     with phases("simulation set-up (plant, controller)"):
-        sim = CoSimulation(scn, build_controller, warnings=warnings)
+        sim = CoSimulation(scn, build_controller, warnings=warnings, log_buffer=log_buffer)
     with phases("controller warm-up (kernels load)"):
         # the spare gets an environment of its own: its step must not advance the run's (a
         # stateful law, the obstacle's time ramp, would start the run one sample in)
@@ -600,14 +610,14 @@ def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases) -> 
     return result
 
 
-def _fill_derived(log: RunLog, x_ref: np.ndarray, dt: float, signal_names) -> None:
+def _fill_derived(log: RunLog, x_ref, dt: float, signal_names) -> None:
     """The columns computed after the run from what the loop logged: the hand reference
-    (x_ref on the physics grid of step dt), the force error F_d - F_m (F_d = 0 for a
+    (``x_ref(k)`` at the logged samples' physics steps k, dt the step), the force error F_d - F_m (F_d = 0 for a
     controller without one) and F_d_true - F_m (the same for a controller without F_d); the
     device fills its own (SimulatedDevice.finish)."""
     col, data = log.index, log.data[: log.n]
     k_phys = np.rint(data[:, col["t_s"]] / dt).astype(int)
-    data[:, [col[f"x_ref_{a}_m"] for a in AXES]] = x_ref[k_phys]
+    data[:, [col[f"x_ref_{a}_m"] for a in AXES]] = x_ref(k_phys)
     F_m = data[:, [col[f"F_m_{a}_N"] for a in AXES]]
     F_d = data[:, [col[f"F_d_{a}_N"] for a in AXES]] if "F_d_x_N" in signal_names else 0.0
     data[:, [col[f"F_err_{a}_N"] for a in AXES]] = F_d - F_m

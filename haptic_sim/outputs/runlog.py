@@ -23,10 +23,18 @@ class RunLog:
     n_bodies: int
     body_names: list[str] = field(default_factory=list)
     n: int = 0
+    #: float64 memory the sample rows are kept in, from its start, when it is large enough
+    #: (forked_writers.ReportProcess.buffer: pages a forked child reads); None: their own
+    buffer: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         self.index = {c: k for k, c in enumerate(self.columns)}
-        self.data = np.full((self.n_max, len(self.columns)), np.nan)
+        shape = (self.n_max, len(self.columns))
+        if self.buffer is not None and self.buffer.size >= shape[0] * shape[1]:
+            self.data = self.buffer[: shape[0] * shape[1]].reshape(shape)
+            self.data.fill(np.nan)
+        else:
+            self.data = np.full(shape, np.nan)
         self.body_xpos = np.zeros((self.n_max, self.n_bodies, 3))
         self.body_xquat = np.zeros((self.n_max, self.n_bodies, 4))
 
@@ -50,14 +58,19 @@ class RunLog:
     def write_parquet(self, path: Path, rows_per_group: int = 8192) -> None:
         """Atomic: written to a temporary name, then renamed. Written a row group of
         ``rows_per_group`` samples at a time, so that the copies a write needs (contiguous
-        columns, the encoder's buffers) are those of one group, not of the whole log. Each
-        column goes to Arrow as a float64 buffer (``pa.Array.from_buffers``): ``pa.array(ndarray)``
-        would import pandas (about 0.3 s) only to check the array is not a pandas object."""
+        columns, the encoder's buffers) are those of one group, not of the whole log. Plain
+        encoding, no dictionary: a dictionary per float64 column (Arrow's default) is
+        abandoned once it fills, after costing its memory and its time; on a 100 s run's log
+        the dictionaries took 14 MB more (31 against 17 MB above the log), a file 14 % larger
+        (55.0 against 48.1 MB) and 3.6 times the time (2.4 against 0.65 s; issue 14, item 4).
+        Each column goes to Arrow as a float64 buffer (``pa.Array.from_buffers``):
+        ``pa.array(ndarray)`` would import pandas (about 0.3 s) only to check the array is not
+        a pandas object."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
         schema = pa.schema([(c, pa.float64()) for c in self.columns])
-        with atomic_output(path) as tmp, pq.ParquetWriter(tmp, schema) as writer:
+        with atomic_output(path) as tmp, pq.ParquetWriter(tmp, schema, use_dictionary=False) as writer:
             for a in range(0, max(self.n, 1), rows_per_group):
                 block = self.data[a: min(self.n, a + rows_per_group)]
                 arrays = [pa.Array.from_buffers(pa.float64(), len(block), [None, pa.py_buffer(np.ascontiguousarray(v))])
