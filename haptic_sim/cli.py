@@ -450,6 +450,10 @@ def main(argv=None) -> int:
         # MuJoCo's own switch: no OpenGL context class, so no GLFW loaded at its import (0.1 s
         # of every run and sweep worker; none of them renders). A value the user set is kept.
         os.environ.setdefault("MUJOCO_GL", "disable")
+        # one OpenBLAS thread: the products are of 3-4 element arrays, and the pool NumPy
+        # starts at its import spins on the core the report's child and the other sweep
+        # workers need (0.13-0.16 s of CPU per run)
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     code = _main(args)
     if argv is None and args.func is cmd_run and args.live is None:  # the program itself, not a caller
         _exit_now(code)
