@@ -161,7 +161,7 @@ def bench_scenario(scenario_path: str | Path, repeats: int = 5, overrides=()) ->
     pl = build_plant(scn)
     n = int(round(scn.duration / scn.rates.dt))
     key = mujoco.mj_name2id(pl.model, mujoco.mjtObj.mjOBJ_KEY, scn.device.keyframe)
-    inputs = recorded_inputs(scn)
+    inputs = recorded_inputs(scn) if mujoco_c.MJ_STEP else None  # no C mj_step found: no replay
     if inputs is not None:
         replay_s(pl.model, pl.data, inputs)  # the replay kernel loads (or compiles) before the clock
     walls, bare, replay, p50, p99 = [], [], [], [], []
@@ -219,7 +219,7 @@ def profile_scenario(scenario_path: str | Path, top: int = 15, overrides=()) -> 
 def format_scenario(res: dict) -> str:
     c, med = res["controller_step_us"], res["median"]
     mc = med["controller_step_us"]
-    replay = ("  replay mj_step     n/a (the device changes its model between steps: pre_step)"
+    replay = ("  replay mj_step     n/a (a device that changes its model between steps, pre_step, or no C mj_step)"
               if res["replay_mj_step_s"] is None else
               f"  replay mj_step     {res['replay_mj_step_s']:.3f} s   realtime "
               f"x{res['sim_time_s'] / res['replay_mj_step_s']:.2f} (the run's own inputs)")

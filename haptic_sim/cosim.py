@@ -304,7 +304,7 @@ class CoSimulation:
         head = (*self._contact, self.F_knob, mot.dof_adr, mot.scale, np.zeros(len(self.motors)), self.i_hold, mode, lin)
         self._physics = (*head, w, y, i_peak, gain, d.ctrl)
         self._steps = (*mujoco_c.addresses(self.model, d), *self._physics)
-        self._arena_compiled = ARENA_COMPILED * self.model.narena
+        self._arena_compiled = ARENA_COMPILED * self.model.narena if mujoco_c.MJ_STEP else 0  # 0: never compiled
         self._plant = (d.qpos, d.qvel, knob.qpos_adr, knob.scale, self.F_op)
         self._poses = (d.xpos, d.xquat)
         self._motors = (self._motor_force, self.i_hold, w, mot.dof_adr, mot.scale)

@@ -1,7 +1,7 @@
 """MuJoCo's C ``mj_step``, callable from compiled (numba) code: the loop's physics substeps
 run in one compiled call per sample instead of one Python call per step (haptic_sim.cosim).
 
-The function is the C library's that the ``mujoco`` bindings load (``libmujoco.so.<version>``
+The function is the C library's that the ``mujoco`` bindings load (``libmujoco.so.<version>`` on Linux,
 in the package folder: the same loaded library, so its warning handler, set by
 haptic_sim.mujoco_log, and its warning counters are the bindings' own), ``void
 mj_step(const mjModel* m, mjData* d)``, on the addresses of the bindings' structs
@@ -34,16 +34,19 @@ from numba.extending import intrinsic
 from haptic_sim.engine.jit import njit
 
 
-def _library() -> ctypes.CDLL:
-    folder = Path(mujoco.__file__).parent
-    path = folder / f"libmujoco.so.{mujoco.__version__}"
-    if not path.is_file():
-        raise ImportError(f"haptic_sim.mujoco_c: no {path.name} in {folder} (the mujoco package's C library)")
-    return ctypes.CDLL(str(path))
+def _mj_step_address() -> int:
+    """The C mj_step's address in the library the bindings load (Linux's libmujoco.so.<version>,
+    macOS's libmujoco.<version>.dylib, Windows' mujoco.dll in the package folder); 0 where none
+    is found: the loop then steps through the bindings (cosim.CoSimulation.advance)."""
+    folder, v = Path(mujoco.__file__).parent, mujoco.__version__
+    for name in (f"libmujoco.so.{v}", f"libmujoco.{v}.dylib", "mujoco.dll"):
+        if (folder / name).is_file():
+            return ctypes.cast(ctypes.CDLL(str(folder / name)).mj_step, ctypes.c_void_p).value
+    return 0
 
 
-#: the address of the C mj_step
-MJ_STEP = ctypes.cast(_library().mj_step, ctypes.c_void_p).value
+#: the address of the C mj_step (0: not found, nothing here may be called)
+MJ_STEP = _mj_step_address()
 
 
 def addresses(model: mujoco.MjModel, data: mujoco.MjData) -> tuple[int, int, int]:

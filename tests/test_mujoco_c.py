@@ -5,6 +5,7 @@ import copy
 
 import mujoco
 import numpy as np
+import pytest
 
 from haptic_sim import bench, cosim, mujoco_c, mujoco_log
 from haptic_sim.config.scenario import validate_scenario
@@ -60,15 +61,20 @@ def test_replay_of_a_runs_inputs_reproduces_its_final_state():
     assert np.array_equal(pl.data.qpos, inputs["qpos_end"])
 
 
-def test_past_half_the_arena_the_loop_steps_through_the_bindings(monkeypatch):
+@pytest.mark.parametrize("why", ["arena", "no C library"])
+def test_the_loop_steps_through_the_bindings_past_half_the_arena_or_without_the_library(monkeypatch, why):
     """Once a run's arena high-water mark passes cosim.ARENA_COMPILED of MuJoCo's arena, the
     loop steps with mujoco.mj_step (a fatal error would raise mujoco.FatalError there, not
-    end the process): no compiled step is taken, and the run is the compiled one's bit for bit."""
+    end the process), and so it does where mujoco_c found no C library (MJ_STEP 0): no
+    compiled step is taken, and the run is the compiled one's bit for bit."""
     scn = validate_scenario(SCENARIO)
     compiled = cosim.simulate(scn)
     calls = []
     monkeypatch.setattr(cosim, "_physics_steps", lambda *a: calls.append(a) or a[0])
-    monkeypatch.setattr(cosim, "ARENA_COMPILED", 0.0)  # as if the arena were used up
+    if why == "arena":
+        monkeypatch.setattr(cosim, "ARENA_COMPILED", 0.0)  # as if the arena were used up
+    else:
+        monkeypatch.setattr(mujoco_c, "MJ_STEP", 0)
     bindings = cosim.simulate(scn)
     assert not [a for a in calls if a[0] < a[1]], "a compiled step was taken"  # (the kernel's warm-up call steps none)
     assert bindings.status == "ok"
