@@ -32,6 +32,9 @@ DEFAULT_RATINGS = {
 """Motor torque ratings [N·m] of Fig. 2.10: 1214 for motors 1-3, 1514 for motor 4."""
 
 _AXES = ("x", "y", "z")
+PANELS_BESIDE_TORQUES = 12
+"""Panels besides one torque panel per motor: force and force error per axis (6), the terms of
+eq. 8.2 per motor (4), theta_m and the ICT (2)."""
 
 
 def _forces(axes, log: RunLog) -> None:
@@ -130,7 +133,7 @@ def write_report(path, log: RunLog, ratings: dict | None = None, title: str = ""
         fig = tracking_figure.build_figure(log, ratings, title)
     else:
         ratings = DEFAULT_RATINGS if ratings is None else ratings
-        if empty is not None and len(empty[1]) != 12 + len(ratings["C_nom"]):
+        if empty is not None and len(empty[1]) != PANELS_BESIDE_TORQUES + len(ratings["C_nom"]):
             empty = None  # made for another number of motors
         fig = build_figure(log, ratings, title, empty)
     path = Path(path)
