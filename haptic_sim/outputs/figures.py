@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 from haptic_sim.controllers.terms import TERMS
 from haptic_sim.engine.motors import KOLLMORGEN_1214, KOLLMORGEN_1514
 from haptic_sim.outputs.files import atomic_output
-from haptic_sim.outputs.panels import finish, series
+from haptic_sim.outputs.panels import finish, prepare, series
 from haptic_sim.outputs import tracking_figure
 from haptic_sim.outputs.runlog import RunLog
 
@@ -88,7 +88,8 @@ def empty_figure(n_motors: int = 4) -> tuple[Figure, list]:
     the panels are drawn: force and force error per axis, the motor torques (``n_motors``),
     the terms of eq. 8.2 per motor, theta_m and the ICT. Creating the 16 panels is most of
     building the figure and needs no data: report.png's child makes them while the run is
-    simulated (outputs.forked_writers)."""
+    simulated (outputs.forked_writers). Each panel is prepared (outputs.panels.prepare): its
+    ticks are made with it."""
     fig = Figure(figsize=(16, 16), dpi=100)
     FigureCanvasAgg(fig)
     # fixed margins for 5 rows of titled panels with tick labels, axis labels and legends
@@ -97,7 +98,10 @@ def empty_figure(n_motors: int = 4) -> tuple[Figure, list]:
     slots += [grid[2, 3 * k: 3 * k + 3] for k in range(n_motors)]
     slots += [grid[3, 3 * k: 3 * k + 3] for k in range(4)]
     slots += [grid[4, 0:6], grid[4, 6:12]]
-    return fig, [fig.add_subplot(slot) for slot in slots]
+    made = [fig.add_subplot(slot) for slot in slots]
+    for ax in made:
+        prepare(ax)
+    return fig, made
 
 
 def build_figure(log: RunLog, ratings: dict | None = None, title: str = "",

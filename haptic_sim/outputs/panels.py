@@ -39,15 +39,30 @@ def series(ax, log: RunLog, column: str, label: str, scale: float = 1.0, **style
     return y
 
 
+TICKS_MADE = 7
+"""Major ticks made per axis by :func:`prepare`: MaxNLocator(5) places at most 6 in view (a
+seventh is made on demand)."""
+
+
+def prepare(ax) -> None:
+    """The parts of a panel that need no data: the time axis label, the grid and at most 5
+    major ticks per axis, the ticks made now. matplotlib builds each tick as artists (a line,
+    a grid line, a label) the first time an axis is drawn with that many: made with the
+    panel, they are only moved and relabelled when the data comes (report.png's child
+    prepares its panels while the run is simulated; making the ticks was about a quarter of
+    the drawing after the log arrived, issue 14)."""
+    ax.set_xlabel("t [s]")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(MaxNLocator(5))
+    ax.grid(True, alpha=0.3)
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.get_major_ticks(TICKS_MADE)
+
+
 def finish(ax, title: str, ylabel: str) -> None:
-    """Title, labels, grid and legend of a panel, drawn cheaply: the title at a fixed height
-    (an automatic one measures every tick label of the panel) and at most 5 major ticks per
-    axis (matplotlib builds each tick as artists; the ticks were half of the drawing)."""
+    """Title, label and legend of a :func:`prepare`d panel, drawn cheaply: the title at a
+    fixed height (an automatic one measures every tick label of the panel)."""
     ax.set_title(title, fontsize=10, y=1.0, pad=4)
     ax.set_ylabel(ylabel)
-    ax.set_xlabel("t [s]")
-    ax.xaxis.set_major_locator(MaxNLocator(5))
-    ax.yaxis.set_major_locator(MaxNLocator(5))
-    ax.grid(True, alpha=0.3)
     if ax.lines:
         ax.legend(fontsize=8, loc="upper right")

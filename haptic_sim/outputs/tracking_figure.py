@@ -11,7 +11,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from haptic_sim.outputs.panels import finish, series
+from haptic_sim.outputs.panels import finish, prepare, series
 from haptic_sim.outputs.runlog import RunLog
 
 _AXES = ("x", "y", "z")
@@ -21,6 +21,12 @@ def is_tracking_log(log: RunLog) -> bool:
     return "P_ref_x_m" in log.index
 
 
+def _panel(fig: Figure, slot):
+    ax = fig.add_subplot(slot)
+    prepare(ax)
+    return ax
+
+
 def build_figure(log: RunLog, ratings: dict, title: str = "") -> Figure:
     n = len(ratings["C_nom"])
     fig = Figure(figsize=(16, 14), dpi=100, layout="constrained")
@@ -28,18 +34,18 @@ def build_figure(log: RunLog, ratings: dict, title: str = "") -> Figure:
     grid = fig.add_gridspec(4, 3 * n if n else 3)
     w = grid.ncols // 3
     for j, a in enumerate(_AXES):
-        ax = fig.add_subplot(grid[0, w * j: w * (j + 1)])
+        ax = _panel(fig, grid[0, w * j: w * (j + 1)])
         series(ax, log, f"P_ref_{a}_m", f"P_ref,{a}", scale=1e3, color="C0")
         series(ax, log, f"P_{a}_m", f"P_{a} (plant)", scale=1e3, color="C1", ls="--")
         finish(ax, f"platform {a}", "[mm]")
-        ax = fig.add_subplot(grid[1, w * j: w * (j + 1)])
+        ax = _panel(fig, grid[1, w * j: w * (j + 1)])
         e = series(ax, log, f"track_err_{a}_m", f"P_{a} - P_ref,{a}", scale=1e3, color="C3")
         if e is not None and e.size:
             ax.set_title(f"tracking error {a} (max |·| = {np.nanmax(np.abs(e)):.3g} mm)", fontsize=10)
         finish(ax, ax.get_title() or f"tracking error {a}", "[mm]")
     c_max = ratings.get("speed_max_rpm")
     for k in range(n):
-        ax = fig.add_subplot(grid[2, 3 * k: 3 * k + 3])
+        ax = _panel(fig, grid[2, 3 * k: 3 * k + 3])
         tau = series(ax, log, f"tau_m_{k + 1}_Nm", f"tau_m,{k + 1}", color="C2")
         for key, style in (("C_nom", "--"), ("C_max", ":")):
             c = ratings[key][k]
@@ -49,13 +55,13 @@ def build_figure(log: RunLog, ratings: dict, title: str = "") -> Figure:
             ax.set_title(f"motor {k + 1} torque (RMS {np.sqrt(np.mean(tau**2)):.3g} N·m)", fontsize=10)
         finish(ax, ax.get_title(), "tau [N·m]")
     for k in range(n):
-        ax = fig.add_subplot(grid[3, 3 * k: 3 * k + 2 if k == n - 1 else 3 * k + 3])
+        ax = _panel(fig, grid[3, 3 * k: 3 * k + 2 if k == n - 1 else 3 * k + 3])
         series(ax, log, f"omega_mot_{k + 1}_rad_s", f"motor {k + 1}", scale=60 / (2 * np.pi), color="C4")
         if c_max is not None:
             ax.axhline(c_max[k], color="k", ls=":", lw=0.8, label=f"±max {c_max[k]:g} rpm")
             ax.axhline(-c_max[k], color="k", ls=":", lw=0.8)
         finish(ax, f"motor {k + 1} speed", "[rpm]")
-    ax = fig.add_subplot(grid[3, 3 * n - 1: 3 * n])
+    ax = _panel(fig, grid[3, 3 * n - 1: 3 * n])
     series(ax, log, "eq_gap_m", "closure gap [µm]", scale=1e6, color="C5")
     series(ax, log, "tilt_rad", "tilt [µrad]", scale=1e6, color="C6")
     finish(ax, "closure and tilt", "[µm], [µrad]")
