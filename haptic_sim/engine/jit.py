@@ -1,5 +1,6 @@
 """numba for the package's compiled kernels: :func:`njit`, started without its BLAS check,
 and the small products the kernels use instead of BLAS (:func:`dot`, :func:`matvec`).
+Its cache is invalidated by any file a kernel can depend on (engine.kernel_cache).
 
 Why: numba's first compilation or cache load of a process loads its NumPy support, which
 asks whether a BLAS is there by importing ``scipy.linalg.cython_blas``; that import brings in
@@ -20,6 +21,8 @@ import sys
 
 import numba
 
+from haptic_sim.engine.kernel_cache import KernelCache
+
 _BLAS_CHECK = "scipy.linalg.cython_blas"  # what numba.np.arraymath imports to find a BLAS
 
 
@@ -38,10 +41,16 @@ _load_numpy_support_without_blas_check()
 
 
 def njit(fn=None, *, nogil: bool = True):
-    """``numba.njit(cache=True, nogil=nogil)``: compiled once per machine (the cache lies
-    beside the source), and without the GIL unless the kernel needs it (object mode)."""
-    deco = numba.njit(cache=True, nogil=nogil)
-    return deco if fn is None else deco(fn)
+    """``numba.njit(nogil=nogil)`` with numba's on-disk cache stamped by every file the
+    kernel can depend on (engine.kernel_cache.KernelCache; numba's ``cache=True`` stamps the
+    kernel's own file only): compiled once per machine and version of those files (the cache
+    lies beside the source), and without the GIL unless the kernel needs it (object mode)."""
+    def compiled(f):
+        dispatcher = numba.njit(nogil=nogil)(f)
+        dispatcher._cache = KernelCache(dispatcher.py_func)  # what Dispatcher.enable_caching sets
+        return dispatcher
+
+    return compiled if fn is None else compiled(fn)
 
 
 @njit
