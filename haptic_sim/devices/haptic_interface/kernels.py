@@ -9,7 +9,7 @@ values); :func:`controller_state` chains them for one controller sample in one c
 
 Why compiled: at this size the cost is Python's, not the arithmetic's (about 50 ns per
 float operation, 20 us per controller sample interpreted; a call here costs about
-0.5 us). numba keeps the formulas in Python syntax; ``cache=True`` compiles once per
+0.5 us). numba keeps the formulas in Python syntax; its cache (engine.jit) compiles once per
 machine. The parameters travel as one float vector (:func:`consts`, indices below).
 
 Kernels report failure by a status code (0 = ok) rather than raising: the wrappers
