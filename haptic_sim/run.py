@@ -10,8 +10,9 @@ from haptic_sim.config.scenario import Scenario
 from haptic_sim.cosim import simulate
 from haptic_sim.engine.motors import ratings_of
 from haptic_sim.outputs import forked_writers
+from haptic_sim.outputs.logstore import LogStorage
 from haptic_sim.outputs import metrics as metrics_mod
-from haptic_sim.outputs.files import write_json_atomic
+from haptic_sim.outputs.files import remove_if_empty, write_json_atomic
 from haptic_sim.phases import NoPhases, Phases
 
 
@@ -42,17 +43,33 @@ def run_scenario(scn: Scenario, out_dir: Path, rrd: bool = True, spawn: bool = F
     report.png and write run.rrd in forked child processes (outputs.forked_writers; the
     first imports matplotlib during the simulation) while this process writes the other
     files: for one run on a machine with a free core (the CLI); a sweep already keeps every
-    core busy."""
+    core busy. The log is kept in a file-backed mapping of a removed file in ``out_dir``
+    (outputs.logstore: the kernel may write its pages to the disk and drop them, so the run
+    does not need the log's size in memory; the writers read the same pages), in memory
+    where that cannot be made; ``out_dir`` is made first (the folders it made are removed
+    again, if still empty, when the run stops on an error)."""
     if scn.teleop is not None:  # a master-slave run: its own outputs
         from haptic_sim.teleop.outputs import run_teleop
 
         return run_teleop(scn, out_dir, rrd=rrd, spawn=spawn)
     ph = NoPhases() if phases is None else phases
+    created = [p for p in (out_dir, *out_dir.parents) if not p.exists()]
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with LogStorage.in_directory(out_dir) as storage:
+        try:
+            m = _run_and_write(scn, out_dir, storage, rrd, spawn, live, report, ph, parallel)
+        except BaseException:
+            remove_if_empty(created)
+            raise
+    return m
+
+
+def _run_and_write(scn: Scenario, out_dir: Path, storage: LogStorage, rrd: bool, spawn: bool, live: str | None,
+                   report: bool, ph: Phases, parallel: bool) -> dict:
+    """run_scenario's run, its log kept by ``storage``."""
     child = None
-    if parallel and report:  # before any thread exists (the live stream's, the recording's)
-        # the log's rows in pages the child reads: no copy of them goes through the pipe
-        rows = int(round(scn.duration / scn.rates.Tc)) // scn.logging.decimation + 2
-        child = forked_writers.ReportProcess(rows) if forked_writers.available() else None
+    if parallel and report and forked_writers.available():  # before any thread exists (live stream, recording)
+        child = forked_writers.ReportProcess(storage)  # it inherits the log's file: no copy of the rows is sent
     try:
         stream = None
         if live is not None:
@@ -62,12 +79,10 @@ def run_scenario(scn: Scenario, out_dir: Path, rrd: bool = True, spawn: bool = F
         n = int(round(scn.duration / scn.rates.Tc))
         bar, update = _progress_bar(n)
         try:
-            result = simulate(scn, progress=update, live=stream, phases=ph,
-                              log_buffer=None if child is None else child.buffer)
+            result = simulate(scn, progress=update, live=stream, phases=ph, log_storage=storage)
         finally:
             if bar is not None:
                 bar.close()
-        out_dir.mkdir(parents=True, exist_ok=True)
         with ph("metrics"):
             m = metrics_mod.compute(result, scn)  # status "diverged" when a metric is not a finite number
         ratings = ratings_of(result.motors)

@@ -5,6 +5,7 @@ import pytest
 
 from haptic_sim.config.scenario import load_scenario
 from haptic_sim.outputs import forked_writers
+from haptic_sim.outputs.logstore import LogStorage
 from haptic_sim.outputs.runlog import RunLog
 from haptic_sim.paths import SCENARIOS_DIR
 from haptic_sim.run import run_scenario
@@ -20,32 +21,32 @@ def test_the_child_draws_the_same_png_as_the_process(tmp_path):
     assert a["force_error_max_N"] == b["force_error_max_N"]
 
 
-def _wave_log(buffer=None) -> RunLog:
+def _wave_log(storage=None) -> RunLog:
     cols = ["t_s", "F_m_x_N", "tau_m_1_Nm"]
-    log = RunLog(cols, 3000, n_bodies=0, buffer=buffer)
+    log = RunLog(cols, 3000, n_bodies=0, storage=storage)
     t = np.arange(3000) * 1e-3
     for k in range(3000):
         log.append(np.array([t[k], np.sin(7 * t[k]), 0.1 * np.cos(3 * t[k])]), np.zeros((0, 3)), np.zeros((0, 4)))
     return log
 
 
-def test_rows_in_the_shared_pages_draw_what_rows_sent_through_the_pipe_draw(tmp_path):
-    """A log kept in ReportProcess.buffer is read by the child where it is (nothing sent but
-    the header) and gives the PNG of the same log sent through the pipe; a buffer too small
-    for the rows (more columns than reserved) leaves the log its own memory."""
+def test_rows_in_the_log_file_draw_what_rows_sent_through_the_pipe_draw(tmp_path):
+    """A log kept in the file of the child's LogStorage (made after the fork) is read by the
+    child where it is (nothing sent but the header) and gives the PNG of the same log sent
+    through the pipe."""
     ratings = {"C_nom": [0.3], "C_max": [0.6]}
-    shared = forked_writers.ReportProcess(3000)
-    log = _wave_log(shared.buffer)
-    assert np.shares_memory(log.data, shared.buffer)
-    shared.send(tmp_path / "shared.png", log, ratings, "wave")
-    shared.wait()
+    with LogStorage.in_directory(tmp_path) as storage:
+        assert storage.file_backed
+        in_file = forked_writers.ReportProcess(storage)
+        log = _wave_log(storage)
+        assert log.file_layout is not None
+        in_file.send(tmp_path / "in_file.png", log, ratings, "wave")
+        in_file.wait()
     piped = forked_writers.ReportProcess()
     piped.send(tmp_path / "piped.png", _wave_log(), ratings, "wave")
     piped.wait()
-    assert (tmp_path / "shared.png").read_bytes() == (tmp_path / "piped.png").read_bytes()
-    small = forked_writers.ReportProcess(10)
-    assert not np.shares_memory(_wave_log(small.buffer).data, small.buffer)
-    small.cancel()
+    assert (tmp_path / "in_file.png").read_bytes() == (tmp_path / "piped.png").read_bytes()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in_file.png", "piped.png"]
 
 
 def test_a_failing_child_fails_the_run(tmp_path):

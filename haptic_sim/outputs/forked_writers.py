@@ -5,17 +5,18 @@ the caller writes in-process.
 report.png (:class:`ReportProcess`): drawing is the largest phase of a short run. The parent
 forks before the simulation (one thread then: nothing but this process's own state is
 copied), so the child imports matplotlib and makes the figure's empty panels (most of
-building it: figures.empty_figure) while the parent simulates. The log's rows are
-kept in a shared mapping reserved before the fork (:attr:`ReportProcess.buffer`, pages
-taken as the rows are written, MAP_NORESERVE): the parent sends a small pickled header
-through a pipe and the child reads the rows where they are, so that the drawing costs no
-second copy of the log (60 MB on a 100 s run, issue 14 item 4); a log kept elsewhere (more
-columns than reserved) goes through the pipe as raw float64 bytes. The parent waits for the
-child at the end.
+building it: figures.empty_figure) while the parent simulates. The parent sends a small
+pickled header through a pipe once the log is finished; a log kept in the file of the run's
+LogStorage (outputs.logstore: a removed file of the output folder, its descriptor inherited
+at the fork) is mapped by the child and drawn from the pages the parent wrote, so that the
+drawing costs no second copy of the log (60 MB of rows on a 100 s run, issue 14 item 4); a
+log kept in memory (no file could be made) goes through the pipe as raw float64 bytes. The
+parent waits for the child at the end.
 
 run.rrd (:class:`RrdProcess`): the parent forks once the log is finished, and the child reads
-the log and the model where they are (copy-on-write: nothing is copied or sent, so the
-recording costs no second copy of the log) while the parent writes timeseries.parquet and the
+the log and the model where they are (the log's file mapping, inherited; a log in memory and
+the model copy-on-write: nothing is copied or sent, so the recording costs no second copy of
+the log) while the parent writes timeseries.parquet and the
 JSON files. The child keeps pandas out (:class:`_NoPandas`): pyarrow, under rerun, asks
 whether each small input is a pandas object, and that question imports pandas (0.3-0.4 s)
 when it is installed; without it pyarrow takes its documented pandas-less path.
@@ -28,7 +29,6 @@ from __future__ import annotations
 import ctypes
 import gc
 import importlib.abc
-import mmap
 import os
 import pickle
 import sys
@@ -37,13 +37,10 @@ import traceback
 
 import numpy as np
 
+from haptic_sim.outputs.logstore import LogStorage
 from haptic_sim.outputs.runlog import RunLog
 
 _LEN = struct.Struct("<Q")
-#: columns of the log rows the shared mapping reserves room for (the haptic interface with
-#: the full controller logs 75): address space only, pages are taken as rows are written
-MAX_SHARED_COLUMNS = 256
-_MAP_NORESERVE = getattr(mmap, "MAP_NORESERVE", 0x4000)  # Linux's value
 
 
 def available() -> bool:
@@ -60,7 +57,7 @@ def _read_exactly(fd: int, view: memoryview) -> bool:
     return True
 
 
-def _child(fd: int, shared: np.ndarray | None) -> int:
+def _child(fd: int, storage: LogStorage | None) -> int:
     try:
         from haptic_sim.outputs.figures import empty_figure, write_report  # matplotlib, while the parent simulates
 
@@ -70,10 +67,10 @@ def _child(fd: int, shared: np.ndarray | None) -> int:
             return 0  # the parent stopped before a log existed: nothing to draw
         meta = bytearray(_LEN.unpack(head)[0])
         _read_exactly(fd, memoryview(meta))
-        path, columns, n, ratings, title, in_shared = pickle.loads(meta)
-        if in_shared:  # the parent's rows, where it wrote them
+        path, columns, n, ratings, title, layout = pickle.loads(meta)
+        if layout is not None:  # the parent's rows, where it wrote them
             log = RunLog(columns, 0, 0)
-            log.data, log.n_max = shared[: n * len(columns)].reshape(n, len(columns)), n
+            log.data, log.n_max = storage.rows(layout, n), n
         else:
             log = RunLog(columns, n, 0)
             if not _read_exactly(fd, memoryview(log.data).cast("B")):
@@ -87,37 +84,35 @@ def _child(fd: int, shared: np.ndarray | None) -> int:
 
 
 class ReportProcess:
-    """A child process that will draw report.png: start it with ``ReportProcess(rows)`` before
-    the simulation (``rows``: the most log rows, 0: nothing shared), keep the log's rows in
-    :attr:`buffer` (RunLog.buffer), hand it the log with :meth:`send`, collect it with
-    :meth:`wait` (which raises if the child failed); :meth:`cancel` when there is nothing to draw."""
+    """A child process that will draw report.png: start it with ``ReportProcess(storage)``
+    before the simulation (``storage``: the LogStorage the log will be made in, whose file the
+    child inherits; None: the log comes through the pipe), hand it the log with :meth:`send`,
+    collect it with :meth:`wait` (which raises if the child failed); :meth:`cancel` when there
+    is nothing to draw."""
 
-    def __init__(self, rows: int = 0):
-        #: float64 memory shared with the child, room for ``rows`` rows of MAX_SHARED_COLUMNS
-        self.buffer = None
-        if rows > 0:
-            size = rows * MAX_SHARED_COLUMNS * 8
-            shared = mmap.mmap(-1, size, flags=mmap.MAP_SHARED | mmap.MAP_ANONYMOUS | _MAP_NORESERVE)
-            self.buffer = np.frombuffer(shared, dtype=np.float64)
+    def __init__(self, storage: LogStorage | None = None):
+        self.storage = storage
         r, w = os.pipe()
         pid = os.fork()
         if pid == 0:  # the child
             os.close(w)
-            code = _child(r, self.buffer)
+            code = _child(r, storage)
             os._exit(code)
         os.close(r)
         self.pid, self._w = pid, w
 
     def send(self, path, log: RunLog, ratings: dict, title: str) -> None:
         """What write_report needs, and the log's samples (data[:n], contiguous rows) where
-        they are not in :attr:`buffer`. The parent leaves them as they are until :meth:`wait`."""
-        in_shared = self.buffer is not None and log.data.ctypes.data == self.buffer.ctypes.data
-        meta = pickle.dumps((str(path), list(log.columns), log.n, ratings, title, in_shared))
+        they are not in the file of :attr:`storage`. The parent leaves them as they are until
+        :meth:`wait`."""
+        in_file = self.storage is not None and log.storage is self.storage and log.file_layout is not None
+        layout = log.file_layout if in_file else None
+        meta = pickle.dumps((str(path), list(log.columns), log.n, ratings, title, layout))
         with os.fdopen(self._w, "wb") as f:
             self._w = None
             f.write(_LEN.pack(len(meta)))
             f.write(meta)
-            if not in_shared:
+            if not in_file:
                 f.write(memoryview(np.ascontiguousarray(log.data[: log.n])).cast("B"))
 
     def cancel(self) -> None:

@@ -2,7 +2,8 @@
 
 Column names carry their SI unit as a suffix (``F_d_x_N``, ``tau_m_1_Nm``, ``t_s``), so
 ``timeseries.parquet`` is self-describing. Body poses are kept separately, at the same
-samples, for the 3D animation of the recording.
+samples, for the 3D animation of the recording. Where the arrays are kept (in memory, or in
+a file-backed mapping for ``haptic-sim run``) is outputs.logstore's.
 """
 from __future__ import annotations
 
@@ -12,31 +13,31 @@ from pathlib import Path
 import numpy as np
 
 from haptic_sim.outputs.files import atomic_output
+from haptic_sim.outputs.logstore import FileLayout, LogStorage
+
+_IN_MEMORY = LogStorage()
 
 
 @dataclass
 class RunLog:
-    """Preallocated sample buffers, filled row by row by the co-simulation loop."""
+    """Preallocated sample buffers, filled row by row by the co-simulation loop, kept where
+    ``storage`` keeps them (outputs.logstore; None: in memory)."""
 
     columns: list[str]
     n_max: int
     n_bodies: int
     body_names: list[str] = field(default_factory=list)
     n: int = 0
-    #: float64 memory the sample rows are kept in, from its start, when it is large enough
-    #: (forked_writers.ReportProcess.buffer: pages a forked child reads); None: their own
-    buffer: np.ndarray | None = field(default=None, repr=False, compare=False)
+    storage: LogStorage | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         self.index = {c: k for k, c in enumerate(self.columns)}
-        shape = (self.n_max, len(self.columns))
-        if self.buffer is not None and self.buffer.size >= shape[0] * shape[1]:
-            self.data = self.buffer[: shape[0] * shape[1]].reshape(shape)
-            self.data.fill(np.nan)
-        else:
-            self.data = np.full(shape, np.nan)
-        self.body_xpos = np.zeros((self.n_max, self.n_bodies, 3))
-        self.body_xquat = np.zeros((self.n_max, self.n_bodies, 4))
+        storage = _IN_MEMORY if self.storage is None else self.storage
+        #: where the arrays are in ``storage``'s file (None: in memory): what a process forked
+        #: before the log was made maps to read the rows (forked_writers.ReportProcess)
+        self.file_layout: FileLayout | None
+        self.data, self.body_xpos, self.body_xquat, self.file_layout = storage.arrays(
+            self.n_max, len(self.columns), self.n_bodies)
 
     def next_sample(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The next sample's row and its body positions and quaternions (views to fill in
