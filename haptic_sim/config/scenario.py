@@ -717,7 +717,9 @@ class Divergence(_Model):
 #: bodies x 7), float64, held once (the report.png and run.rrd writers read the log where it
 #: is, timeseries.parquet is written a row group at a time; the hand reference is evaluated
 #: a block of physics steps at a time: nothing is held per physics step; issue 14, item 4);
-#: the haptic interface's default run logs 75 columns and 34 bodies, 2504 B
+#: the haptic interface's default run logs 75 columns and 34 bodies, 2504 B. ``haptic-sim
+#: run`` holds them in a file of its output folder mapped into memory (outputs.logstore):
+#: disk space and page cache the kernel may drop, memory only where the log falls back to it
 LOG_BYTES_PER_SAMPLE = 8 * (100 + 40 * 7)
 
 

@@ -16,8 +16,7 @@ parent waits for the child at the end.
 run.rrd (:class:`RrdProcess`): the parent forks once the log is finished, and the child reads
 the log and the model where they are (the log's file mapping, inherited; a log in memory and
 the model copy-on-write: nothing is copied or sent, so the recording costs no second copy of
-the log) while the parent writes timeseries.parquet and the
-JSON files. The child keeps pandas out (:class:`_NoPandas`): pyarrow, under rerun, asks
+the log) while the parent writes timeseries.parquet and the JSON files. The child keeps pandas out (:class:`_NoPandas`): pyarrow, under rerun, asks
 whether each small input is a pandas object, and that question imports pandas (0.3-0.4 s)
 when it is installed; without it pyarrow takes its documented pandas-less path.
 

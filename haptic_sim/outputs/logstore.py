@@ -13,7 +13,8 @@ and its space goes back to the file system when the last of them closes. Its siz
 of the log, reserved when the log is made (the row count is known before the run, the
 columns once the controller is built): ``ftruncate`` sizes the file and ``posix_fallocate``
 takes its blocks, so that a full disk is found then (the log falls back to memory) rather
-than as a SIGBUS when the loop first writes a page of a hole.
+than as a SIGBUS when the loop first writes a page of a hole (a file system that cannot
+reserve blocks keeps the file sparse).
 
 Where no such mapping can be made (no os.fork: no POSIX, or the file system refuses the
 file, its blocks or the mapping) and for every log made without an output folder (sweeps,
@@ -22,6 +23,7 @@ tests, the dm_env and FMU interfaces), the arrays are NumPy's own, in memory.
 from __future__ import annotations
 
 import contextlib
+import errno
 import mmap
 import os
 import tempfile
@@ -34,6 +36,9 @@ import numpy as np
 #: it is made (and in /proc/PID/maps, marked "(deleted)", as long as it is mapped)
 FILE_PREFIX = ".runlog-"
 _F8 = 8  # bytes of a float64
+#: posix_fallocate's answers where the file system cannot reserve blocks (a C library that
+#: does not emulate it): the file stays sparse, its blocks taken as the pages are written back
+_NO_FALLOCATE = {errno.EOPNOTSUPP, errno.EINVAL, errno.ENOSYS}
 
 
 @dataclass(frozen=True)
@@ -105,7 +110,11 @@ class LogStorage:
         if layout.nbytes > self._size:  # grown, never shrunk: a mapping given before stays valid
             os.ftruncate(self.fd, layout.nbytes)
             if hasattr(os, "posix_fallocate"):
-                os.posix_fallocate(self.fd, 0, layout.nbytes)
+                try:
+                    os.posix_fallocate(self.fd, 0, layout.nbytes)
+                except OSError as exc:  # ENOSPC: no room, the log goes to memory
+                    if exc.errno not in _NO_FALLOCATE:
+                        raise
             self._size = layout.nbytes
         buf = mmap.mmap(self.fd, layout.nbytes, flags=mmap.MAP_SHARED, prot=mmap.PROT_READ | mmap.PROT_WRITE)
         flat = np.frombuffer(buf, dtype=np.float64)
