@@ -27,6 +27,10 @@ applied in the frequency domain (periodic Hann: X_h,m = X_m/2 - (X_{m-1} + X_{m+
 and the moments of 4.70 come from X_h: one compiled pass for the three axes, about 5 us,
 instead of an FFT of n_p points per axis. The recursion's round-off is cleared by a fresh
 FFT of the segment once per n_p samples (NumPy's, from the compiled code in object mode).
+The bins and twiddles are held as their real and imaginary parts in separate rows
+(X: (3, 2, n_p/2 + 1), tw: (2, n_p/2 + 1)): the sliding step then compiles to vector
+arithmetic on plain floats (1.4 us for n_p = 1024 against 4.1 us on complex numbers), with
+the same operations on each part as the complex product.
 :meth:`centroids` computes the same numbers from a fresh FFT (the reference the tests
 compare against).
 """
@@ -41,14 +45,19 @@ from haptic_sim.engine.jit import njit
 @njit
 def _push(buf, k, n_p, a, X, tw, slide):
     """Write sample a (3) at k and k + n_p of the doubled buffer and, if slide, take the
-    sliding-DFT step X_m <- (X_m + x_new - x_oldest) tw_m for the three axes."""
+    sliding-DFT step X_m <- (X_m + x_new - x_oldest) tw_m for the three axes (X: the bins'
+    real and imaginary parts, tw: the twiddles')."""
+    tw_re, tw_im = tw[0], tw[1]
     for j in range(X.shape[0]):
         d = a[j] - buf[j, k]  # the newest sample replaces the oldest
         buf[j, k] = a[j]
         buf[j, k + n_p] = a[j]
         if slide:
-            for m in range(X.shape[1]):
-                X[j, m] = (X[j, m] + d) * tw[m]
+            x_re, x_im = X[j, 0], X[j, 1]
+            for m in range(x_re.shape[0]):
+                re, im = x_re[m] + d, x_im[m]
+                x_re[m] = re * tw_re[m] - im * tw_im[m]
+                x_im[m] = re * tw_im[m] + im * tw_re[m]
 
 
 @njit(nogil=False)  # not nogil: the object-mode FFT takes the GIL
@@ -62,30 +71,39 @@ def push(buf, k, a, X, tw):
     _push(buf, i, n_p, a, X, tw, k[0] != 0)
     if k[0] == 0:
         with numba.objmode():
-            X[:] = np.fft.rfft(buf[:, :n_p], axis=1)
+            _set_bins(X, np.fft.rfft(buf[:, :n_p], axis=1))
+
+
+def _set_bins(X, bins) -> None:
+    """X (3, 2, n_p/2 + 1) <- the real and imaginary parts of the complex bins (3, n_p/2 + 1)."""
+    X[:, 0] = bins.real
+    X[:, 1] = bins.imag
 
 
 @njit
 def _centroids(X, f, n_p, a_floor, ms_scale, out):
-    """f_bar_j of eq. 4.70 into out (3) from the rectangular-window DFT bins X (3, n_p/2 + 1)
-    of the segment: Hann-weighted bins X_h (periodic Hann in the frequency domain, with
-    X_-1 = conj X_1 and X_{n_p/2+1} = conj X_{n_p/2-1} for a real signal), PSD ~ |X_h|^2 over
-    bins 0 .. n_p/2 - 1 (the scale cancels in the ratio), and the power floor with the mean
-    square of the Hann-weighted segment by Parseval."""
+    """f_bar_j of eq. 4.70 into out (3) from the rectangular-window DFT bins X (3, 2, n_p/2 + 1:
+    real and imaginary parts) of the segment: Hann-weighted bins X_h (periodic Hann in the
+    frequency domain, with X_-1 = conj X_1 and X_{n_p/2+1} = conj X_{n_p/2-1} for a real
+    signal), PSD ~ |X_h|^2 over bins 0 .. n_p/2 - 1 (the scale cancels in the ratio), and the
+    power floor with the mean square of the Hann-weighted segment by Parseval. The two end
+    bins, whose outer neighbour is a conjugate, are taken out of the loop (so the loop has no
+    branch); the sums run in bin order."""
     half = n_p // 2
     for j in range(X.shape[0]):
-        num = 0.0
-        den = 0.0
-        total = 0.0
-        for m in range(half + 1):
-            lo = np.conj(X[j, 1]) if m == 0 else X[j, m - 1]
-            hi = np.conj(X[j, half - 1]) if m == half else X[j, m + 1]
-            xh = 0.5 * X[j, m] - 0.25 * (lo + hi)
-            pw = xh.real * xh.real + xh.imag * xh.imag
-            if m < half:
-                num += f[m] * pw
-                den += pw
-            total += pw if (m == 0 or m == half) else 2.0 * pw
+        re, im = X[j, 0], X[j, 1]
+        # bin 0: X_-1 + X_1 = conj X_1 + X_1
+        pw = _hann_power(re[0], im[0], re[1] + re[1], im[1] - im[1])
+        num = f[0] * pw
+        den = pw
+        total = pw
+        for m in range(1, half):
+            pw = _hann_power(re[m], im[m], re[m - 1] + re[m + 1], im[m - 1] + im[m + 1])
+            num += f[m] * pw
+            den += pw
+            total += 2.0 * pw
+        # bin n_p/2, in the mean square only: X_{n_p/2-1} + X_{n_p/2+1} = X_{n_p/2-1} + conj X_{n_p/2-1}
+        total += _hann_power(re[half], im[half], re[half - 1] + re[half - 1], im[half - 1] - im[half - 1])
         if den <= 0.0:
             out[j] = 0.0
             continue
@@ -94,6 +112,15 @@ def _centroids(X, f, n_p, a_floor, ms_scale, out):
             ms = total / n_p * ms_scale  # sum_n (w_n x_n)^2 = sum over all bins |X_h|^2 / n_p
             fbar *= ms / (ms + a_floor * a_floor)
         out[j] = fbar
+
+
+@njit
+def _hann_power(re, im, nb_re, nb_im):
+    """|X_h|^2 of one bin, X_h = X/2 - (X_lo + X_hi)/4, from the bin's parts (re, im) and
+    those of its two neighbours' sum (nb_re, nb_im)."""
+    h_re = 0.5 * re - 0.25 * nb_re
+    h_im = 0.5 * im - 0.25 * nb_im
+    return h_re * h_re + h_im * h_im
 
 
 class AccelerationSpectrum:
@@ -120,8 +147,10 @@ class AccelerationSpectrum:
         self._fbar = np.zeros(3)
         self.ms_scale = 1.0 / float(self.window @ self.window)
         # sliding DFT: the bins 0 .. n_p/2 of the segment (rectangular window), their twiddles
-        self._X = np.zeros((3, self.n_p // 2 + 1), dtype=complex)
-        self._tw = np.exp(2j * np.pi * np.arange(self.n_p // 2 + 1) / self.n_p)
+        # e^{+j 2 pi m / n_p}, each as (real parts, imaginary parts)
+        self._X = np.zeros((3, 2, self.n_p // 2 + 1))
+        tw = np.exp(2j * np.pi * np.arange(self.n_p // 2 + 1) / self.n_p)
+        self._tw = np.stack([tw.real, tw.imag])
         self._f_ext = np.append(self.f, 0.0)  # f of bins 0 .. n_p/2 (the Nyquist bin is not counted)
 
     def reset(self) -> None:
@@ -136,8 +165,8 @@ class AccelerationSpectrum:
 
     @property
     def arrays(self) -> tuple:
-        """(buf, k, X, tw, f_ext): the buffer, the next index, the DFT bins and twiddles, the
-        bins' frequencies (for a compiled caller: :func:`push`, :func:`_centroids`)."""
+        """(buf, k, X, tw, f_ext): the buffer, the next index, the DFT bins and twiddles (real
+        and imaginary parts), the bins' frequencies (for a compiled caller: :func:`push`, :func:`_centroids`)."""
         return self._buf, self._k, self._X, self._tw, self._f_ext
 
     def segment(self) -> np.ndarray:
@@ -161,6 +190,7 @@ class AccelerationSpectrum:
     def centroids(self) -> np.ndarray:
         """f_bar_j (eq. 4.70) for j = x, y, z [Hz] from a fresh FFT of the segment (the same
         numbers as :meth:`update` but for the sliding DFT's round-off)."""
-        _centroids(np.fft.rfft(self.segment(), axis=1), self._f_ext, self.n_p, self.a_floor, self.ms_scale,
-                   self._fbar)
+        X = np.empty_like(self._X)
+        _set_bins(X, np.fft.rfft(self.segment(), axis=1))
+        _centroids(X, self._f_ext, self.n_p, self.a_floor, self.ms_scale, self._fbar)
         return self._fbar

@@ -349,8 +349,7 @@ class ImpedanceController:
         pid_arrays = pid.arrays if pid is not None else (np.zeros((1, 1)), np.zeros((1, 3)), np.zeros((1, 3)))
         im = next((b.im for b in self.blocks if isinstance(b, InternalMotion)), None)
         spectrum = im.spectrum.arrays if im is not None else (np.zeros((3, 4)), np.zeros(1, dtype=np.int64),
-                                                                np.zeros((3, 3), dtype=complex),
-                                                                np.zeros(3, dtype=complex), np.zeros(3))
+                                                                np.zeros((3, 2, 3)), np.zeros((2, 3)), np.zeros(3))
         law = (environment.par, environment.state) if isinstance(environment, environments.Law) else (
             np.zeros(0), np.zeros(0))
         self._c = self.estimator.c
