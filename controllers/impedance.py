@@ -42,7 +42,7 @@ from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface.kinematics import KinematicsError
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
 from haptic_sim.engine import environments
-from haptic_sim.engine.jit import njit
+from haptic_sim.engine.jit import njit, stack_empty
 from haptic_sim.engine.lti import DiscreteLTI, advance
 
 from .base import Reading
@@ -257,7 +257,7 @@ def _sample(stage, state, c, theta_mot, force, pid_M, pid_z, pid_w, buf, k, X, t
     if on[D_MODE] == INVERSE_DYNAMICS:  # tau_d = T^-1 (alpha H q_ddot + C q_dot + G)   (§8.1.1)
         for j in range(4):
             term[j] = s.id_alpha * qdd[j]
-        kern.inverse_dynamics(H, cv, G, dJ, term, np.empty(0), Q)  # no external force
+        kern.inverse_dynamics(H, cv, G, dJ, term, stack_empty(0), Q)  # no external force
         kern.motor_torques(Q, q3, c, term)
         _add(term, 1, tau, sig)
     elif on[D_MODE] == GRAVITY:  # tau_d = T^-1 Q_g(q)   (eq. 5.19-5.21)

@@ -87,7 +87,7 @@ from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface.constants import consts
 from haptic_sim.devices.haptic_interface import kinematics as K
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
-from haptic_sim.engine.jit import dot, matvec, njit
+from haptic_sim.engine.jit import dot, matvec, njit, stack_empty
 
 from .acceleration_spectrum import AccelerationSpectrum, _centroids, push
 
@@ -177,7 +177,7 @@ def _tau_n_core(q, qd, J, H, F_ext, fbar, gv, c, s011_acc, n, Qn, sig):
     if not kern.null_vector(J, n):
         return kern.SINGULAR
     nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3]
-    Hn = np.empty(4)
+    Hn = stack_empty(4)
     for r in range(4):
         Hn[r] = H[r, 0] * n[0] + H[r, 1] * n[1] + H[r, 2] * n[2] + H[r, 3] * n[3]
     mn = Hn[0] * n[0] + Hn[1] * n[1] + Hn[2] * n[2] + Hn[3] * n[3]
@@ -222,14 +222,14 @@ def _acceleration_gradient(q, qdd, H, cv, G, J, F_ext, gv, c, n):
     motor torques of the inverse dynamics against the operator's force (redundancy.motor_torque_norm)."""
     if not kern.null_vector(J, n):
         return kern.SINGULAR, math.nan
-    Hn = matvec(H, n, np.empty(4))
+    Hn = matvec(H, n, stack_empty(4))
     r = dot(Hn, qdd) / dot(n, Hn)
-    qdd_task = np.empty(4)
+    qdd_task = stack_empty(4)
     for j in range(4):
         qdd_task[j] = qdd[j] - n[j] * r
-    Q = np.empty(4)
+    Q = stack_empty(4)
     kern.inverse_dynamics(H, cv, G, J, qdd_task, F_ext, Q)
-    C_m = np.empty(4)
+    C_m = stack_empty(4)
     kern.motor_torques(Q, q[3], c, C_m)
     w1 = math.sqrt(dot(C_m, C_m))
     if not w1 > 0.0:

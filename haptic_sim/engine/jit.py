@@ -1,5 +1,6 @@
 """numba for the package's compiled kernels: :func:`njit`, started without its BLAS check,
-and the small products the kernels use instead of BLAS (:func:`dot`, :func:`matvec`).
+the small products the kernels use instead of BLAS (:func:`dot`, :func:`matvec`), and
+:func:`stack_empty`, the kernels' scratch arrays.
 
 Why: numba's first compilation or cache load of a process loads its NumPy support, which
 asks whether a BLAS is there by importing ``scipy.linalg.cython_blas``; that import brings in
@@ -13,12 +14,22 @@ compiled alike. SciPy itself stays importable: only numba's check is skipped. A 
 that imported ``scipy.linalg`` before this module keeps numba's BLAS path (nothing of ours
 uses it). Import this module (not numba's ``njit``) in every module that compiles a
 kernel, so it runs before the first compilation.
+
+Scratch arrays: ``np.empty`` in a kernel takes the heap (numba's allocator, about 75 ns an
+array with its release on this machine, more than the arithmetic of a 3x3 inverse); a
+controller sample asked for about 30. :func:`stack_empty` gives the same uninitialised
+float64 array of a constant shape on the calling kernel's stack frame instead (no
+allocation).
 """
 from __future__ import annotations
 
 import sys
 
 import numba
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array, populate_array
 
 _BLAS_CHECK = "scipy.linalg.cython_blas"  # what numba.np.arraymath imports to find a BLAS
 
@@ -62,3 +73,37 @@ def matvec(A, x, out):
             s += A[r, j] * x[j]
         out[r] = s
     return out
+
+
+@intrinsic
+def stack_empty(typingctx, shape):
+    """``np.empty(shape)`` (float64, C order) for a kernel's scratch, on the stack frame of the
+    kernel that calls it: ``shape`` a constant int or tuple of ints. The array lives until
+    that kernel returns, so the kernel may pass it to the kernels it calls but must not
+    return it or store it in an array that outlives the call."""
+    if isinstance(shape, types.IntegerLiteral):
+        dims = (shape.literal_value,)
+    elif isinstance(shape, types.BaseTuple) and all(isinstance(t, types.IntegerLiteral) for t in shape.types):
+        dims = tuple(t.literal_value for t in shape.types)
+    else:
+        return None  # not a constant: numba retries with the literal type, or reports no match
+    if any(d < 0 for d in dims):
+        raise numba.errors.TypingError(f"stack_empty: negative dimensions {dims}")
+    array = types.Array(types.float64, len(dims), "C")
+
+    def codegen(context, builder, sig, args):
+        size, strides = 1, []
+        for d in reversed(dims):
+            strides.insert(0, size)
+            size *= d
+        item = context.get_abi_sizeof(context.get_data_type(types.float64))
+        # one alloca in the entry block: taken once per call of the kernel, even inside its loops
+        data = cgutils.alloca_once(builder, context.get_data_type(types.float64), size=max(size, 1))
+        out = make_array(array)(context, builder)
+        intp = context.get_constant
+        populate_array(out, data=data, shape=[intp(types.intp, d) for d in dims],
+                       strides=[intp(types.intp, st * item) for st in strides], itemsize=intp(types.intp, item),
+                       meminfo=None)
+        return out._getvalue()
+
+    return array(shape), codegen

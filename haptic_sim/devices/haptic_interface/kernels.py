@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from haptic_sim.engine.jit import dot, njit
+from haptic_sim.engine.jit import dot, njit, stack_empty
 
 
 OK, ROD_OPEN, SPHERES_ALIGNED, SPHERES_APART, SINGULAR = 0, 1, 2, 3, 4
@@ -149,8 +149,8 @@ def lower_jacobian_parts(theta_m, theta_n, c):
 def jacobian(px, py, pz, q, theta_n, c, out):
     """J = [J_delta  J_base] (eq. 4.18, 4.26, 4.28) into out (3x4): J_delta = J_x^-1 J_q,
     J_base = J_q/J_x of the lower mechanism (4.25-4.26); p is P relative to O'."""
-    parts = np.empty(12)
-    inv = np.empty(9)
+    parts = stack_empty(12)
+    inv = stack_empty(9)
     delta_parts(px, py, pz, q[0], q[1], q[2], c, parts)
     if not inv3(parts, inv):
         return SINGULAR
@@ -169,8 +169,8 @@ def null_space_column(J, out):
     torque direction that moves theta_m without a force at P (J is 3x4, eq. 4.28, with
     J[:, 3] = (0, 0, J_base), so N e_4 = e_4 - J^T (J J^T)^-1 e_3 J_base). Returns False
     if J J^T is singular."""
-    JJ = np.empty(9)
-    inv = np.empty(9)
+    JJ = stack_empty(9)
+    inv = stack_empty(9)
     for r in range(3):
         for k in range(3):
             JJ[3 * r + k] = J[r, 0] * J[k, 0] + J[r, 1] * J[k, 1] + J[r, 2] * J[k, 2] + J[r, 3] * J[k, 3]
@@ -263,10 +263,10 @@ def delta_rates(q, qd, px, py, pz, c, Jd, acc):
     J_x p_ddot = J_q theta_ddot + w, w_i = j_i . a_i'' theta_dot_i^2 - |p_dot - a_i' theta_dot_i|^2 / b.
     Returns a status code."""
     a, b, ec = c[A], c[B], c[EC]
-    rows = np.empty(9)
-    tang = np.empty(9)
-    sec = np.empty(9)
-    jq = np.empty(3)
+    rows = stack_empty(9)
+    tang = stack_empty(9)
+    sec = stack_empty(9)
+    jq = stack_empty(3)
     for i in range(3):
         cf, sf = c[CPHI + i], c[SPHI + i]
         ct, st = math.cos(q[i]), math.sin(q[i])
@@ -275,16 +275,16 @@ def delta_rates(q, qd, px, py, pz, c, Jd, acc):
         tang[3 * i], tang[3 * i + 1], tang[3 * i + 2] = -a * st * cf, -a * st * sf, a * ct  # a_i'
         sec[3 * i], sec[3 * i + 1], sec[3 * i + 2] = -a * ct * cf, -a * ct * sf, -a * st  # a_i''
         jq[i] = rows[3 * i] * tang[3 * i] + rows[3 * i + 1] * tang[3 * i + 1] + rows[3 * i + 2] * tang[3 * i + 2]
-    inv = np.empty(9)
+    inv = stack_empty(9)
     if not inv3(rows, inv):
         return SINGULAR
     for r in range(3):
         for k in range(3):
             Jd[r, k] = inv[3 * r + k] * jq[k]
-    pdot = np.empty(3)
+    pdot = stack_empty(3)
     for r in range(3):
         pdot[r] = Jd[r, 0] * qd[0] + Jd[r, 1] * qd[1] + Jd[r, 2] * qd[2]
-    w = np.empty(3)
+    w = stack_empty(3)
     for i in range(3):
         ti = qd[i]
         vx = pdot[0] - tang[3 * i] * ti
@@ -303,7 +303,7 @@ def dynamics_terms(q, qd, px, py, pz, payload_kg, c, H, cv, Gv, J, acc, Tv, rate
     (d^2 p_z'/dtheta_m^2, d omega_ing/dtheta_m_dot / dtheta_m, dT_v[i, 3]/dtheta_m) (3)
     at (q, q_dot), p = (px, py, pz) the position of P relative to O' (eq. 5.6-5.25; the
     model is described in dynamics.py). Returns a status code."""
-    Jd = np.empty((3, 3))
+    Jd = stack_empty((3, 3))
     st = delta_rates(q, qd, px, py, pz, c, Jd, acc)
     if st != OK:
         return st
@@ -382,8 +382,8 @@ def inverse_dynamics(H, cv, G, J, qdd, F_ext, out):
 def motor_side_split(theta_m, H, qdd, cv, Gv, J, F_ext, c, tau_inert, tau_rest):
     """The motor torques of the inverse dynamics (eq. 5.26-5.37) in two parts, into
     tau_inert (4) = T^-1 H q_ddot and tau_rest (4) = T^-1 (C q_dot + G - J^T F_ext)."""
-    Qi = np.empty(4)
-    Qr = np.empty(4)
+    Qi = stack_empty(4)
+    Qr = stack_empty(4)
     for r in range(4):
         Qi[r] = H[r, 0] * qdd[0] + H[r, 1] * qdd[1] + H[r, 2] * qdd[2] + H[r, 3] * qdd[3]
         Qr[r] = cv[r] + Gv[r] - (J[0, r] * F_ext[0] + J[1, r] * F_ext[1] + J[2, r] * F_ext[2])
@@ -424,7 +424,7 @@ def ict_along(Q, c, out):
     """ICT (eq. 4.34, :func:`ict`) at each row q of Q (n x 4: theta_11, theta_12, theta_13,
     theta_m), into out (n); NaN where the kinematics fail (the direct kinematics of
     :func:`controller_state`, J of :func:`jacobian`)."""
-    J = np.empty((3, 4))
+    J = stack_empty((3, 4))
     for k in range(Q.shape[0]):
         q = Q[k]
         out[k] = math.nan
@@ -442,8 +442,8 @@ def null_vector(J, out):
     """n with J n = 0 and n_4 = 1 into out (4): J = [J_delta, J_base e_z] (eq. 4.28), so
     n_1..3 = -J_base J_delta^-1 e_z, the arm rates that keep P still while theta_m turns at
     1 rad/s. Returns False if J_delta is singular."""
-    m = np.empty(9)
-    inv = np.empty(9)
+    m = stack_empty(9)
+    inv = stack_empty(9)
     for r in range(3):
         for k in range(3):
             m[3 * r + k] = J[r, k]
@@ -458,11 +458,11 @@ def null_vector(J, out):
 def rest_torque_norm(q, J, F_ext, c):
     """w_1 of eq. 4.62 at rest (q_dot = q_ddot = 0): |T^-1 (G(q) - J^T F_ext)|, the motor torques
     that hold the interface at q against gravity (5.19-5.21) and the force F_ext on P."""
-    Q = np.empty(4)
+    Q = stack_empty(4)
     gravity_torques(q, J[2], 0.0, c, Q)
     for k in range(4):
         Q[k] -= J[0, k] * F_ext[0] + J[1, k] * F_ext[1] + J[2, k] * F_ext[2]
-    tau = np.empty(4)
+    tau = stack_empty(4)
     motor_torques(Q, q[3], c, tau)
     return math.sqrt(tau[0] * tau[0] + tau[1] * tau[1] + tau[2] * tau[2] + tau[3] * tau[3])
 
@@ -472,10 +472,10 @@ def self_motion_slopes(q, n, F_ext, h, c):
     """(status, n . grad w_4, n . grad w_1,rest) at q by the centred difference of eq. 4.44
     along n, (w(q + h n) - w(q - h n)) / 2h: the slopes of the ICT (4.58) and of the
     holding torque (:func:`rest_torque_norm`) along the self-motion, per rad of theta_m."""
-    qs = np.empty(4)
-    J = np.empty((3, 4))
-    w4 = np.empty(2)
-    w1 = np.empty(2)
+    qs = stack_empty(4)
+    J = stack_empty((3, 4))
+    w4 = stack_empty(2)
+    w1 = stack_empty(2)
     for side in range(2):
         d = h if side == 0 else -h
         for k in range(4):
