@@ -64,9 +64,10 @@ def _push(buf, k, n_p, a, X, tw, slide):
 def push(buf, k, a, X, tw):
     """Append the sample a (3) to the doubled buffer buf (3, 2 n_p) at k[0], advance k[0] and
     slide the DFT bins X; once per window (k[0] back to 0) a fresh DFT of the segment instead
-    of the step clears the recursion's round-off."""
+    of the step clears the recursion's round-off. (k[0], an integer, is held as a float64:
+    the spectrum's arrays are all float64, to share one buffer with a compiled caller's.)"""
     n_p = buf.shape[1] // 2
-    i = k[0]
+    i = int(k[0])
     k[0] = (i + 1) % n_p
     _push(buf, i, n_p, a, X, tw, k[0] != 0)
     if k[0] == 0:
@@ -143,7 +144,7 @@ class AccelerationSpectrum:
         # each sample is written twice, at k and k + n_p, so that _buf[:, k+1 : k+1+n_p] is
         # always the window in time order without a copy
         self._buf = np.zeros((3, 2 * self.n_p))
-        self._k = np.zeros(1, dtype=np.int64)  # where the next sample goes
+        self._k = np.zeros(1)  # where the next sample goes (an integer)
         self._fbar = np.zeros(3)
         self.ms_scale = 1.0 / float(self.window @ self.window)
         # sliding DFT: the bins 0 .. n_p/2 of the segment (rectangular window), their twiddles
@@ -162,6 +163,14 @@ class AccelerationSpectrum:
     def push(self, a) -> None:
         """Append the sample a = (a_x, a_y, a_z) [m/s^2] and slide the DFT of the segment (:func:`push`)."""
         push(self._buf, self._k, np.asarray(a, dtype=float), self._X, self._tw)
+
+    def bind(self, buf, k, X, tw, f_ext) -> None:
+        """Keep the spectrum's arrays in buf, k, X, tw, f_ext from now on (float64 arrays of
+        the shapes of :attr:`arrays`, e.g. views of a compiled caller's state); their values
+        are copied over."""
+        for new, old in zip((buf, k, X, tw, f_ext), self.arrays):
+            new[...] = old
+        self._buf, self._k, self._X, self._tw, self._f_ext = buf, k, X, tw, f_ext
 
     @property
     def arrays(self) -> tuple:

@@ -27,7 +27,12 @@ One sample is one compiled call (:func:`_sample`, numba): the blocks keep their 
 the fields of one record (a NumPy structured array, :data:`FIELDS` and each block's
 ``FIELDS``), which the Python objects set up (``bind``) and reset, and the compiled sample
 reads and writes. The record's layout is the same whatever the switches (a block switched
-off leaves its fields unread), so the sample compiles once for every scenario. The
+off leaves its fields unread), so the sample compiles once for every scenario. The arrays
+whose shapes follow the scenario (:data:`PARTS`: the impedance PID's, by its order, the
+acceleration spectrum's, by its window, the environment law's) follow the record in the
+same float64 array, the controller's state words, at the offsets and shapes of the
+record's table ``parts``: the sample takes one array for all of them (each array
+argument costs about 0.15 us of numba's dispatch). The
 environment's law is compiled too where it has one (``haptic_sim.engine.environments.force_into``),
 else it is called between the estimate and the terms. At this size the cost is Python's,
 not the arithmetic's: one call costs about 2.5 us with tau_f alone, 15 us with every term.
@@ -68,9 +73,17 @@ SIG_OWN = SIG_TERMS + 4 * len(TERMS)
 WHOLE, TERMS_ONLY = 0, 1
 NEEDS_F_D, NULL_SPACE_SINGULAR, INTERNAL_MOTION = -1, 30, 40
 
+#: the arrays of the state whose shapes follow the scenario, after the record in the state's
+#: words, in the order of the rows of the record's table "parts" (offset, shape padded to 3-D):
+#: the impedance PID's DiscreteLTI arrays, the acceleration spectrum's (AccelerationSpectrum.arrays),
+#: the environment law's
+PARTS = ("pid_M", "pid_z", "pid_w", "sp_buf", "sp_k", "sp_X", "sp_tw", "sp_f", "env_par", "env_state")
+PID_M, PID_Z, PID_W, SP_BUF, SP_K, SP_X, SP_TW, SP_F, ENV_PAR, ENV_STATE = range(len(PARTS))
+
 #: the controller's own fields of the state record: (name, shape)
 FIELDS = (("switches", 4), ("F_d", 3), ("Kt", 4), ("i_max", 4), ("clamp", ()), ("tau", 4), ("tau_prev", 4),
-          ("i_ref", 4), ("term", 4), ("Q", 4), ("sig", SIG_OWN + len(InternalMotionControl.signal_names)))
+          ("i_ref", 4), ("term", 4), ("Q", 4), ("sig", SIG_OWN + len(InternalMotionControl.signal_names)),
+          ("parts", (len(PARTS), 4)))
 
 
 # ----------------------------------------------------------------------------- the terms
@@ -194,6 +207,31 @@ BLOCKS = (ImpedancePID, InverseDynamics, GravityCompensation, DisturbanceObserve
 #: the state record of one controller: the estimate, every block's fields, the controller's
 STATE = np.dtype([(f, np.float64, shape) for f, shape in ESTIMATE_FIELDS + sum((b.FIELDS for b in BLOCKS), ())
                   + FIELDS])
+RECORD_WORDS = STATE.itemsize // 8  #: the record's float64 words, at the start of the state's
+
+
+def state_words(shapes: dict) -> tuple[np.ndarray, np.void, dict]:
+    """A controller's state, zeroed: its float64 words, the record (STATE) on the first
+    RECORD_WORDS of them, and the views of the parts of ``shapes`` (name -> shape, every name
+    of PARTS) after it, whose offsets and shapes the record's table "parts" holds."""
+    sizes = [int(np.prod(shapes[name], dtype=np.int64)) for name in PARTS]
+    words = np.zeros(RECORD_WORDS + sum(sizes))
+    record = words[:RECORD_WORDS].view(STATE)[0]
+    views, offset = {}, RECORD_WORDS
+    for i, (name, size) in enumerate(zip(PARTS, sizes)):
+        shape = tuple(shapes[name])
+        record["parts"][i] = (offset, *((1,) * (3 - len(shape)) + shape))
+        views[name] = words[offset:offset + size].reshape(shape)
+        offset += size
+    return words, record, views
+
+
+@njit
+def part(words, i):
+    """Part i of PARTS of the state's words, as a 3-D view (its shape padded with leading 1s)."""
+    table = words[:RECORD_WORDS].view(STATE)[0].parts[:]
+    o, d0, d1, d2 = int(table[i, 0]), int(table[i, 1]), int(table[i, 2]), int(table[i, 3])
+    return words[o:o + d0 * d1 * d2].reshape((d0, d1, d2))
 
 
 def term_blocks(c: ImpedanceControllerSpec, Tc: float, params: HapticInterfaceParams = DEFAULT) -> list:
@@ -224,27 +262,30 @@ def _add(term, i, tau, sig):
 
 
 @njit(nogil=False)  # not nogil: the spectrum's object-mode FFT takes the GIL
-def _sample(stage, state, c, theta_mot, force, pid_M, pid_z, pid_w, buf, k, X, tw, f_ext, env_par, env_state):
-    """One sample of eq. 8.2 on the record state[0], c the device's constants (stage WHOLE;
-    TERMS_ONLY starts from F_d in the record): the estimate, F_d at the estimated P and velocity (env_par empty:
-    returns NEEDS_F_D, and the caller evaluates it), every term switched on and their sum,
-    i_ref = tau_m / K_t clamped, the signals. pid_*: the impedance PID's DiscreteLTI arrays;
-    buf, k, X, tw, f_ext: the acceleration spectrum's (internal motion). Returns kern.OK or
-    a failure code. (Fields are read as ``s.name[:]``, plain arrays: estimator.estimate.)"""
-    s = state[0]
+def _sample(stage, words, c, theta_mot, force):
+    """One sample of eq. 8.2 on the state ``words`` (:func:`state_words`: the record, then the
+    parts; one plain float64 array, dispatched faster than a structured one), c the device's
+    constants (stage WHOLE; TERMS_ONLY starts from F_d in the record): the estimate, F_d at
+    the estimated P and velocity (the environment's par empty: returns NEEDS_F_D, and the
+    caller evaluates it), every term switched on and their sum, i_ref = tau_m / K_t clamped,
+    the signals. Returns kern.OK or a failure code. (Fields are read as ``s.name[:]``, plain
+    arrays: estimator.estimate.)"""
+    s = words[:RECORD_WORDS].view(STATE)[0]
     if stage != TERMS_ONLY:
         st = estimate(s, c, theta_mot)
         if st != kern.OK:
             return st
+        env_par = part(words, ENV_PAR)[0, 0]
         if env_par.size == 0:
             return NEEDS_F_D
-        environment_force(env_par, env_state, s.P[:], s.v[:], s.F_d[:])
+        environment_force(env_par, part(words, ENV_STATE)[0, 0], s.P[:], s.v[:], s.F_d[:])
     q3, J, F_d, on = s.q[3], s.J[:], s.F_d[:], s.switches[:]
     H, cv, G, dJ, qdd = s.H[:], s.cv[:], s.G[:], s.dJ[:], s.qdd[:]
     tau, tau_prev, term, Q, sig = s.tau[:], s.tau_prev[:], s.term[:], s.Q[:], s.sig[:]
     for j in range(4):
         tau[j] = 0.0
     if on[F_ON] != 0.0:  # tau_f = T^-1 J^T [PID(F_d - F_m) + ff F_d]   (eq. 8.3)
+        pid_M, pid_z, pid_w = part(words, PID_M)[0], part(words, PID_Z)[0], part(words, PID_W)[0]
         for j in range(3):
             Q[j] = F_d[j] - force[j]
         advance(pid_M, pid_z, pid_w, Q[:3])
@@ -281,6 +322,8 @@ def _sample(stage, state, c, theta_mot, force, pid_M, pid_z, pid_w, buf, k, X, t
         _add(term, 2, tau, sig)
     if on[N_MODE] != 0.0:  # tau_n = T^-1 H_hat q_ddot_n   (eq. 8.27)
         Qn, own = s.im_Qn[:], s.im_sig[:]
+        buf, k, X = part(words, SP_BUF)[0], part(words, SP_K)[0, 0], part(words, SP_X)
+        tw, f_ext = part(words, SP_TW)[0], part(words, SP_F)[0, 0]
         st = tau_n(s.dq[:], s.dqd[:], qdd, H, cv, G, dJ, s.Jdot_qd[:], force, buf, k, X, tw, f_ext,
                    s.im_spectrum_par[:], s.im_gv[:], c, s.im_a[:], s.im_F_ext[:], s.im_n[:], s.im_fbar[:], Qn, own)
         if st != kern.OK:
@@ -328,8 +371,22 @@ class ImpedanceController:
         self.blocks = term_blocks(spec, Tc, params)
         self.estimator = Estimator(Tc, spec.velocity_filter_hz, params,
                                    dynamics=any(b.needs_dynamics for b in self.blocks))
-        self._state = np.zeros(1, dtype=STATE)
-        self._s = s = self._state[0]
+        pid = next((b.pid for b in self.blocks if isinstance(b, ImpedancePID)), None)
+        im = next((b.im for b in self.blocks if isinstance(b, InternalMotion)), None)
+        law = environment if isinstance(environment, environments.Law) else None
+        # the parts' arrays (those of a block switched off, or of an environment without a
+        # compiled law, stand in at a small size and stay unread)
+        owners = ((pid, ("pid_M", "pid_z", "pid_w"), ((1, 1), (1, 3), (1, 3))),
+                  (im and im.spectrum, ("sp_buf", "sp_k", "sp_X", "sp_tw", "sp_f"), ((3, 4), (1,), (3, 2, 3), (2, 3), (3,))),
+                  (law, ("env_par", "env_state"), ((0,), (0,))))
+        shapes = {}
+        for owner, names, spare in owners:
+            shapes.update(zip(names, [a.shape for a in owner.arrays] if owner is not None else spare))
+        self._words, s, views = state_words(shapes)  # _sample's state
+        self._s = s
+        for owner, names, _ in owners:
+            if owner is not None:
+                owner.bind(*(views[n] for n in names))
         self.estimator.bind(s)
         for b in self.blocks:
             b.bind(s)
@@ -345,15 +402,7 @@ class ImpedanceController:
             names.extend(b.signal_names)
         self.signal_names = tuple(names)
         self._sig = s["sig"][:len(names)]
-        pid = next((b.pid for b in self.blocks if isinstance(b, ImpedancePID)), None)
-        pid_arrays = pid.arrays if pid is not None else (np.zeros((1, 1)), np.zeros((1, 3)), np.zeros((1, 3)))
-        im = next((b.im for b in self.blocks if isinstance(b, InternalMotion)), None)
-        spectrum = im.spectrum.arrays if im is not None else (np.zeros((3, 4)), np.zeros(1, dtype=np.int64),
-                                                                np.zeros((3, 2, 3)), np.zeros((2, 3)), np.zeros(3))
-        law = (environment.par, environment.state) if isinstance(environment, environments.Law) else (
-            np.zeros(0), np.zeros(0))
         self._c = self.estimator.c
-        self._args = (*pid_arrays, *spectrum, *law)
         self._i_ref = s["i_ref"]
 
     def reset(self, reading: Reading) -> None:
@@ -366,11 +415,11 @@ class ImpedanceController:
     def step(self, reading: Reading) -> np.ndarray:
         """One sample (:func:`_sample`): the estimate, F_d at the estimated P and velocity,
         every term switched on, their sum (eq. 8.2), i_ref = tau_m / K_t clamped."""
-        st = _sample(WHOLE, self._state, self._c, reading.theta_mot, reading.force, *self._args)
+        st = _sample(WHOLE, self._words, self._c, reading.theta_mot, reading.force)
         if st == NEEDS_F_D:
             s = self._s
             s["F_d"] = self.env.desired_force(s["P"], s["v"])
-            st = _sample(TERMS_ONLY, self._state, self._c, reading.theta_mot, reading.force, *self._args)
+            st = _sample(TERMS_ONLY, self._words, self._c, reading.theta_mot, reading.force)
         if st != kern.OK:
             raise KinematicsError(self._failure(st, reading))
         return self._i_ref.copy()

@@ -55,15 +55,15 @@ from haptic_sim.devices.haptic_interface import kinematics as K, transmission as
 from haptic_sim.engine import environments
 
 @numba.njit
-def samples(n, state, c, theta, force, args):
+def samples(n, words, c, theta, force):
     for _ in range(n):
-        _sample(WHOLE, state, c, theta, force, *args)
+        _sample(WHOLE, words, c, theta, force)
 
 q0 = np.array([0.8, 0.82, 0.78, 1.35])
 spec = ImpedanceControllerSpec(inverse_dynamics=True, disturbance_observer=True, internal_motion=True)
 c = ImpedanceController(spec, environments.Spring(800.0, K.forward(q0)), Kt=[0.05] * 4, Tc=1e-3)
 c.reset(Reading(0.0, tr.motor_angles(q0), np.zeros(3)))
-args = (c._state, c._c, tr.motor_angles(q0 + 1e-3), np.array([0.5, -0.2, 1.0]), c._args)
+args = (c._words, c._c, tr.motor_angles(q0 + 1e-3), np.array([0.5, -0.2, 1.0]))
 samples(1, *args)
 counts = []
 for n in (10, 20):

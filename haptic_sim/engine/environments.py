@@ -89,6 +89,17 @@ class Law:
         self.par = np.asarray(par, dtype=float)
         self._floats = self.par.tolist()
 
+    @property
+    def arrays(self) -> tuple:
+        """(par, state): what force_into reads (for a compiled caller)."""
+        return self.par, self.state
+
+    def bind(self, par, state) -> None:
+        """Keep par and state in the given float64 arrays of their shapes from now on (e.g.
+        views of a compiled caller's state); their values are copied over."""
+        par[...], state[...] = self.par, self.state
+        self.par, self.state = par, state
+
     def desired_force(self, x, v) -> np.ndarray:
         """force_into interpreted, on Python floats (the same IEEE operations as on arrays, and
         cheaper); x and v are indexed as given (arrays or sequences of 3)."""
