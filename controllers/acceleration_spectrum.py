@@ -87,41 +87,47 @@ def _centroids(X, f, n_p, a_floor, ms_scale, out):
     real and imaginary parts) of the segment: Hann-weighted bins X_h (periodic Hann in the
     frequency domain, with X_-1 = conj X_1 and X_{n_p/2+1} = conj X_{n_p/2-1} for a real
     signal), PSD ~ |X_h|^2 over bins 0 .. n_p/2 - 1 (the scale cancels in the ratio), and the
-    power floor with the mean square of the Hann-weighted segment by Parseval. The two end
-    bins, whose outer neighbour is a conjugate, are taken out of the loop (so the loop has no
-    branch); the sums run in bin order."""
+    power floor with the mean square of the Hann-weighted segment by Parseval.
+
+    The sums run in bin order on |4 X_h|^2 (:func:`_hann_power16`) instead of |X_h|^2, and the
+    mean square's sum (the inner bins counted twice) on half its terms doubled at the end: a
+    factor that is a power of 2 changes no rounding (so the numbers are those of the sums of
+    |X_h|^2, for every power above 1e-300), cancels in f_bar and is divided out of the mean
+    square; each bin costs 13 operations instead of 16. The two end bins, whose outer
+    neighbour is a conjugate, are taken out of the loop (so the loop has no branch)."""
     half = n_p // 2
     for j in range(X.shape[0]):
         re, im = X[j, 0], X[j, 1]
         # bin 0: X_-1 + X_1 = conj X_1 + X_1
-        pw = _hann_power(re[0], im[0], re[1] + re[1], im[1] - im[1])
+        pw = _hann_power16(re[0], im[0], re[1] + re[1], im[1] - im[1])
         num = f[0] * pw
         den = pw
-        total = pw
+        total_half = 0.5 * pw  # half the mean square's sum: bin 0 once, the inner bins twice
         for m in range(1, half):
-            pw = _hann_power(re[m], im[m], re[m - 1] + re[m + 1], im[m - 1] + im[m + 1])
+            pw = _hann_power16(re[m], im[m], re[m - 1] + re[m + 1], im[m - 1] + im[m + 1])
             num += f[m] * pw
             den += pw
-            total += 2.0 * pw
+            total_half += pw
         # bin n_p/2, in the mean square only: X_{n_p/2-1} + X_{n_p/2+1} = X_{n_p/2-1} + conj X_{n_p/2-1}
-        total += _hann_power(re[half], im[half], re[half - 1] + re[half - 1], im[half - 1] - im[half - 1])
+        total = (total_half + total_half) + _hann_power16(re[half], im[half], re[half - 1] + re[half - 1],
+                                                          im[half - 1] - im[half - 1])
         if den <= 0.0:
             out[j] = 0.0
             continue
         fbar = num / den
         if a_floor > 0.0:
-            ms = total / n_p * ms_scale  # sum_n (w_n x_n)^2 = sum over all bins |X_h|^2 / n_p
+            ms = total / 16.0 / n_p * ms_scale  # sum_n (w_n x_n)^2 = sum over all bins |X_h|^2 / n_p
             fbar *= ms / (ms + a_floor * a_floor)
         out[j] = fbar
 
 
 @njit
-def _hann_power(re, im, nb_re, nb_im):
-    """|X_h|^2 of one bin, X_h = X/2 - (X_lo + X_hi)/4, from the bin's parts (re, im) and
-    those of its two neighbours' sum (nb_re, nb_im)."""
-    h_re = 0.5 * re - 0.25 * nb_re
-    h_im = 0.5 * im - 0.25 * nb_im
-    return h_re * h_re + h_im * h_im
+def _hann_power16(re, im, nb_re, nb_im):
+    """|4 X_h|^2 = 16 |X_h|^2 of one bin, 4 X_h = 2 X - (X_lo + X_hi), from the bin's parts
+    (re, im) and those of its two neighbours' sum (nb_re, nb_im)."""
+    g_re = (re + re) - nb_re
+    g_im = (im + im) - nb_im
+    return g_re * g_re + g_im * g_im
 
 
 class AccelerationSpectrum:
