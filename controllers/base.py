@@ -25,7 +25,9 @@ class Controller(Protocol):
         """Initialise the internal state from the first reading."""
 
     def step(self, reading: Reading) -> np.ndarray:
-        """Motor current references i_ref (one per motor) [A], held (ZOH) until the next sample."""
+        """Motor current references i_ref (one per motor) [A], held (ZOH) until the next sample
+        (the loop copies them into its hold: the array may be the controller's own, overwritten
+        by its next step)."""
 
     def signals(self) -> np.ndarray:
         """Values of ``signal_names`` at the last step."""

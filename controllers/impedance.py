@@ -414,7 +414,9 @@ class ImpedanceController:
 
     def step(self, reading: Reading) -> np.ndarray:
         """One sample (:func:`_sample`): the estimate, F_d at the estimated P and velocity,
-        every term switched on, their sum (eq. 8.2), i_ref = tau_m / K_t clamped."""
+        every term switched on, their sum (eq. 8.2), i_ref = tau_m / K_t clamped. Returns an
+        array owned by the controller and overwritten by the next step, as :meth:`signals`
+        (a copy costs 0.5 us, a tenth of the baseline's step): copy it to keep it."""
         st = _sample(WHOLE, self._words, self._c, reading.theta_mot, reading.force)
         if st == NEEDS_F_D:
             s = self._s
@@ -422,7 +424,7 @@ class ImpedanceController:
             st = _sample(TERMS_ONLY, self._words, self._c, reading.theta_mot, reading.force)
         if st != kern.OK:
             raise KinematicsError(self._failure(st, reading))
-        return self._i_ref.copy()
+        return self._i_ref
 
     def _failure(self, st: int, reading: Reading) -> str:
         q = self._s["q"].tolist()
