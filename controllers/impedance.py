@@ -34,8 +34,12 @@ same float64 array, the controller's state words, at the offsets and shapes of t
 record's table ``parts``: the sample takes one array for all of them (each array
 argument costs about 0.15 us of numba's dispatch). The
 environment's law is compiled too where it has one (``haptic_sim.engine.environments.force_into``),
-else it is called between the estimate and the terms. At this size the cost is Python's,
-not the arithmetic's: one call costs about 2.5 us with tau_f alone, 15 us with every term.
+else it is called between the estimate and the terms. One compiled sample costs about 3 us
+with tau_f and the theta_m PD, 12 us with every term (8 of them tau_n's: the acceleration
+spectrum's sliding DFT and centroids over n_p = 1024 bins, the ICT and holding-torque slopes);
+the call from Python adds about 1.5 us (numba's dispatch of its 5 arguments), and in the loop,
+where the physics step runs between two samples and takes the caches, the step measures
+about 20 us (haptic-sim bench --full-controller).
 """
 from __future__ import annotations
 
@@ -374,10 +378,11 @@ class ImpedanceController:
         pid = next((b.pid for b in self.blocks if isinstance(b, ImpedancePID)), None)
         im = next((b.im for b in self.blocks if isinstance(b, InternalMotion)), None)
         law = environment if isinstance(environment, environments.Law) else None
-        # the parts' arrays (those of a block switched off, or of an environment without a
-        # compiled law, stand in at a small size and stay unread)
+        spectrum = im.spectrum if im is not None else None
+        # the parts' owners, their parts and the shapes that stand in where an owner is absent
+        # (a block switched off, an environment without a compiled law: those stay unread)
         owners = ((pid, ("pid_M", "pid_z", "pid_w"), ((1, 1), (1, 3), (1, 3))),
-                  (im and im.spectrum, ("sp_buf", "sp_k", "sp_X", "sp_tw", "sp_f"), ((3, 4), (1,), (3, 2, 3), (2, 3), (3,))),
+                  (spectrum, ("sp_buf", "sp_k", "sp_X", "sp_tw", "sp_f"), ((3, 4), (1,), (3, 2, 3), (2, 3), (3,))),
                   (law, ("env_par", "env_state"), ((0,), (0,))))
         shapes = {}
         for owner, names, spare in owners:
