@@ -32,11 +32,7 @@ def _out_of_int64(value) -> bool:
 
 
 class StrictModel(BaseModel):
-    #: defer_build: a model's validator is built when it is first used, not when its class is
-    #: defined. Validating a scenario builds Scenario's, with every model in it inline, once;
-    #: built at definition, each of the 57 models also had its own validator and serializer
-    #: built (about 0.08 s of the 0.9 s an invalid file costs, issue 14).
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, defer_build=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     @field_validator("*", mode="after")
     @classmethod
