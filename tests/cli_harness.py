@@ -51,8 +51,28 @@ def _alarm(signum, frame):
     raise CaseTimeout
 
 
+_compiled = False
+
+
+def _compile_kernels() -> None:
+    """Once per process, outside any case's time limit: a short run of the default scenario,
+    so that numba compiles the loop's kernels (or loads them from its cache) here. On a
+    machine's first run the compilation takes about a minute (65 s on a slowed 2-core
+    machine): the limit is there to find a case that hangs, not to time numba."""
+    global _compiled
+    if not _compiled:
+        from haptic_sim.config.scenario import load_scenario
+        from haptic_sim.cosim import simulate
+        from haptic_sim.paths import SCENARIOS_DIR
+
+        simulate(load_scenario(SCENARIOS_DIR / "default.yaml", ["duration=0.01"]))
+        _compiled = True
+
+
 def call(argv, cwd, time_limit_s: float = 30.0, out_dirs=()) -> Answer:
-    """``haptic-sim ARGV`` run in-process in folder ``cwd``, cut off after ``time_limit_s``."""
+    """``haptic-sim ARGV`` run in-process in folder ``cwd``, cut off after ``time_limit_s``
+    (numba's kernels compiled before, :func:`_compile_kernels`)."""
+    _compile_kernels()
     out, err = io.StringIO(), io.StringIO()
     rc, exc, hung = None, None, False
     old_cwd = os.getcwd()
