@@ -428,8 +428,21 @@ class ImpedanceController:
             s["F_d"] = self.env.desired_force(s["P"], s["v"])
             st = _sample(TERMS_ONLY, self._words, self._c, reading.theta_mot, reading.force)
         if st != kern.OK:
-            raise KinematicsError(self._failure(st, reading))
+            raise self.error(st, reading)
         return self._i_ref
+
+    def compiled(self) -> tuple | None:
+        """(words, c, i_ref): what a compiled loop (haptic_sim.compiled_loop) needs to take this
+        controller's step itself, ``_sample(WHOLE, words, c, theta_mot, force)`` (then
+        :meth:`error` on a failure code; the references are in i_ref, the signals in
+        :meth:`signals`); None where the step needs Python (an environment without a compiled law)."""
+        if part(self._words, ENV_PAR)[0, 0].size == 0:
+            return None
+        return self._words, self._c, self._i_ref
+
+    def error(self, st: int, reading: Reading) -> KinematicsError:
+        """The failure of a step that returned code ``st`` on ``reading``."""
+        return KinematicsError(self._failure(st, reading))
 
     def _failure(self, st: int, reading: Reading) -> str:
         q = self._s["q"].tolist()

@@ -10,7 +10,6 @@ sees MuJoCo's state, only the readings.
 from __future__ import annotations
 
 import gc
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -24,9 +23,9 @@ from haptic_sim.controllers.slave import SLAVE_CONTROLLERS, build_slave_controll
 from haptic_sim.controllers.virtual_wall import VirtualWall
 
 from haptic_sim import mujoco_log
+from haptic_sim.compiled_loop import DONE, HANDOVER, PAUSED, SATURATED, CompiledSamples
 from haptic_sim.engine import actuators as act
 from haptic_sim.engine.hand import BLOCK_STEPS, HandOnGrid
-from haptic_sim.engine.jit import njit
 from haptic_sim import mujoco_c
 from .devices import KinematicsError, simulated_device
 from .devices.simulated import DeviceModelError, SimulatedDevice
@@ -35,7 +34,9 @@ from haptic_sim.outputs.runlog import RunLog
 from haptic_sim.config.scenario import Scenario, ScenarioError
 from haptic_sim.phases import NoPhases, Phases
 from haptic_sim.engine.sensors import ForceSensor, Resolver
-from haptic_sim.engine.stability import StabilityMonitor, _check as _stability_check
+from haptic_sim.engine.stability import StabilityMonitor
+from haptic_sim.loop_kernels import (NON_FINITE, VIOLATION, WARNING, _contact_force, _physics_inputs, _physics_steps,
+                                     _plant_check, _plant_values, _record, _sample_checks)
 
 AXES = ("x", "y", "z")
 #: the part of MuJoCo's arena a run may have used (MjData.maxuse_arena) for its steps to run
@@ -44,9 +45,6 @@ AXES = ("x", "y", "z")
 ARENA_COMPILED = 0.5
 #: the reading of a device without a force sensor
 NO_FORCE = np.full(3, np.nan)
-#: MuJoCo's warning counters are compared every 10 samples (a warning is reported within
-#: 10 ms of simulated time), and at once when MuJoCo has written a warning text
-WARNING_CHECK_EVERY = 10
 
 
 def build_plant(scn: Scenario) -> SimulatedDevice:
@@ -99,100 +97,6 @@ def plant_columns(pl: SimulatedDevice) -> tuple[str, ...]:
         "eq_gap_m", "controller_step_us",
         *(f"F_err_{a}_N" for a in AXES), *(f"F_err_true_{a}_N" for a in AXES), *pl.post_columns,
     )
-
-
-@njit
-def _contact_force(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, out):
-    """out = F_hand[k] - K_T P - R_T V: the operator contact of eq. 8.6 with the hand's part
-    F_hand = K_T x_ref + R_T v_ref evaluated on the physics grid (engine.hand.HandOnGrid's
-    block, k the step's row in it), the knob's
-    P, V = knob_s qpos[knob_q], knob_s qvel[knob_v] (devices.simulated.JointSignals)."""
-    for a in range(3):
-        out[a] = F_hand[k, a] - K_T * (knob_s[a] * qpos[knob_q[a]]) - R_T * (knob_s[a] * qvel[knob_v[a]])
-
-
-@njit
-def _physics_inputs(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v, motor_s, omega,
-                    i_hold, mode, lin, w, y, i_peak, gain, ctrl):
-    """What physics step k needs, in one compiled call: the hand's force on the knob F_knob
-    (eq. 8.6, :func:`_contact_force`), the motor speeds omega = motor_s qvel[motor_v] and
-    the actuators' step on the held references i_hold into ctrl (engine.actuators.drive,
-    its arguments from Actuators.kernel). Returns False where a current loop saturates
-    within the step (the caller finishes it: Actuators.saturated_step)."""
-    _contact_force(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob)
-    for j in range(omega.size):
-        omega[j] = motor_s[j] * qvel[motor_v[j]]
-    return act.drive(mode, lin, w, y, i_hold, omega, i_peak, gain, ctrl)
-
-
-@njit
-def _sample_checks(k, t, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_op, env_par, env_state, P, V,
-                   F_d_true, i_hold, i_clamp, sat_since, j_adr, j_lo, j_hi, hist, lim, out):
-    """The numbers of sample k that :meth:`CoSimulation.check` needs, in one compiled call: the
-    contact force F_op of physics step k (eq. 8.6, :func:`_contact_force`), the true F_d of the
-    environment's compiled law at the knob's true P, V (environment_force, stateful: once per
-    sample), and the instability checks on them (engine.stability._check, the monitor's
-    arguments from StabilityMonitor.kernel). Returns the check's code."""
-    _contact_force(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_op)
-    for a in range(3):
-        P[a], V[a] = knob_s[a] * qpos[knob_q[a]], knob_s[a] * qvel[knob_v[a]]
-    environment_force(env_par, env_state, P, V, F_d_true)
-    return _stability_check(t, i_hold, i_clamp, sat_since, qpos, j_adr, j_lo, j_hi, F_op, hist, lim, out)
-
-
-@njit
-def _physics_steps(k, stop, first, mj_step, m, d, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v,
-                   motor_s, omega, i_hold, mode, lin, w, y, i_peak, gain, ctrl):
-    """Physics steps k, k + 1, ... up to stop (excluded) in one compiled call: each one
-    :func:`_physics_inputs`, then MuJoCo's C mj_step (haptic_sim.mujoco_c.step, on the
-    addresses mj_step, m, d); F_hand holds the hand's block from step ``first``
-    (engine.hand.HandOnGrid). Returns the step it stopped at: stop, or a step whose current
-    loop saturates (its inputs computed, not stepped: the caller finishes it)."""
-    while k < stop:
-        if not _physics_inputs(k - first, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v,
-                               motor_s, omega, i_hold, mode, lin, w, y, i_peak, gain, ctrl):
-            return k
-        mujoco_c.step(mj_step, m, d)
-        k += 1
-    return k
-
-
-@njit
-def _plant_values(out, i, qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w, motor_v,
-                  motor_s, values):
-    """The block of :meth:`CoSimulation.plant_values` into out from index i, compiled: P,
-    F_op, the force reading, the true F_d, the motors' torques, the held references, the
-    currents and voltages (the actuators' state w), the motor speeds, the device's values."""
-    for a in range(3):
-        out[i + a], out[i + 3 + a], out[i + 6 + a], out[i + 9 + a] = (knob_s[a] * qpos[knob_q[a]], F_op[a], force[a],
-                                                                      F_d_true[a])
-    i += 12
-    n = w.shape[0]
-    for j in range(n):
-        out[i + j], out[i + n + j], out[i + 2 * n + j] = motor_force[j], i_hold[j], w[j, 0]
-        out[i + 3 * n + j], out[i + 4 * n + j] = w[j, 1], motor_s[j] * qvel[motor_v[j]]
-    i += 5 * n
-    for j in range(values.size):
-        out[i + j] = values[j]
-
-
-@njit
-def _record(rows, n, t, gap, step_us, start, i_gap, i_us, n_plant, signals, body_xpos, body_xquat, xpos, xquat,
-            qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w, motor_v, motor_s, values):
-    """Log row n of one sample, compiled (:meth:`CoSimulation.record`): time, the plant's block
-    from column ``start`` (:func:`_plant_values`), the constraint gap, the controller's step
-    time and signals (from column n_plant); the body poses into their rows n (RunLog's arrays)."""
-    row, xpos_row, xquat_row = rows[n], body_xpos[n], body_xquat[n]
-    row[0], row[i_gap], row[i_us] = t, gap, step_us
-    _plant_values(row, start, qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w,
-                  motor_v, motor_s, values)
-    for j in range(signals.size):
-        row[n_plant + j] = signals[j]
-    for b in range(xpos.shape[0]):
-        for c in range(3):
-            xpos_row[b, c] = xpos[b, c]
-        for c in range(4):
-            xquat_row[b, c] = xquat[b, c]
 
 
 @dataclass
@@ -323,7 +227,7 @@ class CoSimulation:
         _record(np.zeros_like(log.data[:1]), 0, 0.0, 0.0, 0.0, self._per_sample.start, self._i_gap, self._i_us,
                 self.n_plant, self._no_signals, np.zeros_like(log.body_xpos[:1]), np.zeros_like(log.body_xquat[:1]),
                 d.xpos, d.xquat, *self._plant, self.reading.force, self.F_d_true, *self._motors, pl.values())
-        pl.gap()
+        _plant_check(0, 1, 0.0, pl.gap(), 0.0, 1.0, self._warnings, self._warn0, False, True)
         self._pending: list[tuple[int, np.ndarray]] = []
         self.status, self.reason = "ok", ""
         self.gap = 0.0
@@ -395,18 +299,11 @@ class CoSimulation:
         d, k = self.data, self.k
         t = k * self.Tc
         gap = self.gap = self.pl.gap()
-        bound = self._gap_bound
-        if not math.isfinite(gap) or d.time < self.k_phys * self.dt - 0.5 * self.dt:
-            self.fail(f"non-finite or reset state at t = {t:.4f} s")
-        elif gap > bound:
-            self.fail(f"constraint violation {gap:.3e} m > {bound:g} m at t = {t:.4f} s")
-        new_text = len(self.warnings) > self._n_warnings0
-        if self.status != "ok" or k % WARNING_CHECK_EVERY == 0 or k == self.n_samples or new_text:
-            raised = np.flatnonzero(self._warnings > self._warn0)
-            if raised.size:
-                self.fail(f"MuJoCo warning {mujoco.mjtWarning(int(raised[0])).name} at t = {t:.4f} s")
-            if self.status == "ok" and new_text:
-                self.fail(f"MuJoCo warning at t = {t:.4f} s: {self.warnings[self._n_warnings0]}")
+        code, which = _plant_check(k, self.n_samples, d.time, gap, self.k_phys * self.dt - 0.5 * self.dt,
+                                   self._gap_bound, self._warnings, self._warn0,
+                                   len(self.warnings) > self._n_warnings0, self.status == "ok")
+        if code:
+            self.fail(self.plant_reason(code, which))
         if self.status == "ok" and k > self._k_checked:  # once per sample: the true F_d is stateful
             self._k_checked = self._k_contact = k
             row = self.k_phys - self.hand.cover(self.k_phys, self.k_phys)  # the step's row of the hand's block
@@ -414,6 +311,17 @@ class CoSimulation:
             if code:
                 self.fail(self.monitor.reason(code, t), "unstable")
         return self.status == "ok"
+
+    def plant_reason(self, code: int, which: int) -> str:
+        """The reason of a failed :func:`_plant_check` (code, which) at sample k."""
+        t = self.k * self.Tc
+        if code == NON_FINITE:
+            return f"non-finite or reset state at t = {t:.4f} s"
+        if code == VIOLATION:
+            return f"constraint violation {self.gap:.3e} m > {self._gap_bound:g} m at t = {t:.4f} s"
+        if code == WARNING:
+            return f"MuJoCo warning {mujoco.mjtWarning(which).name} at t = {t:.4f} s"
+        return f"MuJoCo warning at t = {t:.4f} s: {self.warnings[self._n_warnings0]}"
 
     def _operator_force(self) -> None:
         """F_op of sample k into self.F_op, evaluated once per sample (check and sample both
@@ -484,7 +392,7 @@ class CoSimulation:
         mujoco.FatalError instead of ending the process)."""
         m, d, pre_step = self.model, self.data, self._pre_step
         pending, i_hold, k_phys = self._pending, self.i_hold, self.k_phys
-        end = k_phys + self.n_sub
+        end = (self.k + 1) * self.n_sub  # k_phys there, or a step inside the period (compiled_loop's SATURATED)
         first = self.hand.cover(k_phys, end - 1)  # the hand's rows of these steps
         while k_phys < end:
             while pending and pending[0][0] <= k_phys:
@@ -504,6 +412,14 @@ class CoSimulation:
             k_phys += 1
         self.k_phys = k_phys
         self.k += 1
+
+    def finish_saturated_step(self) -> None:
+        """Physics step k_phys, whose inputs a compiled call computed and found a current loop
+        saturating (haptic_sim.compiled_loop's SATURATED), finished as :meth:`advance` does;
+        :meth:`advance` then takes the period's remaining steps."""
+        self.actuators.saturated_step(self.dt, self.data.ctrl)
+        mujoco.mj_step(self.model, self.data)
+        self.k_phys += 1
 
     def result(self, wall_time_s: float) -> RunResult:
         """The finished run: the post-run columns filled (force error, the device's own)."""
@@ -591,8 +507,24 @@ def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases, log
                 sim.controller)
     if live is not None:
         live.start(sim)
+    fast = CompiledSamples.of(sim)
     t_wall, c_loop = time.perf_counter(), time.process_time()
     while True:
+        if fast is not None and sim.k > 0:  # sample 0 interpreted: its reading is the set-up's
+            stopped = fast.run()
+            if stopped == SATURATED:  # inside a step of sample k: the rest of its advance here
+                sim.finish_saturated_step()
+                sim.advance()
+            elif stopped not in (DONE, PAUSED, HANDOVER):  # a failed check or controller: the sample is logged
+                sim.record()
+            if live is not None:
+                live.update(sim)
+            if stopped == DONE or not sim.ok:
+                break
+            if stopped != HANDOVER:  # else the interpreted loop takes sample k (the hand's block ends)
+                if progress is not None:
+                    progress(sim.k, sim.n_samples)
+                continue
         if sim.check():
             sim.control()
         sim.record()

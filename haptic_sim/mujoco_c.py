@@ -20,6 +20,12 @@ handler prints it and ends the process. Warnings (bad states, full constraint bu
 are unaffected. In mj_step such an error is its arena running out, so the loop steps
 through the bindings once a run's high-water mark (``MjData.maxuse_arena``) passes half of
 the arena (cosim.CoSimulation.advance); the haptic interface uses 0.3 % of it.
+
+A loop whose samples run in one compiled call (haptic_sim.compiled_loop) also reads two
+fields of mjData there: ``time`` and the pointer ``efc_pos`` (which moves in MuJoCo's arena
+when the number of constraint rows changes). :func:`data_fields` finds their offsets in the struct
+from the bindings themselves (a time written through them, the address of their efc_pos
+array), so no header layout is assumed; :func:`time_of` and :func:`efc_pos` read them.
 """
 from __future__ import annotations
 
@@ -27,6 +33,8 @@ import ctypes
 from pathlib import Path
 
 import mujoco
+import numba
+import numpy as np
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
@@ -70,3 +78,70 @@ def _call(typingctx, fn, a, b):
 def step(mj_step, m, d):
     """One MuJoCo step, compiled: the C ``mj_step(m, d)`` on the addresses of :func:`addresses`."""
     _call(mj_step, m, d)
+
+
+#: how far past the warning statistics data_fields looks for efc_pos [bytes]: the
+#: diagnostics, the sizes, time and the array pointers follow them (efc_pos about 1.3 kB
+#: on in MuJoCo 3-4)
+_SEARCH_BYTES = 4096
+
+
+def data_fields(data: mujoco.MjData) -> np.ndarray | None:
+    """The offsets [bytes] of ``time`` and of the pointer ``efc_pos`` in the bindings' mjData
+    struct (int64 array of 2), both after its warning statistics: the one word that holds
+    the address of ``data.efc_pos`` (read a word at a time up to it, so nothing past the
+    struct's fields is read), and before it the one double that takes two values written to
+    ``data.time`` (restored after). None where either is not found exactly once (no
+    constraint rows: no efc_pos to find), or where no C mj_step was found."""
+    if not MJ_STEP or data.nefc == 0:
+        return None
+    base = data._address
+    start = base + (data.warning.number.ctypes.data - base) // 8 * 8  # the fields sought are 8-byte aligned
+    target = data.efc_pos.ctypes.data
+    end = next((a for a in range(start, start + _SEARCH_BYTES, 8) if ctypes.c_uint64.from_address(a).value == target),
+               None)
+    if end is None:
+        return None
+    old = data.time
+    try:
+        found = []
+        for probe in (1.0e-300 * np.pi, -2.0e300 / np.e):
+            data.time = probe
+            words = np.frombuffer(ctypes.string_at(start, end - start), dtype=np.float64)
+            found.append(set(np.flatnonzero(words == probe).tolist()))
+    finally:
+        data.time = old
+    time = found[0] & found[1]
+    if len(time) != 1:
+        return None
+    return np.array([start - base + 8 * time.pop(), end - base], dtype=np.int64)
+
+
+@intrinsic
+def _f64_pointer(typingctx, address):
+    """The address as a float64 pointer (for numba.carray)."""
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.float64)))
+
+    return types.CPointer(types.float64)(types.intp), codegen
+
+
+@intrinsic
+def _word(typingctx, address):
+    """The 64-bit word at the address (a pointer's value)."""
+    def codegen(context, builder, signature, args):
+        return builder.load(builder.inttoptr(args[0], ir.IntType(64).as_pointer()))
+
+    return types.intp(types.intp), codegen
+
+
+@njit
+def time_of(d, fields):
+    """mjData's time, d the struct's address, fields :func:`data_fields`."""
+    return numba.carray(_f64_pointer(d + fields[0]), 1)[0]
+
+
+@njit
+def efc_pos(d, fields, n):
+    """mjData's efc_pos as an array of its first n rows (n at most nefc), d and fields as :func:`time_of`."""
+    return numba.carray(_f64_pointer(_word(d + fields[1])), n)

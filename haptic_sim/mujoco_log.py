@@ -6,6 +6,10 @@ mjData that clears the warning counters: the text is the record that survives it
 
     with captured() as warnings:   # a list of the warning texts, in order
         ...
+
+The list also counts its texts in an array (``warnings.count``), which a loop running in
+one compiled call (haptic_sim.compiled_loop) reads after each step as the interpreted loop
+reads the list's length.
 """
 from __future__ import annotations
 
@@ -13,12 +17,25 @@ import contextlib
 import sys
 
 import mujoco
+import numpy as np
+
+
+class WarningTexts(list):
+    """MuJoCo's warning texts, in order; ``count[0]`` is their number (``append`` keeps it)."""
+
+    def __init__(self):
+        super().__init__()
+        self.count = np.zeros(1, dtype=np.int64)
+
+    def append(self, text) -> None:
+        super().append(text)
+        self.count[0] = len(self)
 
 
 @contextlib.contextmanager
 def captured():
     """Collect MuJoCo's warning texts in a list for the duration (the previous handler back after)."""
-    messages: list[str] = []
+    messages = WarningTexts()
     previous = mujoco.get_mju_user_warning()
     mujoco.set_mju_user_warning(messages.append)
     try:

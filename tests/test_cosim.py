@@ -183,39 +183,40 @@ def test_forced_divergence_exits_3_and_keeps_the_log(tmp_path, run_cli):
     assert (out / "report.png").stat().st_size > 0
 
 
-def test_mujoco_reset_on_a_bad_state_stops_the_run_at_once(monkeypatch):
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled samples", "interpreted"])
+def test_mujoco_reset_on_a_bad_state_stops_the_run_at_once(monkeypatch, compiled):
     """MuJoCo answers a NaN velocity with a warning and a reset of mjData (time back to 0,
-    the keyframe lost): the loop must stop at the next sample, not log the reset plant."""
-    scn = scenario(duration=0.2)
+    the keyframe lost): the loop must stop at the next sample, not log the reset plant. The
+    velocity is spoilt after sample 250's physics steps (where a compiled call pauses:
+    compiled_loop.SAMPLES_PER_CALL), so sample 251's steps reset mjData and sample 252 stops."""
+    from haptic_sim import compiled_loop
+
+    assert compiled_loop.SAMPLES_PER_CALL == 250
+    scn = scenario(duration=0.4)
     real_build_plant = cosim.build_plant
-    real_step = mujoco.mj_step
     box = {}
 
     def build_plant(s):
         box["pl"] = real_build_plant(s)
         return box["pl"]
 
-    real_steps = cosim._physics_steps
-
-    def spoil(d):
-        if abs(d.time - 0.1) < 1e-9:
-            d.qvel[0] = np.nan
-
-    def mj_step(m, d, *a):  # a step taken by the bindings (one at a time)
-        spoil(d)
-        real_step(m, d, *a)
-
-    def physics_steps(*a):  # the compiled steps of one sample, from t = k Tc
-        spoil(box["pl"].data)
-        return real_steps(*a)
+    def progress(k, n):
+        if k == 251:
+            box["pl"].data.qvel[0] = np.nan
 
     monkeypatch.setattr(cosim, "build_plant", build_plant)
-    monkeypatch.setattr(cosim.mujoco, "mj_step", mj_step)
-    monkeypatch.setattr(cosim, "_physics_steps", physics_steps)
-    res = cosim.simulate(scn)
-    assert res.status == "diverged" and "0.1010" in res.reason, res.reason
+    calls = []
+    if compiled:
+        real_run = compiled_loop.CompiledSamples.run
+        monkeypatch.setattr(compiled_loop.CompiledSamples, "run",
+                            lambda self, *a: calls.append(real_run(self, *a)) or calls[-1])
+    else:
+        monkeypatch.setattr(compiled_loop.CompiledSamples, "of", classmethod(lambda cls, sim: None))
+    res = cosim.simulate(scn, progress=progress)
+    assert calls[-1:] == ([compiled_loop.CHECK_FAILED] if compiled else [])
+    assert res.status == "diverged" and "0.2520" in res.reason, res.reason
     t = res.log.column("t_s")
-    assert t[-1] == pytest.approx(0.101) and np.all(np.diff(t) > 0)
+    assert t[-1] == pytest.approx(0.252) and np.all(np.diff(t) > 0)
     assert np.isfinite(res.log.column("P_z_m")[:-1]).all()
 
 

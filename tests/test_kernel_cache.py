@@ -36,7 +36,7 @@ def _stamp_after_edit(root, relative: str) -> str:
     "devices/haptic_interface/kernels.py",  # the kinematics the controllers' kernels call
     "controllers/impedance.py",  # behind the controllers/ link
     "engine/motors.py",  # no kernel: numbers imported by a kernel file (engine.actuators)
-    "config/base.py",  # imported by a kernel file through config.scenario (cosim)
+    "config/base.py",  # imported by a kernel file through config.scenario (bench, the controllers' type hints)
 ])
 def test_an_edit_a_kernel_can_depend_on_changes_the_stamp(package_copy, relative):
     assert _stamp_after_edit(package_copy, relative) != sources_stamp.__wrapped__(package_copy)

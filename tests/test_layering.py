@@ -19,24 +19,24 @@ ROOT = Path(__file__).resolve().parents[1]
 #: where each package's sources are (haptic_sim/controllers is a link to controllers/)
 SOURCES = {"haptic_sim": ROOT / "haptic_sim", "haptic_sim.controllers": ROOT / "controllers"}
 
+#: the loop's modules (haptic_sim/cosim.py and its kernels)
+LOOP = ("haptic_sim.cosim", "haptic_sim.loop_kernels", "haptic_sim.compiled_loop")
 #: layer -> the packages/modules it may not import (prefixes of module names)
 FORBIDDEN = {
     "haptic_sim.engine": ("haptic_sim.devices", "haptic_sim.controllers", "haptic_sim.config", "haptic_sim.outputs",
-                          "haptic_sim.batch", "haptic_sim.cosim", "haptic_sim.run", "haptic_sim.cli",
-                          "haptic_sim.bench", "mujoco"),
+                          "haptic_sim.batch", *LOOP, "haptic_sim.run", "haptic_sim.cli", "haptic_sim.bench", "mujoco"),
     "haptic_sim.devices": ("haptic_sim.controllers", "haptic_sim.config", "haptic_sim.outputs", "haptic_sim.batch",
-                           "haptic_sim.cosim", "haptic_sim.run", "haptic_sim.cli", "haptic_sim.bench"),
+                           *LOOP, "haptic_sim.run", "haptic_sim.cli", "haptic_sim.bench"),
     "haptic_sim.controllers": ("mujoco", "haptic_sim.config", "haptic_sim.outputs", "haptic_sim.batch",
-                               "haptic_sim.cosim", "haptic_sim.run", "haptic_sim.cli", "haptic_sim.bench",
+                               *LOOP, "haptic_sim.run", "haptic_sim.cli", "haptic_sim.bench",
                                "haptic_sim.devices.simulated", "haptic_sim.devices.checks",
                                "haptic_sim.devices.haptic_interface.plant", "haptic_sim.devices.haptic_interface.mjcf",
                                "haptic_sim.devices.haptic_interface.simulated",
                                "haptic_sim.devices.haptic_interface.checks"),
-    "haptic_sim.config": ("haptic_sim.devices", "haptic_sim.outputs", "haptic_sim.batch", "haptic_sim.cosim",
+    "haptic_sim.config": ("haptic_sim.devices", "haptic_sim.outputs", "haptic_sim.batch", *LOOP,
                           "haptic_sim.run", "haptic_sim.cli", "haptic_sim.bench", "haptic_sim.engine.actuators",
                           "haptic_sim.engine.lti", "haptic_sim.engine.sensors", "mujoco", "numba"),
-    "haptic_sim.outputs": ("haptic_sim.batch", "haptic_sim.cosim", "haptic_sim.run", "haptic_sim.cli",
-                           "haptic_sim.bench"),
+    "haptic_sim.outputs": ("haptic_sim.batch", *LOOP, "haptic_sim.run", "haptic_sim.cli", "haptic_sim.bench"),
     "haptic_sim.batch": ("haptic_sim.cli", "haptic_sim.bench"),
 }
 #: the one module of controllers/ that config may read: the table of the terms of eq. 8.2 (pure data)

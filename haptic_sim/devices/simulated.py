@@ -52,6 +52,8 @@ class SimulatedDevice:
     - ``params``: the device's pure-NumPy parameters, for its controllers;
     - ``columns``: names of the device's own log columns (values from :meth:`values`),
       ``post_columns``: those :meth:`finish` computes after the run;
+    - ``value_joints``: None, or the :class:`JointSignals` whose positions :meth:`values`
+      reads (a compiled loop then reads them itself: haptic_sim.compiled_loop);
     - ``pre_step``: None, or a callable the loop runs before every ``mj_step`` (e.g. the
       state-dependent friction limits of haptic_sim.devices.haptic_interface.friction);
     - ``gap_rows``: the constraint rows (of ``data.efc_pos``, equality rows first) whose
@@ -72,6 +74,7 @@ class SimulatedDevice:
     params: object = None
     columns: tuple[str, ...] = ()
     post_columns: tuple[str, ...] = ()
+    value_joints: JointSignals | None = None
     pre_step: Callable[[], None] | None = None
     gap_rows: np.ndarray = np.zeros(0, dtype=np.int64)
 

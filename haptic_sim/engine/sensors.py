@@ -10,7 +10,7 @@
 import numpy as np
 
 from haptic_sim.engine.jit import njit
-from haptic_sim.engine.lti import DiscreteLTI
+from haptic_sim.engine.lti import DiscreteLTI, advance
 
 RESOLVER_BITS = 16
 """Default resolution: 2^16 counts/rev (LSB = 96 µrad = 0.33 arcmin).  16 bit is the finest
@@ -56,6 +56,20 @@ class Resolver:
         return _quantise(x, index, scale, self.lsb, self._out)
 
 
+@njit
+def sense(f_true, filtered, M, z, w, bias, out):
+    """out = LP(f_true) + bias (LP: the filter's :func:`engine.lti.advance` on M, z, w where
+    ``filtered``, else none), compiled: the noise-free part of :meth:`ForceSensor.read`."""
+    if filtered:
+        advance(M, z, w, f_true)
+        f = w[z.shape[0] - 1]
+    else:
+        f = f_true
+    for a in range(out.size):
+        out[a] = f[a] + bias[a]
+    return out
+
+
 class ForceSensor:
     """f_meas = LP(f_true) + bias + noise, per axis, sampled at Tc.
 
@@ -84,6 +98,8 @@ class ForceSensor:
         self._noise = np.zeros(self.n_axes)
         self._out = np.zeros(self.n_axes)
         self._noisy = bool(np.any(self.noise_std != 0.0))
+        M, z, w = self.filter.arrays if self.filter is not None else (np.zeros((1, 1)),) * 3
+        self._kernel = (self.filter is not None, M, z, w, self.bias, self._out)
         self.reset()
 
     def reset(self, f0=None):
@@ -93,10 +109,21 @@ class ForceSensor:
         if self.filter is not None:
             self.filter.reset(f0)
 
+    def kernel(self) -> tuple:
+        """(filtered, M, z, w, bias, out): the arguments of :func:`sense` after f_true (for a
+        compiled caller, which reads a noise-free sensor: ``noisy`` False)."""
+        return self._kernel
+
+    @property
+    def noisy(self) -> bool:
+        """Whether the sensor draws noise (from NumPy's generator, interpreted)."""
+        return self._noisy
+
     def read(self, f_true):
         """Measured force [N], shape (n_axes,), for the true force f_true at this sample."""
-        f = f_true if self.filter is None else self.filter.step(f_true)
-        np.add(f, self.bias, out=self._out)
+        if type(f_true) is not np.ndarray or f_true.shape != self._out.shape or f_true.dtype != np.float64:
+            f_true = np.broadcast_to(np.asarray(f_true, dtype=float), self._out.shape).copy()
+        sense(f_true, *self.kernel())
         if self._noisy:  # an ideal sensor draws nothing (the same numbers either way)
             self._rng.standard_normal(out=self._noise)
             np.multiply(self._noise, self.noise_std, out=self._noise)

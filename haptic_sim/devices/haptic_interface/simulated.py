@@ -71,7 +71,8 @@ class HapticInterface(SimulatedDevice):
         self.current_bandwidth_hz = [bandwidth_of(a.kollmorgen_1214)] * 3 + [bandwidth_of(a.kollmorgen_1514)]
         self.motor_joints = JointSignals(d, idx.motor_q, idx.motor_dq)
         self.knob_joints = JointSignals(d, self.ee_qadr + np.arange(3), self.ee_dadr + np.arange(3))
-        self.values = JointSignals(d, idx.q).position
+        self.value_joints = JointSignals(d, idx.q)
+        self.values = self.value_joints.position
         self.gap_rows = np.arange(idx.n_connect_rows)  # the parallelograms' closures
 
     def finish(self, log) -> None:
