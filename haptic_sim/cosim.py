@@ -435,12 +435,16 @@ class CoSimulation:
                          log.column("t_s")[-1] if log.n else 0.0, self.motors, list(self.warnings))
 
 
-def warm_up(make, reading: Reading, own=None) -> None:
+def warm_up(make, reading: Reading, own=None, key=None) -> None:
     """Reset and step a spare controller ``make()`` once on ``reading``: its compiled (numba)
     kernels load, or compile on a machine's first run, now, before a run's clock starts; the
     run's own controller is left untouched. (A spare from the same factory, not a copy: a
     deep copy can change an array's flags, and numba would compile again for those.) A
-    factory that hands back ``own``, the run's controller, gets no warm-up."""
+    factory that hands back ``own``, the run's controller, gets no warm-up, and neither does
+    a ``key`` warmed before in this process (:data:`_WARMED`: a sweep worker's later runs;
+    the warm-up changes no number, only when the kernels load)."""
+    if key is not None and key in _WARMED:
+        return
     try:
         spare = make()
         if spare is own:
@@ -448,7 +452,21 @@ def warm_up(make, reading: Reading, own=None) -> None:
         spare.reset(reading)
         spare.step(reading)
     except Exception:  # noqa: BLE001 - a failing first step is the run's to report, not the warm-up's
-        pass
+        return
+    if key is not None:
+        _WARMED.add(key)
+
+
+#: the controllers :func:`warm_up` has stepped in this process, by :func:`_warm_up_key`
+_WARMED: set = set()
+
+
+def _warm_up_key(scn: Scenario, controller) -> tuple:
+    """What decides which kernels a controller's step runs: its class, its section's type and
+    switches (the blocks of eq. 8.2 on), the environment's type (numbers such as gains run
+    the same kernels)."""
+    switches = tuple(sorted(k for k, v in scn.controller.model_dump().items() if v is True))
+    return type(controller), scn.controller.type, switches, scn.environment.type
 
 
 def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = None,
@@ -504,10 +522,10 @@ def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases, log
         # the spare gets an environment of its own: its step must not advance the run's (a
         # stateful law, the obstacle's time ramp, would start the run one sample in)
         warm_up(lambda: build_controller(scn, scn.environment.build(sim.P0, sim.Tc), sim.pl), sim.reading,
-                sim.controller)
+                sim.controller, _warm_up_key(scn, sim.controller))
+        fast = CompiledSamples.of(sim)  # its kernel loads (haptic_sim.compiled_loop)
     if live is not None:
         live.start(sim)
-    fast = CompiledSamples.of(sim)
     t_wall, c_loop = time.perf_counter(), time.process_time()
     while True:
         if fast is not None and sim.k > 0:  # sample 0 interpreted: its reading is the set-up's

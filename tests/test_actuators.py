@@ -222,3 +222,20 @@ def test_designed_bandwidth():
     X = np.c_[np.sin(phase), np.cos(phase)]
     coef = np.linalg.lstsq(X, i[late], rcond=None)[0]
     np.testing.assert_allclose(np.hypot(*coef), 2**-0.5, rtol=0.02)
+
+
+def test_blocks_of_the_same_motors_and_step_share_their_propagators_not_their_state():
+    """The propagators (matrix exponentials) are a function of the motors, the loop design
+    and dt only: a second block gets the first one's arrays (a sweep worker's later runs pay
+    no expm), its own state w and scratch y, and steps to the same numbers; another dt or
+    other motors get their own."""
+    a, b = CurrentLoop(MOTORS), CurrentLoop(MOTORS)
+    ka, kb = a.kernel(5e-4), b.kernel(5e-4)
+    assert ka[1] is kb[1] and ka[5] is kb[5]  # lin, gain
+    assert ka[2] is not kb[2] and ka[3] is not kb[3]  # w, y
+    assert a.kernel(2.5e-4)[1] is not ka[1]
+    assert CurrentLoop(MOTORS[::-1]).kernel(5e-4)[1] is not ka[1]
+    i_ref, omega = np.array([3.0, -40.0]), np.array([10.0, -5.0])  # the second saturates
+    for _ in range(20):
+        ta, tb = a.step(i_ref, omega, 5e-4).copy(), b.step(i_ref, omega, 5e-4).copy()
+        assert np.array_equal(ta, tb) and np.array_equal(a.w, b.w)

@@ -287,3 +287,20 @@ def test_the_warm_up_leaves_a_stateful_environment_untouched():
     rate = 2000.0 * 0.05  # N/s
     assert F_true[0] == pytest.approx(-rate * scn.rates.Tc, rel=1e-12)
     np.testing.assert_array_equal(F_d, F_true)
+
+
+def test_a_controller_warmed_before_in_the_process_gets_no_spare(monkeypatch):
+    """cosim.warm_up steps a spare controller so its kernels load before the clock starts;
+    a later run of the same controller kind (a sweep worker's next run) skips it, and runs
+    to the same numbers."""
+    monkeypatch.setattr(cosim, "_WARMED", set())
+    real, built = cosim.build_controller, []
+    monkeypatch.setattr(cosim, "build_controller", lambda *a: built.append(1) or real(*a))
+    scn = scenario(duration=0.05, environment={"type": "spring", "K": 300.0})
+    first = cosim.simulate(scn)
+    n_first = len(built)
+    second = cosim.simulate(scn)
+    assert (n_first, len(built) - n_first) == (2, 1)  # the run's own and the spare, then the run's own
+    for c in first.log.columns:
+        if c != "controller_step_us":
+            assert np.array_equal(first.log.column(c), second.log.column(c), equal_nan=True), c

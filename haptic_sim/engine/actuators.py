@@ -147,6 +147,13 @@ class IdealActuators(Actuators):
         return IDEAL, self._none[0], self.w, self._none[1], self.i_peak, self.Kt
 
 
+#: the propagators of this process' current loops, {their matrices, dt: CurrentLoop._design}:
+#: the matrix exponentials cost about 4 ms a block, which a sweep worker would otherwise pay
+#: every run for the same motors and rates (a pure function of the key: the same numbers)
+_PROPAGATORS: dict = {}
+_PROPAGATORS_KEPT = 32
+
+
 class CurrentLoop(Actuators):
     """Current loops of n motors, each with its own MotorParams, advanced exactly.
 
@@ -252,17 +259,30 @@ class CurrentLoop(Actuators):
         if P is None:
             if not dt > 0.0:
                 raise ValueError("dt must be positive")
-            m = max(1, int(np.ceil(dt / self.substep - 1e-9)))
-            q = (self.mu_v / self.v_bus)[:, None, None] * self._c_u[:, None, :]  # mu_v u / v_bus
-            v = np.zeros((self.n, 1, 6))
-            v[:, 0, 1] = 1.0 / self.v_bus
-            lin, lin_h = self._checked_flow(self._A_lin, self._B_lin, dt, m,
-                                            np.concatenate([q, -q, v, -v], axis=1))
-            sat, sat_h = self._checked_flow(self._A_sat, self._B_sat, dt, m, q)
-            mode, gain = (MEAN, self.Kt / dt) if self.torque_output == "mean" else (END, self.Kt)
-            P = (np.ascontiguousarray(lin), sat, m, lin_h, sat_h, np.empty(lin.shape[:2]), mode, gain)
+            key = (dt, self.substep, self.mu_v, self.torque_output,
+                   *(a.tobytes() for a in (self._A_lin, self._B_lin, self._A_sat, self._B_sat, self._c_u, self.v_bus,
+                                           self.Kt)))
+            shared = _PROPAGATORS.get(key)
+            if shared is None:
+                if len(_PROPAGATORS) >= _PROPAGATORS_KEPT:
+                    _PROPAGATORS.clear()
+                shared = _PROPAGATORS[key] = self._design(dt)
+            lin, sat, m, lin_h, sat_h, mode, gain = shared
+            P = (lin, sat, m, lin_h, sat_h, np.empty(lin.shape[:2]), mode, gain)  # y: this block's own
             self._cache[dt] = P
         return P
+
+    def _design(self, dt):
+        """(lin, sat, m, lin_h, sat_h, mode, gain) for steps of dt: the propagators, read only
+        (:data:`_PROPAGATORS` shares them between blocks of the same motors and loop)."""
+        m = max(1, int(np.ceil(dt / self.substep - 1e-9)))
+        q = (self.mu_v / self.v_bus)[:, None, None] * self._c_u[:, None, :]  # mu_v u / v_bus
+        v = np.zeros((self.n, 1, 6))
+        v[:, 0, 1] = 1.0 / self.v_bus
+        lin, lin_h = self._checked_flow(self._A_lin, self._B_lin, dt, m, np.concatenate([q, -q, v, -v], axis=1))
+        sat, sat_h = self._checked_flow(self._A_sat, self._B_sat, dt, m, q)
+        mode, gain = (MEAN, self.Kt / dt) if self.torque_output == "mean" else (END, self.Kt)
+        return np.ascontiguousarray(lin), sat, m, lin_h, sat_h, mode, gain
 
     def kernel(self, dt):
         """The arguments of :func:`drive` for steps of dt [s] (the propagators computed and

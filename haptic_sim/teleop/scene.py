@@ -39,7 +39,7 @@ def build_scene_spec(slave: SlaveSpec | None = None) -> mujoco.MjSpec:
     for name in ("timestep", "integrator", "tolerance", "iterations"):
         setattr(parent.option, name, getattr(master.option, name))
     parent.add_texture(name="skybox", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
-                       rgb1=[0.3, 0.5, 0.7], rgb2=[0, 0, 0], width=512, height=3072)
+                       rgb1=[0.3, 0.5, 0.7], rgb2=[0, 0, 0], width=64, height=384)
     parent.worldbody.add_light(name="sun", pos=[0, 0, 2.5], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL)
     parent.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
                               rgba=[0.2, 0.3, 0.4, 1], contype=0, conaffinity=0)

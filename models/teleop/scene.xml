@@ -49,7 +49,7 @@
   </default>
 
   <asset>
-    <texture type="skybox" colorspace="auto" name="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="512" height="3072"/>
+    <texture type="skybox" colorspace="auto" name="skybox" builtin="gradient" rgb1="0.3 0.5 0.7" rgb2="0 0 0" width="64" height="384"/>
     <material name="slave/frame" rgba="0.55 0.55 0.6 1"/>
     <material name="slave/carriage" rgba="0.2 0.4 0.8 1"/>
     <material name="slave/rod" rgba="0.85 0.85 0.88 1"/>
