@@ -107,8 +107,8 @@ def cmd_run(args) -> int:
         scn = load_scenario(_existing_file(args.scenario, "scenario"), args.set or ())
     out = Path(args.out) if args.out else Path("out") / safe_name(scn.name)
     created = prepare_out_dir(out, "--out" if args.out else "the output folder (--out)")
-    with ph("import simulation"):  # its modules, once the scenario is valid
-        from haptic_sim.run import run_scenario
+    with ph("import simulation"):  # once the scenario is valid: run_scenario imports the loop's modules after
+        from haptic_sim.run import run_scenario  # it forks report.png's child (outputs.forked_writers)
 
     try:
         m = run_scenario(scn, out, rrd=not args.no_rrd, spawn=args.spawn, live=args.live, report=not args.no_report,

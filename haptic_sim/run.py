@@ -7,7 +7,6 @@ import time
 from pathlib import Path
 
 from haptic_sim.config.scenario import Scenario
-from haptic_sim.cosim import simulate
 from haptic_sim.engine.motors import ratings_of
 from haptic_sim.outputs import forked_writers
 from haptic_sim.outputs.logstore import LogStorage
@@ -71,6 +70,8 @@ def _run_and_write(scn: Scenario, out_dir: Path, storage: LogStorage, rrd: bool,
     if parallel and report and forked_writers.available():  # before any thread exists (live stream, recording)
         child = forked_writers.ReportProcess(storage)  # it inherits the log's file: no copy of the rows is sent
     try:
+        with ph("import simulation"):  # after the fork: report.png's child imports matplotlib meanwhile
+            from haptic_sim.cosim import simulate
         stream = None
         if live is not None:
             from haptic_sim.outputs.live import LiveStream

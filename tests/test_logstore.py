@@ -6,7 +6,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from haptic_sim import run as run_mod
+from haptic_sim import cosim, run as run_mod
 from haptic_sim.config.scenario import load_scenario
 from haptic_sim.outputs import forked_writers, logstore
 from haptic_sim.outputs.logstore import LogStorage
@@ -39,14 +39,14 @@ def _mapping_of(layout) -> dict:
 def _run(tmp_path, monkeypatch, name, overrides, in_memory=False):
     """run_scenario as the CLI calls it (writers forked), and the log it made."""
     logs = []
-    simulate = run_mod.simulate
+    simulate = cosim.simulate  # run_scenario imports it after forking report.png's child
 
     def keep(*args, **kwargs):
         res = simulate(*args, **kwargs)
         logs.append(res.log)
         return res
 
-    monkeypatch.setattr(run_mod, "simulate", keep)
+    monkeypatch.setattr(cosim, "simulate", keep)
     if in_memory:  # the fallback: no mapping can be made, the run goes on in memory
         def refuse(self, layout):
             raise OSError("no mapping on this file system")
