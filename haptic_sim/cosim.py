@@ -6,6 +6,10 @@ steps. Every Tc = n dt: the sensors sample the plant (resolvers, force sensor), 
 controller computes new current references, which are held (ZOH) from the same instant,
 or Tc/2 later (D/A delay) or one sample later (computation delay). The controller never
 sees MuJoCo's state, only the readings.
+
+Each of these is a compiled kernel (haptic_sim.loop_kernels); :class:`CoSimulation` calls
+them one at a time, and :func:`simulate` hands runs whose samples need no Python to
+haptic_sim.compiled_loop, which runs many samples of the same kernels per compiled call.
 """
 from __future__ import annotations
 
@@ -477,9 +481,11 @@ def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = No
     current saturation, a joint through its stop, a wild contact force, growing
     oscillation).
 
-    ``progress(k, n)`` is called after each sample; ``live`` (e.g.
-    haptic_sim.outputs.live.LiveStream) gets ``start(sim)`` before the clock starts,
-    ``update(sim)`` after each logged sample and ``finish(sim)`` with the finished log.
+    ``progress(k, n)`` is called after each interpreted sample and after each compiled call
+    of samples (haptic_sim.compiled_loop: up to 250 of them, where no sample needs Python);
+    ``live`` (e.g. haptic_sim.outputs.live.LiveStream) gets ``start(sim)`` before the clock
+    starts, ``update(sim)`` after each logged sample or compiled call and ``finish(sim)``
+    with the finished log.
     ``log_storage``: where the log's rows and poses are kept (outputs.logstore; None: in
     memory), e.g. the file-backed mapping of ``haptic-sim run``, which the processes that
     write report.png and run.rrd read.
