@@ -34,6 +34,7 @@ own, read on the clock around it; interpreted, it also holds the Python call of
 """
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 from haptic_sim import mujoco_c
@@ -138,8 +139,6 @@ def _samples(ints, floats, n_samples, n_sub, decim, Tc, dt, bound, max_samples, 
 def _contacts_possible(model) -> bool:
     """Whether MuJoCo can make a contact in this model: a pair, a flex, or two geoms whose
     contype and conaffinity match (mj_collision's filter), contacts not disabled."""
-    import mujoco
-
     if model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT:
         return False
     if model.npair or model.nflex:
@@ -169,7 +168,7 @@ class CompiledSamples:
         values = ((np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(0)) if vj is None
                   else (np.zeros(vj.qpos_adr.size), vj.qpos_adr, vj.scale))
         self._check = (fields, gap_rows, int(gap_rows.max()) + 1 if gap_rows.size else 0, sim._warnings, sim._warn0,
-                       sim.warnings.count, sim._n_warnings0, sim._checks, sim.F_op)
+                       sim.warnings.number, sim._n_warnings0, sim._checks, sim.F_op)
         self._sense = (qpos, motor_q, motor_s, sim.resolver.lsb, self._theta, fs is not None, sensor, np.zeros(3),
                        self._force)
         self._control = (words, c, i_ref, sim.i_hold, clock.CLOCK_GETTIME, clock.MONOTONIC)
@@ -195,7 +194,7 @@ class CompiledSamples:
             return None
         if sim.force_sensor is not None and sim.force_sensor.noisy:
             return None
-        if not hasattr(sim.warnings, "count") or _contacts_possible(sim.model):
+        if not hasattr(sim.warnings, "number") or _contacts_possible(sim.model):
             return None
         own = sim.controller.compiled()
         fields = mujoco_c.data_fields(sim.data)

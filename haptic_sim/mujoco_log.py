@@ -7,7 +7,7 @@ mjData that clears the warning counters: the text is the record that survives it
     with captured() as warnings:   # a list of the warning texts, in order
         ...
 
-The list also counts its texts in an array (``warnings.count``), which a loop running in
+The list also counts its texts in an array (``warnings.number``), which a loop running in
 one compiled call (haptic_sim.compiled_loop) reads after each step as the interpreted loop
 reads the list's length.
 """
@@ -21,15 +21,15 @@ import numpy as np
 
 
 class WarningTexts(list):
-    """MuJoCo's warning texts, in order; ``count[0]`` is their number (``append`` keeps it)."""
+    """MuJoCo's warning texts, in order; ``number[0]`` is how many (``append`` keeps it)."""
 
     def __init__(self):
         super().__init__()
-        self.count = np.zeros(1, dtype=np.int64)
+        self.number = np.zeros(1, dtype=np.int64)
 
     def append(self, text) -> None:
         super().append(text)
-        self.count[0] = len(self)
+        self.number[0] = len(self)
 
 
 @contextlib.contextmanager

@@ -148,7 +148,7 @@ def test_captured_warning_texts_are_counted():
                                        "</worldbody></mujoco>")
     d = mujoco.MjData(m)
     with mujoco_log.captured() as texts:
-        assert texts.count[0] == 0
+        assert texts.number[0] == 0
         d.qpos[0] = np.nan
         mujoco.mj_step(m, d)
-    assert len(texts) == 1 and "QPOS" in texts[0] and texts.count[0] == 1
+    assert len(texts) == 1 and "QPOS" in texts[0] and texts.number[0] == 1
