@@ -82,8 +82,12 @@ def step(mj_step, m, d):
 
 #: how far past the warning statistics data_fields looks for efc_pos [bytes]: the
 #: diagnostics, the sizes, time and the array pointers follow them (efc_pos about 1.3 kB
-#: on in MuJoCo 3-4)
+#: further in MuJoCo 3-4)
 _SEARCH_BYTES = 4096
+#: the offsets data_fields found last (a struct's layout is the library's: the same for every
+#: mjData of the process), checked on each mjData before they are used again
+_FOUND: list = []
+_PROBES = (1.0e-300 * np.pi, -2.0e300 / np.e)
 
 
 def data_fields(data: mujoco.MjData) -> np.ndarray | None:
@@ -95,6 +99,29 @@ def data_fields(data: mujoco.MjData) -> np.ndarray | None:
     constraint rows: no efc_pos to find), or where no C mj_step was found."""
     if not MJ_STEP or data.nefc == 0:
         return None
+    if _FOUND and _holds(data, _FOUND[0]):
+        return _FOUND[0]
+    fields = _search(data)
+    if fields is not None:
+        _FOUND[:] = [fields]
+    return fields
+
+
+def _holds(data: mujoco.MjData, fields: np.ndarray) -> bool:
+    """Whether ``fields`` are this mjData's: its efc_pos address at the one, a written time at the other."""
+    base = data._address
+    if ctypes.c_uint64.from_address(base + int(fields[1])).value != data.efc_pos.ctypes.data:
+        return False
+    old = data.time
+    try:
+        data.time = _PROBES[0]
+        return ctypes.c_double.from_address(base + int(fields[0])).value == _PROBES[0]
+    finally:
+        data.time = old
+
+
+def _search(data: mujoco.MjData) -> np.ndarray | None:
+    """:func:`data_fields`, found in the struct (see there)."""
     base = data._address
     start = base + (data.warning.number.ctypes.data - base) // 8 * 8  # the fields sought are 8-byte aligned
     target = data.efc_pos.ctypes.data
@@ -105,7 +132,7 @@ def data_fields(data: mujoco.MjData) -> np.ndarray | None:
     old = data.time
     try:
         found = []
-        for probe in (1.0e-300 * np.pi, -2.0e300 / np.e):
+        for probe in _PROBES:
             data.time = probe
             words = np.frombuffer(ctypes.string_at(start, end - start), dtype=np.float64)
             found.append(set(np.flatnonzero(words == probe).tolist()))

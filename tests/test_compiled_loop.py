@@ -120,14 +120,15 @@ def test_mjdata_fields_read_in_compiled_code_are_the_bindings():
     compiled readers give is what the bindings give, step after step (efc_pos lives in the
     arena and is read through the pointer each time)."""
     scn = load_scenario(DEFAULT)
-    pl = cosim.build_plant(scn)
-    m, d = pl.model, pl.data
-    fields = mujoco_c.data_fields(d)
-    assert fields is not None and d.time == 0.0  # the probes written to find time are undone
-    for _ in range(5):
-        mujoco.mj_step(m, d)
-        assert mujoco_c.time_of(d._address, fields) == d.time
-        assert np.array_equal(mujoco_c.efc_pos(d._address, fields, d.nefc), d.efc_pos)
+    for _ in range(2):  # the second mjData gets the offsets found for the first, checked on it
+        pl = cosim.build_plant(scn)
+        m, d = pl.model, pl.data
+        fields = mujoco_c.data_fields(d)
+        assert fields is not None and d.time == 0.0  # the probes written to find time are undone
+        for _ in range(5):
+            mujoco.mj_step(m, d)
+            assert mujoco_c.time_of(d._address, fields) == d.time
+            assert np.array_equal(mujoco_c.efc_pos(d._address, fields, d.nefc), d.efc_pos)
 
 
 def test_the_compiled_clock_is_perf_counters():
