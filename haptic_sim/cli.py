@@ -329,7 +329,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--set", action="append", metavar="PATH=VALUE", help="override a field, e.g. controller.Kp=5")
     r.add_argument("--spawn", action="store_true", help="after the run, open run.rrd in a spawned rerun viewer (--live: while it runs)")
     r.add_argument("--no-rrd", action="store_true", help="do not write run.rrd")
-    r.add_argument("--no-report", action="store_true", help="do not draw report.png (it takes seconds)")
+    r.add_argument("--no-report", action="store_true", help="do not draw report.png")
     r.add_argument("--timings", metavar="FILE", help="write the wall and CPU time of each phase (imports, "
                    "validation, plant build, simulation, metrics, each output file) to FILE as JSON; "
                    "haptic-sim bench e2e prints them")
@@ -463,7 +463,7 @@ def main(argv=None) -> int:
 def _exit_now(code: int) -> None:
     """End a finished ``run`` at once: every output is written, flushed and renamed into
     place (outputs.files.atomic_output, the recording flushed and disconnected), and Python's
-    own finalisation of the loaded libraries (numba and LLVM, MuJoCo, matplotlib, rerun)
+    own finalisation of the loaded libraries (numba and LLVM, MuJoCo, rerun)
     would cost another 0.5-1 s of CPU for nothing."""
     sys.stdout.flush()
     sys.stderr.flush()

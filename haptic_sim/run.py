@@ -34,15 +34,15 @@ def _progress_bar(total_hint: int):
 
 def run_scenario(scn: Scenario, out_dir: Path, rrd: bool = True, spawn: bool = False, live: str | None = None,
                  report: bool = True, phases: Phases | None = None, parallel: bool = False) -> dict:
-    """Simulate and write every artefact (``report``: report.png, some seconds of matplotlib);
+    """Simulate and write every artefact (``report``: report.png);
     returns the metrics (status "ok", "diverged" or "unstable").
     ``live``: stream the run to a Rerun viewer as it runs, "spawn" or a viewer's gRPC address.
     ``phases`` (haptic_sim.phases) records the time of the simulation's phases, of the
     metrics and of each output file (with the import of its library). ``parallel``: draw
-    report.png and write run.rrd in forked child processes (outputs.forked_writers; the
-    first imports matplotlib during the simulation) while this process writes the other
-    files: for one run on a machine with a free core (the CLI); a sweep already keeps every
-    core busy. The log is kept in a file-backed mapping of a removed file in ``out_dir``
+    report.png and write run.rrd in child processes forked before the simulation
+    (outputs.forked_writers: they import Pillow and rerun while it runs) while this
+    process writes the other files: for one run on a machine with a free core (the CLI); a
+    sweep already keeps every core busy. The log is kept in a file-backed mapping of a removed file in ``out_dir``
     (outputs.logstore: the kernel may write its pages to the disk and drop them, so the run
     does not need the log's size in memory; the writers read the same pages), in memory
     where that cannot be made; ``out_dir`` is made first (the folders it made are removed
@@ -66,11 +66,15 @@ def run_scenario(scn: Scenario, out_dir: Path, rrd: bool = True, spawn: bool = F
 def _run_and_write(scn: Scenario, out_dir: Path, storage: LogStorage, rrd: bool, spawn: bool, live: str | None,
                    report: bool, ph: Phases, parallel: bool) -> dict:
     """run_scenario's run, its log kept by ``storage``."""
-    child = None
-    if parallel and report and forked_writers.available():  # before any thread exists (live stream, recording)
-        child = forked_writers.ReportProcess(storage)  # it inherits the log's file: no copy of the rows is sent
+    rrd = rrd and scn.logging.rrd
+    children = {}  # output file -> its writer's child, forked before any thread exists (live stream, recording)
+    if parallel and forked_writers.available():  # each inherits the log's file: no copy of the rows is sent
+        if report:
+            children["report.png"] = forked_writers.ReportProcess(storage)
+        if rrd and not spawn:
+            children["run.rrd"] = forked_writers.RrdProcess(storage)
     try:
-        with ph("import simulation"):  # after the fork: report.png's child imports matplotlib meanwhile
+        with ph("import simulation"):  # after the forks: the children import Pillow and rerun meanwhile
             from haptic_sim.cosim import simulate
         stream = None
         if live is not None:
@@ -88,43 +92,40 @@ def _run_and_write(scn: Scenario, out_dir: Path, storage: LogStorage, rrd: bool,
             m = metrics_mod.compute(result, scn)  # status "diverged" when a metric is not a finite number
         ratings = ratings_of(result.motors)
         title = f"{scn.name} — {m['status']}"
-        if child is not None:
+        rrd_kwargs = dict(recording_name=scn.name, ratings=ratings)
+        if "report.png" in children:
             with ph("report.png: log sent to the child"):
-                child.send(out_dir / "report.png", result.log, ratings, title)
+                children["report.png"].send(result.log, path=out_dir / "report.png", ratings=ratings, title=title)
+        if "run.rrd" in children:
+            with ph("run.rrd: log sent to the child"):
+                children["run.rrd"].send(result.log, path=out_dir / "run.rrd", model=result.model, **rrd_kwargs)
     except BaseException:
-        if child is not None:
+        for child in children.values():
             child.cancel()
         raise
     m["outputs"] = (["metrics.json", "timeseries.parquet"] + (["report.png"] if report else [])
-                    + (["run.rrd"] if rrd and scn.logging.rrd else []))
-    rrd_child = None
-    if rrd and scn.logging.rrd:
-        rrd_kwargs = dict(recording_name=scn.name, ratings=ratings)
-        if parallel and not spawn and forked_writers.available():
-            with ph("run.rrd: child forked"):
-                rrd_child = forked_writers.RrdProcess(out_dir / "run.rrd", result.model, result.log, **rrd_kwargs)
-        else:
-            with ph("run.rrd"):
-                from haptic_sim.outputs.recording import write_rrd
+                    + (["run.rrd"] if rrd else []))
+    if rrd and "run.rrd" not in children:
+        with ph("run.rrd"):
+            from haptic_sim.outputs.recording import write_rrd
 
-                write_rrd(out_dir / "run.rrd", result.model, result.log, spawn=spawn, **rrd_kwargs)
+            write_rrd(out_dir / "run.rrd", result.model, result.log, spawn=spawn, **rrd_kwargs)
     with ph("timeseries.parquet"):
         result.log.write_parquet(out_dir / "timeseries.parquet")
-    if report and child is None:
+    if report and "report.png" not in children:
         with ph("report.png"):
             from haptic_sim.outputs.figures import write_report
 
             write_report(out_dir / "report.png", result.log, ratings, title=title)
     failed = None
-    for proc, name in ((child, "report.png"), (rrd_child, "run.rrd")):
-        if proc is not None:  # every child collected before a failure is raised
-            w0 = time.perf_counter()
-            try:
-                cpu = proc.wait()
-            except RuntimeError as exc:
-                failed = failed or exc
-                continue
-            ph.add(f"{name}: waiting for the child (CPU: the child's)", time.perf_counter() - w0, cpu)
+    for name, proc in children.items():  # every child collected before a failure is raised
+        w0 = time.perf_counter()
+        try:
+            cpu = proc.wait()
+        except RuntimeError as exc:
+            failed = failed or exc
+            continue
+        ph.add(f"{name}: waiting for the child (CPU: the child's)", time.perf_counter() - w0, cpu)
     if failed is not None:
         raise failed
     with ph("scenario.resolved.json, metrics.json"):

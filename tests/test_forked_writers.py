@@ -40,10 +40,10 @@ def test_rows_in_the_log_file_draw_what_rows_sent_through_the_pipe_draw(tmp_path
         in_file = forked_writers.ReportProcess(storage)
         log = _wave_log(storage)
         assert log.file_layout is not None
-        in_file.send(tmp_path / "in_file.png", log, ratings, "wave")
+        in_file.send(log, path=tmp_path / "in_file.png", ratings=ratings, title="wave")
         in_file.wait()
     piped = forked_writers.ReportProcess()
-    piped.send(tmp_path / "piped.png", _wave_log(), ratings, "wave")
+    piped.send(_wave_log(), path=tmp_path / "piped.png", ratings=ratings, title="wave")
     piped.wait()
     assert (tmp_path / "in_file.png").read_bytes() == (tmp_path / "piped.png").read_bytes()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["in_file.png", "piped.png"]
@@ -54,14 +54,15 @@ def test_a_failing_child_fails_the_run(tmp_path):
     for k in range(5):
         log.append(np.array([k * 1e-3, 0.1]), np.zeros((0, 3)), np.zeros((0, 4)))
     child = forked_writers.ReportProcess()
-    child.send(tmp_path / "report.png", log, {"C_nom": [0.3], "C_max": []}, "broken ratings")  # no C_max
+    child.send(log, path=tmp_path / "report.png", ratings={"C_nom": [0.3], "C_max": []}, title="broken ratings")  # no C_max
     with pytest.raises(RuntimeError, match="report.png could not be drawn"):
         child.wait()
     assert not list(tmp_path.iterdir()), "no file, not even a temporary one"
 
 
-def test_cancel_before_any_log_leaves_nothing(tmp_path):
-    child = forked_writers.ReportProcess()
+@pytest.mark.parametrize("kind", [forked_writers.ReportProcess, forked_writers.RrdProcess])
+def test_cancel_before_any_log_leaves_nothing(tmp_path, kind):
+    child = kind()
     child.cancel()
     assert not list(tmp_path.iterdir())
 
@@ -93,7 +94,9 @@ def test_the_rrd_child_writes_the_same_recording_as_the_process(tmp_path):
     res = simulate(load_scenario(SCENARIOS_DIR / "default.yaml", ["duration=0.2"]))
     kwargs = dict(recording_name="same", ratings=ratings_of(res.motors))
     write_rrd(tmp_path / "a.rrd", res.model, res.log, **kwargs)
-    forked_writers.RrdProcess(tmp_path / "b.rrd", res.model, res.log, **kwargs).wait()
+    child = forked_writers.RrdProcess()  # the log through the pipe
+    child.send(res.log, path=tmp_path / "b.rrd", model=res.model, **kwargs)
+    child.wait()
     a, b = _contents(tmp_path / "a.rrd"), _contents(tmp_path / "b.rrd")
     assert a.keys() == b.keys() and len(a) > 100
     for key in a:
@@ -108,7 +111,8 @@ def test_a_failing_rrd_child_fails_the_run(tmp_path):
 
     from haptic_sim.paths import DEFAULT_MODEL
 
-    child = forked_writers.RrdProcess(tmp_path / "run.rrd", mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL)), log)
+    child = forked_writers.RrdProcess()
+    child.send(log, path=tmp_path / "run.rrd", model=mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL)))
     with pytest.raises(RuntimeError, match="run.rrd could not be written"):
         child.wait()
     assert not list(tmp_path.iterdir()), "no file, not even a temporary one"

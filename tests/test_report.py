@@ -1,11 +1,10 @@
 """The static PNG report of a run."""
 import struct
 
-import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from haptic_sim.outputs.figures import CONTRIBUTIONS, DEFAULT_RATINGS, build_figure, empty_figure, write_report
+from haptic_sim.outputs.figures import CONTRIBUTIONS, DEFAULT_RATINGS, build_figure, write_report
 from haptic_sim.outputs.runlog import RunLog
 
 COLUMNS = (["t_s"] + [f"F_{p}_{a}_N" for p in ("d", "m", "err") for a in "xyz"]
@@ -38,23 +37,11 @@ def png_size(path):
 
 @pytest.mark.parametrize("ratings", [None, {"C_nom": [0.3] * 4, "C_max": [2.0] * 4}])
 def test_report_is_a_png(tmp_path, ratings):
-    plt.close("all")
     path = write_report(tmp_path / "report.png", synthetic_log(), ratings=ratings, title="synthetic run")
     assert path.stat().st_size > 50_000
     w, h = png_size(path)
     assert (w, h) == (1600, 1600)
     assert not path.with_name(path.name + ".tmp").exists()
-    assert plt.get_fignums() == []
-
-
-def test_panels_made_before_the_log_draw_the_same_image(tmp_path):
-    """report.png's child makes the empty panels while the run is simulated
-    (figures.empty_figure): the image is the one drawn from scratch, to the byte; panels
-    made for another number of motors are not used."""
-    log = synthetic_log()
-    fresh = write_report(tmp_path / "fresh.png", log).read_bytes()
-    assert write_report(tmp_path / "early.png", log, empty=empty_figure()).read_bytes() == fresh
-    assert write_report(tmp_path / "other.png", log, empty=empty_figure(3)).read_bytes() == fresh
 
 
 def test_report_with_missing_columns(tmp_path):

@@ -2,27 +2,22 @@
 the terms of the control law per motor (tau_f, tau_d, tau_oss, tau_n of eq. 8.2), theta_m
 and the ICT.
 
-Drawn on a bare ``matplotlib.figure.Figure`` with the Agg canvas, never through pyplot, so
-no global figure is left open and the process backend is untouched. Missing columns are
-skipped (their panel stays empty).
-
-Drawn cheaply: a fixed layout (margins and gaps set once for this grid; matplotlib's
-constrained layout measured every text of the 16 panels and cost half of the drawing) and
-long traces reduced to their min/max envelope (outputs.panels.envelope).
+Drawn by outputs.raster (Pillow, about 0.1 s; matplotlib took about 3 s of CPU, issue 14)
+on a fixed layout, long traces reduced to their min/max envelope (outputs.panels.envelope).
+Missing columns are skipped (their panel stays empty).
 """
 from __future__ import annotations
 
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from haptic_sim.controllers.terms import TERMS
 from haptic_sim.engine.motors import KOLLMORGEN_1214, KOLLMORGEN_1514
-from haptic_sim.outputs.files import atomic_output
-from haptic_sim.outputs.panels import finish, prepare, series
 from haptic_sim.outputs import tracking_figure
+from haptic_sim.outputs.files import atomic_output
+from haptic_sim.outputs.panels import finish, series
+from haptic_sim.outputs.raster import Figure, grid
 from haptic_sim.outputs.runlog import RunLog
 
 DEFAULT_RATINGS = {
@@ -32,9 +27,6 @@ DEFAULT_RATINGS = {
 """Motor torque ratings [N·m] of Fig. 2.10: 1214 for motors 1-3, 1514 for motor 4."""
 
 _AXES = ("x", "y", "z")
-PANELS_BESIDE_TORQUES = 12
-"""Panels besides one torque panel per motor: force and force error per axis (6), the terms of
-eq. 8.2 per motor (4), theta_m and the ICT (2)."""
 
 
 def _forces(axes, log: RunLog) -> None:
@@ -83,35 +75,20 @@ def _posture(axes, log: RunLog) -> None:
     finish(ax, "inverse condition number of J", "ICT [-]")
 
 
-def empty_figure(n_motors: int = 4) -> tuple[Figure, list]:
-    """The report's bare Agg ``Figure`` (no pyplot state) and its empty panels, in the order
-    the panels are drawn: force and force error per axis, the motor torques (``n_motors``),
-    the terms of eq. 8.2 per motor, theta_m and the ICT. Creating the 16 panels is most of
-    building the figure and needs no data: report.png's child makes them while the run is
-    simulated (outputs.forked_writers). Each panel is prepared (outputs.panels.prepare): its
-    ticks are made with it."""
-    fig = Figure(figsize=(16, 16), dpi=100)
-    FigureCanvasAgg(fig)
-    # fixed margins for 5 rows of titled panels with tick labels, axis labels and legends
-    grid = fig.add_gridspec(5, 12, left=0.045, right=0.99, bottom=0.035, top=0.945, wspace=1.6, hspace=0.42)
-    slots = [grid[r, 4 * j: 4 * j + 4] for j in range(3) for r in (0, 1)]
-    slots += [grid[2, 3 * k: 3 * k + 3] for k in range(n_motors)]
-    slots += [grid[3, 3 * k: 3 * k + 3] for k in range(4)]
-    slots += [grid[4, 0:6], grid[4, 6:12]]
-    made = [fig.add_subplot(slot) for slot in slots]
-    for ax in made:
-        prepare(ax)
-    return fig, made
-
-
-def build_figure(log: RunLog, ratings: dict | None = None, title: str = "",
-                 empty: tuple[Figure, list] | None = None) -> Figure:
-    """The report (:func:`empty_figure`'s panels, or ``empty``, one made earlier for as many
-    motors): forces and force errors, motor torques against ``ratings`` (default
-    :data:`DEFAULT_RATINGS`), the terms of eq. 8.2 per motor, theta_m and the ICT."""
+def build_figure(log: RunLog, ratings: dict | None = None, title: str = "") -> Figure:
+    """The report, 1600 x 1600 pixels: force and force error per axis, the motor torques
+    against ``ratings`` (default :data:`DEFAULT_RATINGS`; a panel per motor), the terms of
+    eq. 8.2 per motor, theta_m and the ICT."""
     ratings = DEFAULT_RATINGS if ratings is None else ratings
-    fig, made = empty_figure(len(ratings["C_nom"])) if empty is None else empty
-    axes = iter(made)
+    n_motors = len(ratings["C_nom"])
+    fig = Figure(1600, 1600)
+    # fixed margins for 5 rows of titled panels with tick labels, axis labels and legends
+    slot = grid(5, 12, left=0.045, right=0.99, bottom=0.035, top=0.945, wspace=1.6, hspace=0.42)
+    boxes = [slot(r, r + 1, 4 * j, 4 * j + 4) for j in range(3) for r in (0, 1)]
+    boxes += [slot(2, 3, 3 * k, 3 * k + 3) for k in range(n_motors)]
+    boxes += [slot(3, 4, 3 * k, 3 * k + 3) for k in range(4)]
+    boxes += [slot(4, 5, 0, 6), slot(4, 5, 6, 12)]
+    axes = iter([fig.panel(b) for b in boxes])
     _forces(axes, log)
     _torques(axes, log, ratings)
     _contributions(axes, log)
@@ -121,8 +98,7 @@ def build_figure(log: RunLog, ratings: dict | None = None, title: str = "",
     return fig
 
 
-def write_report(path, log: RunLog, ratings: dict | None = None, title: str = "",
-                 empty: tuple[Figure, list] | None = None) -> Path:
+def write_report(path, log: RunLog, ratings: dict | None = None, title: str = "") -> Path:
     """Write the PNG summary of ``log`` to ``path`` (atomically); return the path.
 
     ``ratings`` = {"C_nom": [one per motor], "C_max": [one per motor]} in N·m (at most 4
@@ -130,17 +106,12 @@ def write_report(path, log: RunLog, ratings: dict | None = None, title: str = ""
     panels; default :data:`DEFAULT_RATINGS` (the haptic interface). A position-controlled
     device's log (a platform reference in it, the S.L.O.T.H.) gets the tracking panels of
     :mod:`haptic_sim.outputs.tracking_figure` instead (its ratings are required).
-    ``empty``: :func:`empty_figure`'s result, made earlier for as many motors (else made here;
-    unused for a tracking log).
     """
     if tracking_figure.is_tracking_log(log) and ratings is not None:
         fig = tracking_figure.build_figure(log, ratings, title)
     else:
-        ratings = DEFAULT_RATINGS if ratings is None else ratings
-        if empty is not None and len(empty[1]) != PANELS_BESIDE_TORQUES + len(ratings["C_nom"]):
-            empty = None  # made for another number of motors
-        fig = build_figure(log, ratings, title, empty)
+        fig = build_figure(log, ratings, title)
     path = Path(path)
     with atomic_output(path) as tmp:
-        fig.savefig(tmp, format="png", pil_kwargs={"compress_level": 1})
+        fig.save_png(tmp)
     return path

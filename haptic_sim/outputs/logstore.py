@@ -6,8 +6,8 @@ sample, 2504 B for the default run: 250 MB for 100 s at 1 kHz). ``haptic-sim run
 in a file of its output folder mapped MAP_SHARED (:meth:`LogStorage.in_directory`): the
 kernel writes the pages back to the disk and may drop them, so the run does not need the
 log's size in memory, and the processes that write report.png and run.rrd read the same
-pages (the report child maps the file itself, outputs.forked_writers; the run.rrd child
-inherits the mapping at its fork). The file is removed as soon as it is created: only its
+pages (the writers' children, forked before the log exists, map the file themselves:
+outputs.forked_writers). The file is removed as soon as it is created: only its
 descriptor and the mappings keep it, so nothing is ever left behind, not even after a crash,
 and its space goes back to the file system when the last of them closes. Its size is that
 of the log, reserved when the log is made (the row count is known before the run, the
@@ -128,11 +128,15 @@ class LogStorage:
             xquat.fill(0.0)
         return data, xpos, xquat
 
-    def rows(self, layout: FileLayout, n: int) -> np.ndarray:
-        """The first ``n`` rows of the log laid out as ``layout``, mapped read-only: for a
-        process forked before the log was made (the report.png writer), the same pages."""
-        buf = mmap.mmap(self.fd, layout.rows_bytes, flags=mmap.MAP_SHARED, prot=mmap.PROT_READ)
-        return np.frombuffer(buf, dtype=np.float64, count=n * layout.n_columns).reshape(n, layout.n_columns)
+    def log_arrays(self, layout: FileLayout, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``data``, ``body_xpos`` and ``body_xquat`` of the first ``n`` samples of the log laid
+        out as ``layout``, mapped read-only: for a process forked before the log was made (the
+        report.png and run.rrd writers, outputs.forked_writers), the same pages."""
+        buf = mmap.mmap(self.fd, layout.nbytes, flags=mmap.MAP_SHARED, prot=mmap.PROT_READ)
+        flat = np.frombuffer(buf, dtype=np.float64)
+        m, c, b = layout.n_max, layout.n_columns, layout.n_bodies
+        return (flat[: m * c].reshape(m, c)[:n], flat[m * c: m * (c + 3 * b)].reshape(m, b, 3)[:n],
+                flat[m * (c + 3 * b): m * (c + 7 * b)].reshape(m, b, 4)[:n])
 
     def close(self) -> None:
         if self.fd is not None:

@@ -1,10 +1,9 @@
-"""The panel helpers the report figures share (report.png, the tracking report)."""
+"""The panel helpers the report figures share (report.png, the tracking report), drawn by
+outputs.raster."""
 from __future__ import annotations
 
 import numpy as np
-from matplotlib import rcParams
-from matplotlib.ticker import MaxNLocator
-
+from haptic_sim.outputs.raster import Panel
 from haptic_sim.outputs.runlog import RunLog
 
 
@@ -30,49 +29,20 @@ def envelope(t: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS) -> tupl
     return t[idx], y[idx]
 
 
-#: matplotlib's colour cycle, read once: a colour named "Cn" is looked up in
-#: rcParams["axes.prop_cycle"] at every use, about 3 ms each in matplotlib 3.11 (a tenth of
-#: report.png's drawing for its 62 traces); :func:`series` resolves the names here
-CYCLE = tuple(rcParams["axes.prop_cycle"].by_key().get("color", ["k"]))
-
-
-def series(ax, log: RunLog, column: str, label: str, scale: float = 1.0, **style) -> np.ndarray | None:
+def series(ax: Panel, log: RunLog, column: str, label: str, scale: float = 1.0, **style) -> np.ndarray | None:
     """Plot ``column`` against t_s if the log has it (its :func:`envelope`); return the
-    plotted values. A ``color`` "Cn" is the n-th of :data:`CYCLE`, as matplotlib reads it."""
+    plotted values."""
     if column not in log.index:
         return None
-    c = style.get("color")
-    if isinstance(c, str) and c[:1] == "C" and c[1:].isdigit():
-        style["color"] = CYCLE[int(c[1:]) % len(CYCLE)]
     t, y = envelope(log.column("t_s"), log.column(column) * scale)
     ax.plot(t, y, label=label, lw=1.0, **style)
     return y
 
 
-TICKS_MADE = 7
-"""Major ticks made per axis by :func:`prepare`: MaxNLocator(5) places at most 6 in view (a
-seventh is made on demand)."""
-
-
-def prepare(ax) -> None:
-    """The parts of a panel that need no data: the time axis label, the grid and at most 5
-    major ticks per axis, the ticks made now. matplotlib builds each tick as artists (a line,
-    a grid line, a label) the first time an axis is drawn with that many: made with the
-    panel, they are only moved and relabelled when the data comes (report.png's child
-    prepares its panels while the run is simulated; making the ticks was about a quarter of
-    the drawing after the log arrived, issue 14)."""
+def finish(ax: Panel, title: str, ylabel: str) -> None:
+    """Title, axis labels and legend of a panel (the legend where it has lines)."""
+    ax.set_title(title)
     ax.set_xlabel("t [s]")
-    for axis in (ax.xaxis, ax.yaxis):
-        axis.set_major_locator(MaxNLocator(5))
-    ax.grid(True, alpha=0.3)
-    for axis in (ax.xaxis, ax.yaxis):
-        axis.get_major_ticks(TICKS_MADE)
-
-
-def finish(ax, title: str, ylabel: str) -> None:
-    """Title, label and legend of a :func:`prepare`d panel, drawn cheaply: the title at a
-    fixed height (an automatic one measures every tick label of the panel)."""
-    ax.set_title(title, fontsize=10, y=1.0, pad=4)
     ax.set_ylabel(ylabel)
     if ax.lines:
-        ax.legend(fontsize=8, loc="upper right")
+        ax.legend()

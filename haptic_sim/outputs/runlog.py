@@ -34,7 +34,7 @@ class RunLog:
         self.index = {c: k for k, c in enumerate(self.columns)}
         storage = _IN_MEMORY if self.storage is None else self.storage
         #: where the arrays are in ``storage``'s file (None: in memory): what a process forked
-        #: before the log was made maps to read the rows (forked_writers.ReportProcess)
+        #: before the log was made maps to read it (forked_writers)
         self.file_layout: FileLayout | None
         self.data, self.body_xpos, self.body_xquat, self.file_layout = storage.arrays(
             self.n_max, len(self.columns), self.n_bodies)
