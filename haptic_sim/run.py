@@ -99,33 +99,42 @@ def _run_and_write(scn: Scenario, out_dir: Path, storage: LogStorage, rrd: bool,
         if "run.rrd" in children:
             with ph("run.rrd: log sent to the child"):
                 children["run.rrd"].send(result.log, path=out_dir / "run.rrd", model=result.model, **rrd_kwargs)
-    except BaseException:
+    except BaseException:  # nothing to write, or only part of it sent
         for child in children.values():
-            child.cancel()
+            child.kill()
         raise
     m["outputs"] = (["metrics.json", "timeseries.parquet"] + (["report.png"] if report else [])
                     + (["run.rrd"] if rrd else []))
-    if rrd and "run.rrd" not in children:
-        with ph("run.rrd"):
-            from haptic_sim.outputs.recording import write_rrd
-
-            write_rrd(out_dir / "run.rrd", result.model, result.log, spawn=spawn, **rrd_kwargs)
-    with ph("timeseries.parquet"):
-        result.log.write_parquet(out_dir / "timeseries.parquet")
-    if report and "report.png" not in children:
-        with ph("report.png"):
-            from haptic_sim.outputs.figures import write_report
-
-            write_report(out_dir / "report.png", result.log, ratings, title=title)
+    waiting = list(children.items())  # the children not collected yet
     failed = None
-    for name, proc in children.items():  # every child collected before a failure is raised
-        w0 = time.perf_counter()
-        try:
-            cpu = proc.wait()
-        except RuntimeError as exc:
-            failed = failed or exc
-            continue
-        ph.add(f"{name}: waiting for the child (CPU: the child's)", time.perf_counter() - w0, cpu)
+    try:
+        if rrd and "run.rrd" not in children:
+            with ph("run.rrd"):
+                from haptic_sim.outputs.recording import write_rrd
+
+                write_rrd(out_dir / "run.rrd", result.model, result.log, spawn=spawn, **rrd_kwargs)
+        with ph("timeseries.parquet"):
+            result.log.write_parquet(out_dir / "timeseries.parquet")
+        if report and "report.png" not in children:
+            with ph("report.png"):
+                from haptic_sim.outputs.figures import write_report
+
+                write_report(out_dir / "report.png", result.log, ratings, title=title)
+        while waiting:  # every child collected before a failure is raised
+            name, proc = waiting[0]
+            w0 = time.perf_counter()
+            try:
+                cpu = proc.wait()
+            except RuntimeError as exc:
+                waiting.pop(0)
+                failed = failed or exc
+                continue
+            waiting.pop(0)
+            ph.add(f"{name}: waiting for the child (CPU: the child's)", time.perf_counter() - w0, cpu)
+    except BaseException:  # interrupted, or a write failed here: the children stop, nothing half-made is left
+        for _, proc in waiting:
+            proc.kill()
+        raise
     if failed is not None:
         raise failed
     with ph("scenario.resolved.json, metrics.json"):

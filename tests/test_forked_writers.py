@@ -61,10 +61,31 @@ def test_a_failing_child_fails_the_run(tmp_path):
 
 
 @pytest.mark.parametrize("kind", [forked_writers.ReportProcess, forked_writers.RrdProcess])
-def test_cancel_before_any_log_leaves_nothing(tmp_path, kind):
+def test_kill_before_any_log_leaves_nothing(tmp_path, kind):
     child = kind()
-    child.cancel()
+    child.kill()
     assert not list(tmp_path.iterdir())
+
+
+def test_killing_an_earlier_child_does_not_wait_for_a_later_one(tmp_path):
+    """Each child closes the pipes of the children forked before it: an earlier one sees the
+    end of its pipe when the parent stops it (it used to wait for ever, the later child
+    holding its pipe open, whenever a run stopped between the forks and the sending)."""
+    import time
+
+    first, second = forked_writers.ReportProcess(), forked_writers.RrdProcess()
+    t0 = time.monotonic()
+    first.wait()  # nothing sent: the pipe's end reaches the first child at once
+    assert time.monotonic() - t0 < 30
+    second.kill()
+
+
+def test_a_child_stopped_while_it_writes_leaves_no_file(tmp_path):
+    """kill() while the child writes: neither the file nor its temporary stays."""
+    child = forked_writers.ReportProcess()
+    child.send(_wave_log(), path=tmp_path / "report.png", ratings={"C_nom": [0.3], "C_max": [0.6]}, title="w")
+    child.kill()
+    assert [p.name for p in tmp_path.iterdir() if p.name != "report.png"] == []
 
 
 def _contents(path) -> dict:

@@ -24,11 +24,15 @@ parent sends nothing (the run stopped first) writes nothing and exits 0.
 """
 from __future__ import annotations
 
+import contextlib
 import importlib.abc
 import os
 import pickle
+import signal
 import sys
 import struct
+import threading
+import time
 import traceback
 
 import numpy as np
@@ -51,6 +55,22 @@ def _read_exactly(fd: int, view: memoryview) -> bool:
             return False
         got += k
     return True
+
+
+PIPE_BYTES = 1 << 20
+"""The pipe's capacity asked for (Linux's default limit, /proc/sys/fs/pipe-max-size): run.rrd's
+header holds the model (0.4 MB of MJB for the haptic interface), which a 64 KB pipe would
+make the parent wait for the child to finish importing rerun before it goes on."""
+
+
+def _widen(fd: int) -> None:
+    """Ask for a pipe of :data:`PIPE_BYTES` (Linux); elsewhere, or refused, the default stays."""
+    try:
+        import fcntl
+
+        fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+    except (ImportError, AttributeError, OSError):
+        pass
 
 
 def _bytes(a: np.ndarray) -> memoryview:
@@ -104,33 +124,87 @@ def _rrd_child(fd: int, storage: LogStorage | None) -> None:
         write_rrd(h.pop("path"), h.pop("model"), log, **h)
 
 
+KILL_AFTER_S = 5.0
+"""How long :meth:`_EarlyChild.kill` gives a child to end on SIGTERM before SIGKILL."""
+
+
+class _Stopped(BaseException):
+    """Raised in a child by its parent's SIGTERM (:meth:`_EarlyChild.kill`)."""
+
+
+_writing = [False]
+"""In a child: True while it works (a SIGTERM then unwinds it, :class:`_Stopped`, so that
+the file being written is removed); once it is ending, a SIGTERM ends it at once."""
+
+
+def _stop(signum, frame):
+    if _writing[0]:
+        _writing[0] = False  # once: a second SIGTERM cannot interrupt the unwinding
+        raise _Stopped
+    os._exit(1)
+
+
+def _child_main(self_type, r: int, w: int, storage: LogStorage | None) -> None:
+    """The child's life, ended by ``os._exit`` (0 written, 1 failed or stopped)."""
+    code = 1
+    try:
+        keep = {r, None if storage is None else storage.fd}
+        for fd in {w, *_EarlyChild._write_ends} - keep:
+            with contextlib.suppress(OSError):  # closed already
+                os.close(fd)
+        _EarlyChild._write_ends = set()
+        if threading.current_thread() is threading.main_thread():  # else handlers cannot be set
+            # an interrupt is the parent's to handle: it kills its children (a Ctrl-C on a
+            # terminal reaches the whole process group)
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            _writing[0] = True
+            signal.signal(signal.SIGTERM, _stop)
+        self_type._work(r, storage)
+        code = 0
+    except _Stopped:  # the parent's kill(): the file's temporary was removed on the way out
+        pass
+    except BaseException:  # noqa: BLE001 - reported on stderr, the exit code tells the parent
+        traceback.print_exc()
+    finally:
+        _writing[0] = False
+        sys.stderr.flush()
+        os._exit(code)
+
+
 class _EarlyChild:
     """A child process forked before the simulation, which imports its writer's library
     while the parent simulates: start it with ``Cls(storage)`` (``storage``: the LogStorage
     the log will be made in, whose file the child inherits; None: the log comes through the
     pipe), hand it the log with :meth:`send`, collect it with :meth:`wait` (which raises if
-    the child failed); :meth:`cancel` when there is nothing to write."""
+    the child failed); :meth:`kill` when there is nothing to write or the run stopped."""
 
     _work = None  # the child's function: (pipe's read end, storage)
     failure = ""
+    #: this process's write ends of its children's pipes: a child forked later must not keep
+    #: one open (closed in it at once), or an earlier child would never see its pipe end
+    #: when the parent cancels it (and the parent would wait for it for ever)
+    _write_ends: set[int] = set()
 
     def __init__(self, storage: LogStorage | None = None):
         self.storage = storage
         r, w = os.pipe()
+        _widen(w)
         pid = os.fork()
-        if pid == 0:  # the child
-            os.close(w)
-            code = 1
+        if pid == 0:  # the child: whatever happens, it ends here, never back in the parent's code
             try:
-                type(self)._work(r, storage)
-                code = 0
-            except BaseException:  # noqa: BLE001 - reported on stderr, the exit code tells the parent
-                traceback.print_exc()
-            finally:
-                sys.stderr.flush()
-                os._exit(code)
+                _child_main(type(self), r, w, storage)
+            finally:  # reached only if a SIGTERM interrupted _child_main's own ending
+                os._exit(1)
         os.close(r)
         self.pid, self._w = pid, w
+        _EarlyChild._write_ends.add(w)
+
+    def _close(self) -> None:
+        """Close the pipe's write end: the child reads its end (the log, or nothing)."""
+        if self._w is not None:
+            _EarlyChild._write_ends.discard(self._w)
+            os.close(self._w)
+            self._w = None
 
     def send(self, log: RunLog, **header) -> None:
         """``header`` (the writer's arguments, pickled) and the log: its samples' rows and
@@ -139,6 +213,7 @@ class _EarlyChild:
         in_file = self.storage is not None and log.storage is self.storage and log.file_layout is not None
         layout = log.file_layout if in_file else None
         meta = pickle.dumps((header, list(log.columns), log.n, log.n_bodies, list(log.body_names), layout))
+        _EarlyChild._write_ends.discard(self._w)
         with os.fdopen(self._w, "wb") as f:
             self._w = None
             f.write(_LEN.pack(len(meta)))
@@ -147,17 +222,28 @@ class _EarlyChild:
                 for a in (log.data, log.body_xpos, log.body_xquat):
                     f.write(_bytes(np.ascontiguousarray(a[: log.n])))
 
-    def cancel(self) -> None:
-        if self._w is not None:
-            os.close(self._w)
-            self._w = None
-        os.waitpid(self.pid, 0)
+    def kill(self) -> None:
+        """Stop the child now, whatever it is doing (nothing to write, a failed or interrupted
+        parent), and collect it: SIGTERM, on which it leaves what it is writing
+        (outputs.files.atomic_output removes the temporary file) and exits; SIGKILL after
+        :data:`KILL_AFTER_S` if it has not (a child stuck in a library's C code, where
+        Python's handler cannot run)."""
+        self._close()
+        try:
+            os.kill(self.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            pass
+        deadline = time.monotonic() + KILL_AFTER_S
+        while os.waitpid(self.pid, os.WNOHANG)[0] == 0:
+            if time.monotonic() > deadline:
+                os.kill(self.pid, signal.SIGKILL)
+                os.waitpid(self.pid, 0)
+                break
+            time.sleep(0.005)
 
     def wait(self) -> float:
         """Wait for the child; return its CPU time [s]; raise if it failed."""
-        if self._w is not None:  # never sent: the child ends without writing
-            os.close(self._w)
-            self._w = None
+        self._close()  # never sent: the child ends without writing
         _, status, ru = os.wait4(self.pid, 0)
         if os.waitstatus_to_exitcode(status) != 0:
             raise RuntimeError(f"{self.failure} (the child process's error is above)")
