@@ -21,23 +21,27 @@ SOURCES = {"haptic_sim": ROOT / "haptic_sim", "haptic_sim.controllers": ROOT / "
 
 #: the loop's modules (haptic_sim/cosim.py and its kernels)
 LOOP = ("haptic_sim.cosim", "haptic_sim.loop_kernels", "haptic_sim.compiled_loop")
+#: the entry points: the command line, the benchmarks, the warm server
+ENTRY = ("haptic_sim.cli", "haptic_sim.bench", "haptic_sim.bench_e2e", "haptic_sim.server")
+#: ``haptic-sim run`` and the entry points
+TOP = ("haptic_sim.run", *ENTRY)
 #: layer -> the packages/modules it may not import (prefixes of module names)
 FORBIDDEN = {
     "haptic_sim.engine": ("haptic_sim.devices", "haptic_sim.controllers", "haptic_sim.config", "haptic_sim.outputs",
-                          "haptic_sim.batch", *LOOP, "haptic_sim.run", "haptic_sim.cli", "haptic_sim.bench", "mujoco"),
+                          "haptic_sim.batch", *LOOP, *TOP, "mujoco"),
     "haptic_sim.devices": ("haptic_sim.controllers", "haptic_sim.config", "haptic_sim.outputs", "haptic_sim.batch",
-                           *LOOP, "haptic_sim.run", "haptic_sim.cli", "haptic_sim.bench"),
+                           *LOOP, *TOP),
     "haptic_sim.controllers": ("mujoco", "haptic_sim.config", "haptic_sim.outputs", "haptic_sim.batch",
-                               *LOOP, "haptic_sim.run", "haptic_sim.cli", "haptic_sim.bench",
+                               *LOOP, *TOP,
                                "haptic_sim.devices.simulated", "haptic_sim.devices.checks",
                                "haptic_sim.devices.haptic_interface.plant", "haptic_sim.devices.haptic_interface.mjcf",
                                "haptic_sim.devices.haptic_interface.simulated",
                                "haptic_sim.devices.haptic_interface.checks"),
     "haptic_sim.config": ("haptic_sim.devices", "haptic_sim.outputs", "haptic_sim.batch", *LOOP,
-                          "haptic_sim.run", "haptic_sim.cli", "haptic_sim.bench", "haptic_sim.engine.actuators",
+                          *TOP, "haptic_sim.engine.actuators",
                           "haptic_sim.engine.lti", "haptic_sim.engine.sensors", "mujoco", "numba"),
-    "haptic_sim.outputs": ("haptic_sim.batch", *LOOP, "haptic_sim.run", "haptic_sim.cli", "haptic_sim.bench"),
-    "haptic_sim.batch": ("haptic_sim.cli", "haptic_sim.bench"),
+    "haptic_sim.outputs": ("haptic_sim.batch", *LOOP, *TOP),
+    "haptic_sim.batch": ENTRY,
 }
 #: the one module of controllers/ that config may read: the table of the terms of eq. 8.2 (pure data)
 ALLOWED = {"haptic_sim.config": ("haptic_sim.controllers.terms",)}

@@ -1,0 +1,335 @@
+"""``haptic-sim serve``: a warm process that answers ``haptic-sim run``, so that a run does
+not pay the imports and the kernels' loading again (issue 14: about 2.5 s of a 3 s run).
+
+The server imports what a run needs (pydantic and the scenario models, NumPy, MuJoCo, numba
+and the loop's modules, Pillow), loads the compiled kernels by simulating the shipped
+default scenario for a few milliseconds, and then listens on a UNIX socket
+(:func:`socket_path`). ``haptic-sim run`` (the client, :func:`forward`) connects to it when
+it is there and sends its arguments, its working directory, its environment and its
+standard input, output and error (the descriptors themselves, SCM_RIGHTS); the server forks
+a worker per request, which takes them as its own and runs the command as the CLI would run
+it (the same code: the CLI's ``run_here``, given to :func:`serve`), its output going straight to the client's terminal
+or files; the worker sends its exit code back and exits. An interrupt of the client (Ctrl-C)
+is passed to the worker as SIGINT. The results are the CLI's own: the worker is a fresh
+fork of the same warm state for every run (nothing a run changes survives it), as a sweep
+worker runs many scenarios in one process.
+
+A worker refuses a request, and the client then runs the command itself, when the server
+no longer matches what the client would load: a source file of haptic_sim or a model file
+changed since the server started (then the server stops too), or the environment differs
+in a variable read at import (:data:`IMPORT_ENV`). No server: the client's connection
+attempt is one failed ``stat``.
+
+The socket is private: its folder is made mode 0700 and the socket 0600, and the server
+refuses a folder that is another user's, open to others, or a link; the requests are pickles,
+which only the user who could run the command anyway can send. The server runs in the
+foreground (``haptic-sim serve``) and logs each request's exit on its stderr; Ctrl-C or
+SIGTERM stops it (each worker has a session of its own: the requests running then finish),
+and so do ``--idle`` seconds without a request. POSIX only (fork, UNIX sockets, descriptor
+passing).
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import pickle
+import signal
+import socket
+import stat
+import struct
+import sys
+import time
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+
+from haptic_sim.paths import DATA_ROOT, MODELS_DIR
+
+SOCKET_ENV = "HAPTIC_SIM_SERVER"
+"""The socket's path, where the default (:func:`socket_path`) does not suit."""
+IMPORT_ENV = ("NUMBA_", "MUJOCO_", "OPENBLAS_", "OMP_", "MKL_", "PYTHON", "LD_")
+"""Environment variables read when the libraries are imported: a request whose values
+differ from the server's is run by the client itself."""
+_LEN = struct.Struct("<Q")
+_CODE = struct.Struct("<q")
+_STALE, _PID, _EXIT = b"S", b"P", b"C"
+_REFUSED = 100
+"""A worker's exit status when it refused its request (the client runs it) or got none."""
+
+
+def available() -> bool:
+    return hasattr(os, "fork") and hasattr(socket, "AF_UNIX") and hasattr(socket, "send_fds")
+
+
+def socket_path() -> Path:
+    """$HAPTIC_SIM_SERVER, else ``<runtime dir>/haptic-sim-<uid>/<key>.sock``: the runtime dir
+    is $XDG_RUNTIME_DIR or the temporary folder, the key a hash of this checkout's (or
+    installation's) package folder, so that two checkouts have two servers."""
+    given = os.environ.get(SOCKET_ENV)
+    if given:
+        return Path(given)
+    base = os.environ.get("XDG_RUNTIME_DIR") or "/tmp"
+    key = hashlib.sha1(str(DATA_ROOT.resolve()).encode()).hexdigest()[:16]
+    return Path(base) / f"haptic-sim-{os.getuid()}" / f"{key}.sock"
+
+
+def _import_env(env) -> dict:
+    return {k: v for k, v in env.items() if k.startswith(IMPORT_ENV)}
+
+
+# --- the client -------------------------------------------------------------------------
+
+
+def forward(argv: list[str]) -> int | None:
+    """Run ``haptic-sim`` with ``argv`` on the server; its exit code, or None when there is
+    no server or it refuses the request (the caller then runs the command itself)."""
+    if not available():
+        return None
+    path = socket_path()
+    try:
+        path.stat()
+    except OSError:
+        return None
+    sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    try:
+        sock.connect(str(path))
+    except OSError:  # a socket left by a server that is gone
+        sock.close()
+        return None
+    with sock:
+        req = pickle.dumps({"argv": list(argv), "cwd": os.getcwd(), "env": dict(os.environ),
+                            "executable": os.path.realpath(sys.executable)})
+        sys.stdout.flush()
+        sys.stderr.flush()
+        try:
+            socket.send_fds(sock, [_LEN.pack(len(req)) + req], [0, 1, 2])
+        except OSError:  # a standard stream closed, the server gone meanwhile
+            return None
+        return _await_exit(sock)
+
+
+def _recv_exactly(sock: socket.socket, n: int) -> bytes | None:
+    buf = b""
+    while len(buf) < n:
+        part = sock.recv(n - len(buf))
+        if not part:
+            return None
+        buf += part
+    return buf
+
+
+def _await_exit(sock: socket.socket) -> int | None:
+    """The worker's answer: None (refused), or its exit code; Ctrl-C meanwhile is sent to it
+    as SIGINT."""
+    pid = None
+    while True:
+        try:
+            kind = _recv_exactly(sock, 1)
+            if kind == _STALE:
+                return None
+            raw = None if kind is None else _recv_exactly(sock, _CODE.size)
+            if raw is None:
+                print("haptic-sim: error: the server's worker stopped without an exit code", file=sys.stderr)
+                return 4
+            value = _CODE.unpack(raw)[0]
+            if kind == _PID:
+                pid = value
+                continue
+            return int(value)
+        except KeyboardInterrupt:
+            if pid is not None:
+                try:
+                    os.kill(pid, signal.SIGINT)
+                except OSError:
+                    pass
+            else:
+                return 130
+
+
+# --- the server -------------------------------------------------------------------------
+
+
+def _stamps() -> dict[str, tuple[int, int]]:
+    """(mtime_ns, size) of every haptic_sim source file this process loaded, and of every
+    model file: what a worker compares before it runs."""
+    files = set()
+    for name, mod in list(sys.modules.items()):
+        f = getattr(mod, "__file__", None)
+        if f and (name == "haptic_sim" or name.startswith("haptic_sim.")):
+            files.add(f)
+    files.update(str(p) for p in MODELS_DIR.rglob("*") if p.is_file())
+    out = {}
+    for f in files:
+        try:
+            st = os.stat(f)
+            out[f] = (st.st_mtime_ns, st.st_size)
+        except OSError:
+            out[f] = (-1, -1)
+    return out
+
+
+def _preload() -> None:
+    """Import what a run needs and load the loop's kernels (a 5 ms run of the default
+    scenario) and the report's fonts (its figure drawn in memory); nothing is written.
+    rerun and pyarrow are left to the workers' children: both start threads at import."""
+    import io
+
+    from haptic_sim import run  # noqa: F401 - the run's modules
+    from haptic_sim.config.scenario import load_scenario
+    from haptic_sim.cosim import simulate
+    from haptic_sim.outputs.figures import build_figure
+    from haptic_sim.paths import SCENARIOS_DIR
+
+    res = simulate(load_scenario(SCENARIOS_DIR / "default.yaml", ["duration=0.005"]))
+    build_figure(res.log).save_png(io.BytesIO())
+
+
+def _threads() -> int:
+    try:
+        return len(os.listdir("/proc/self/task"))
+    except OSError:
+        import threading
+
+        return threading.active_count()
+
+
+def _private_folder(folder: Path) -> None:
+    from haptic_sim.config.base import InputError
+
+    folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    st = os.lstat(folder)
+    if not stat.S_ISDIR(st.st_mode) or st.st_uid != os.getuid() or st.st_mode & 0o077:
+        raise InputError(f"{folder} is not a private folder of this user (mode 0700): remove it, or give "
+                         f"another socket path in {SOCKET_ENV}")
+
+
+def _not_served(path: Path) -> None:
+    """Remove a socket left at ``path`` by a server that is gone; refuse one that answers."""
+    from haptic_sim.config.base import InputError
+
+    probe = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    try:
+        probe.connect(str(path))
+    except OSError:
+        try:
+            path.unlink()
+        except FileNotFoundError:
+            pass
+        return
+    finally:
+        probe.close()
+    raise InputError(f"a server already listens on {path}: use it, or stop it first (Ctrl-C where it runs)")
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def serve(run_command: Callable[[list[str]], int], idle_s: float = 900.0) -> int:
+    """Preload, listen on :func:`socket_path` and answer requests until ``idle_s`` seconds
+    pass without one, or Ctrl-C or SIGTERM; each worker runs its request's arguments with
+    ``run_command(argv) -> exit code`` (the CLI's ``run_here``). Returns 0."""
+    from haptic_sim.config.base import InputError
+
+    signal.signal(signal.SIGTERM, _interrupt)  # stopped as by Ctrl-C: the socket removed
+    path = socket_path()
+    _private_folder(path.parent)
+    _not_served(path)
+    _preload()
+    if _threads() != 1:  # a fork copies only the forking thread: another one's locks would stay held
+        raise InputError(f"the preloaded libraries started {_threads() - 1} thread(s), so workers cannot be forked "
+                         "safely: unset OPENBLAS_NUM_THREADS / OMP_NUM_THREADS (a value above 1 starts a pool)")
+    stamps, env = _stamps(), _import_env(os.environ)
+    listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    listener.bind(str(path))
+    os.chmod(path, 0o600)
+    listener.listen(16)
+    listener.settimeout(1.0)
+    workers: dict[int, float] = {}  # pid -> start
+    last = time.monotonic()
+    stop = False
+    print(f"haptic-sim: serving on {path} (stops after {idle_s:g} s without a run)", file=sys.stderr, flush=True)
+    try:
+        while not stop:
+            _reap(workers)
+            try:
+                conn, _ = listener.accept()
+            except socket.timeout:
+                if not workers and time.monotonic() - last > idle_s:
+                    break
+                continue
+            last = time.monotonic()
+            if _stamps() != stamps:  # the code or a model changed: this state is stale
+                conn.sendall(_STALE)
+                conn.close()
+                print("haptic-sim: the sources changed since the server started: stopping", file=sys.stderr)
+                stop = True
+                continue
+            pid = os.fork()
+            if pid == 0:
+                listener.close()
+                os.setsid()  # its own session: a Ctrl-C where the server runs lets the running requests finish
+                code = 4
+                try:
+                    code = _worker(conn, env, run_command)
+                except BaseException:  # noqa: BLE001 - a worker's own failure: on the client's stderr once it has it
+                    traceback.print_exc()
+                finally:
+                    sys.stderr.flush()
+                    os._exit(code)
+            workers[pid] = time.monotonic()
+            conn.close()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        listener.close()
+        try:
+            path.unlink()
+        except FileNotFoundError:
+            pass
+        _reap(workers, block=True)  # the running ones finish
+    return 0
+
+
+def _reap(workers: dict[int, float], block: bool = False) -> None:
+    """Collect the finished workers (all of them: ``block``) and log each on stderr."""
+    for pid in list(workers):
+        try:
+            got, status = os.waitpid(pid, 0 if block else os.WNOHANG)
+        except ChildProcessError:
+            got, status = pid, 0
+        if not got:
+            continue
+        code = os.waitstatus_to_exitcode(status)
+        what = "not run here (refused: the client runs it; or no request)" if code == _REFUSED else f"exit {code}"
+        print(f"haptic-sim serve: request {pid}: {what} after {time.monotonic() - workers.pop(pid):.2f} s",
+              file=sys.stderr, flush=True)
+
+
+def _worker(conn: socket.socket, env: dict, run_command: Callable[[list[str]], int]) -> int:
+    """Take the request's descriptors and environment, run the command, send the exit code."""
+    head, fds, _, _ = socket.recv_fds(conn, _LEN.size, 3)
+    if len(head) < _LEN.size or len(fds) != 3:  # no request (a probe of _not_served)
+        return _REFUSED
+    body = _recv_exactly(conn, _LEN.unpack(head[: _LEN.size])[0] - (len(head) - _LEN.size)) or b""
+    req = pickle.loads(head[_LEN.size:] + body)
+    if _import_env(req["env"]) != env or req["executable"] != os.path.realpath(sys.executable):
+        conn.sendall(_STALE)
+        return _REFUSED
+    conn.sendall(_PID + _CODE.pack(os.getpid()))
+    for target, fd in enumerate(fds):
+        os.dup2(fd, target)
+        os.close(fd)
+    sys.stdin = open(0, closefd=False)
+    sys.stdout = open(1, "w", buffering=1, encoding="utf-8", errors="backslashreplace", closefd=False)
+    sys.stderr = open(2, "w", buffering=1, encoding="utf-8", errors="backslashreplace", closefd=False)
+    os.chdir(req["cwd"])
+    os.environ.clear()
+    os.environ.update(req["env"])
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    code = run_command(req["argv"])
+    sys.stdout.flush()
+    sys.stderr.flush()
+    conn.sendall(_EXIT + _CODE.pack(code))
+    return code
