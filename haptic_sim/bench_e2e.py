@@ -121,7 +121,8 @@ def bench_e2e(scenario: str | Path, repeats: int = 5, against: str | Path | None
                             phases.setdefault(name, []).append((w, c))
     finally:
         if server is not None:
-            server.send_signal(signal.SIGINT)  # it removes its socket and waits for its workers
+            server.send_signal(signal.SIGTERM)  # it removes its socket and waits for its workers (SIGINT
+            # may be ignored: a background job of a shell without job control ignores it)
             server.wait()
         shutil.rmtree(tmp, ignore_errors=True)
 

@@ -38,9 +38,19 @@ def served(tmp_path):
         assert time.monotonic() < deadline, "the server did not start listening in 120 s"
         time.sleep(0.1)
     yield env, proc
-    proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=60)
+    _stop(proc)
     assert not (tmp_path / "sock" / "s.sock").exists(), "the server removes its socket"
+
+
+def _stop(proc):
+    """SIGTERM, as Ctrl-C (which a background job of a shell without job control ignores)."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=60)
+
+
+def _default_sigint():
+    signal.signal(signal.SIGINT, signal.SIG_DFL)  # whatever the test runner's shell ignores
 
 
 def _drop_wall_clock(m: dict) -> dict:
@@ -64,8 +74,7 @@ def test_a_served_run_writes_what_its_own_process_writes(served, tmp_path):
             np.testing.assert_array_equal(ta.column(c).to_numpy(), tb.column(c).to_numpy(), err_msg=c)
     assert sorted(p.name for p in (tmp_path / "served").iterdir()) == sorted(p.name for p in (tmp_path / "alone").iterdir())
     # the request was the server's: its worker's exit is in the server's log
-    proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=60)
+    _stop(proc)
     log = proc.stderr.read()
     assert "exit 0" in log, log
 
@@ -87,8 +96,7 @@ def test_a_request_with_another_import_environment_runs_in_the_client(served, tm
     r = _cli(["run", "scenarios/default.yaml", "--set", "duration=0.05", "--out", str(tmp_path / "o")],
              dict(env, PYTHONHASHSEED=seed), tmp_path)
     assert r.returncode == 0 and (tmp_path / "o" / "metrics.json").exists(), r.stderr
-    proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=60)
+    _stop(proc)
     assert "refused" in proc.stderr.read()
 
 
@@ -115,7 +123,8 @@ def test_ctrl_c_of_the_client_interrupts_the_served_run(served, tmp_path):
     env, _ = served
     client = subprocess.Popen([sys.executable, "-m", "haptic_sim.cli", "run", "scenarios/default.yaml", "--set",
                                "duration=60", "--out", str(tmp_path / "long")], env=env, cwd=tmp_path,
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              preexec_fn=_default_sigint)
     time.sleep(3.0)  # the worker is simulating by now (a 60 s run takes about 6 s)
     client.send_signal(signal.SIGINT)
     out, err = client.communicate(timeout=120)
