@@ -440,7 +440,7 @@ def build_parser() -> argparse.ArgumentParser:
     zr.set_defaults(func=cmd_zwidth_report)
 
     sv = sub.add_parser("serve", help="keep a warm process that answers 'haptic-sim run' of this checkout (its "
-                        "imports and compiled kernels loaded once): a run then takes about a second")
+                        "imports and compiled kernels loaded once): a run then takes half the time")
     sv.add_argument("--idle", type=float, default=900.0, metavar="SECONDS",
                     help="stop after this many seconds without a run (default 900)")
     sv.set_defaults(func=cmd_serve)

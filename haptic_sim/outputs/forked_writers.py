@@ -5,8 +5,9 @@ run`` uses a second core while it simulates and writes its other outputs. POSIX 
 Both children (:class:`ReportProcess`, :class:`RrdProcess`) are forked before the simulation
 (one thread then: nothing but this process's own state is copied), so that each imports its
 library while the parent simulates: Pillow for report.png, and rerun (about 0.9 s, which used
-to follow the simulation, issue 14). Once the log is finished the parent sends each a small pickled header
-through a pipe (the writer's arguments; run.rrd's MjModel pickles as its MJB, 0.4 MB). A log
+to follow the simulation, issue 14). Once the log is finished the parent sends each a small
+pickled header through a pipe (the writer's arguments; run.rrd's MjModel pickles as its MJB,
+0.4 MB: the pipe is widened to 1 MB so that the parent does not wait for the child). A log
 kept in the file of the run's LogStorage (outputs.logstore: a removed file of the output
 folder, its descriptor inherited at the fork) is mapped by the children and written from the
 pages the parent wrote, so that the outputs cost no second copy of the log (250 MB of rows
@@ -19,8 +20,10 @@ small input is a pandas object, and that question imports pandas (0.3-0.4 s) whe
 installed; without it pyarrow takes its documented pandas-less path.
 
 Each child writes its file atomically (outputs.files) and exits 0, or prints its traceback
-and exits 1, which :meth:`_EarlyChild.wait` turns into an error of the run; a child whose
-parent sends nothing (the run stopped first) writes nothing and exits 0.
+and exits 1, which :meth:`_EarlyChild.wait` turns into an error of the run. A run that stops
+(a failure, an interrupt) stops its children (:meth:`_EarlyChild.kill`): nothing half-made
+is left. Each child closes the pipes of the children forked before it and ignores SIGINT
+(the parent decides), and never returns into the parent's code.
 """
 from __future__ import annotations
 
