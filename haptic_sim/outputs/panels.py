@@ -3,9 +3,9 @@ outputs.raster."""
 from __future__ import annotations
 
 import numpy as np
+
 from haptic_sim.outputs.raster import Panel
 from haptic_sim.outputs.runlog import RunLog
-
 
 MAX_POINTS = 2000
 """Most points drawn per trace: 1000 bins of a minimum and a maximum each (a panel is about
