@@ -80,7 +80,7 @@ def _font_file() -> str | None:
 @lru_cache(maxsize=None)
 def font(points: float) -> ImageFont.FreeTypeFont:
     """The font at ``points`` (at :data:`DPI`, drawn at :data:`SUPERSAMPLE`)."""
-    size = max(1, int(round(points * DPI / 72 * SUPERSAMPLE)))
+    size = max(1, int(round(_px(points))))
     path = _font_file()
     return ImageFont.truetype(path, size) if path else ImageFont.load_default(size)
 
@@ -247,7 +247,13 @@ def grid(nrows: int, ncols: int, left: float, right: float, bottom: float, top: 
 
 
 def _px(points: float) -> float:
+    """``points`` in pixels of the drawing (at :data:`DPI`, times :data:`SUPERSAMPLE`)."""
     return points * DPI / 72 * SUPERSAMPLE
+
+
+def _thin() -> int:
+    """The width in pixels of the frame, grid, tick and legend-box lines (0.8 pt, matplotlib's)."""
+    return max(1, int(round(_px(0.8))))
 
 
 def _dashed(xy: np.ndarray, style: str, width_px: float) -> list[np.ndarray]:
@@ -298,12 +304,12 @@ def _draw_panel(img: Image.Image, draw: ImageDraw.ImageDraw, ax: Panel) -> None:
     def Y(v):
         return y1 - (np.asarray(v) - ylim[0]) / (ylim[1] - ylim[0]) * (y1 - y0)
 
-    tick_font, tick_len = font(10), _px(3.5)
+    tick_font, tick_len, thin = font(10), _px(3.5), _thin()
     xt, yt = nice_ticks(*xlim), nice_ticks(*ylim)
     for v in X(xt):  # the grid under the data
-        draw.line([v, y0, v, y1], fill=_GRID, width=max(1, int(round(_px(0.8)))))
+        draw.line([v, y0, v, y1], fill=_GRID, width=thin)
     for v in Y(yt):
-        draw.line([x0, v, x1, v], fill=_GRID, width=max(1, int(round(_px(0.8)))))
+        draw.line([x0, v, x1, v], fill=_GRID, width=thin)
     clip = Image.new("RGB", (int(math.ceil(x1 - x0)) + 1, int(math.ceil(y1 - y0)) + 1), "white")
     inner = ImageDraw.Draw(clip)  # the data, cut at the frame
     for ln in ax.lines:
@@ -312,18 +318,18 @@ def _draw_panel(img: Image.Image, draw: ImageDraw.ImageDraw, ax: Panel) -> None:
         _draw_polyline(inner, xy, ln.color, _px(ln.width), ln.style)
     mask = Image.eval(clip.convert("L"), lambda p: 0 if p == 255 else 255)
     img.paste(clip, (int(round(x0)), int(round(y0))), mask)
-    draw.rectangle([x0, y0, x1, y1], outline=_FRAME, width=max(1, int(round(_px(0.8)))))
+    draw.rectangle([x0, y0, x1, y1], outline=_FRAME, width=thin)
     xlabels, xpower = tick_labels(xt)
     ylabels, ypower = tick_labels(yt)
     for v, s in zip(X(xt), xlabels):
-        draw.line([v, y1, v, y1 + tick_len], fill=_FRAME, width=max(1, int(round(_px(0.8)))))
+        draw.line([v, y1, v, y1 + tick_len], fill=_FRAME, width=thin)
         draw.text((v, y1 + tick_len + _px(3.5)), s, fill=_TEXT, font=tick_font, anchor="mt")
     widest = 0
     for v, s in zip(Y(yt), ylabels):
-        draw.line([x0 - tick_len, v, x0, v], fill=_FRAME, width=max(1, int(round(_px(0.8)))))
+        draw.line([x0 - tick_len, v, x0, v], fill=_FRAME, width=thin)
         draw.text((x0 - tick_len - _px(3.5), v), s, fill=_TEXT, font=tick_font, anchor="rm")
         widest = max(widest, _text_size(s, tick_font)[0])
-    label_font = font(10)
+    label_font = tick_font  # 10 pt, as matplotlib's axis labels
     if ax.xlabel:
         draw.text(((x0 + x1) / 2, y1 + tick_len + _px(3.5) + _px(10) + _px(4)), ax.xlabel, fill=_TEXT,
                   font=label_font, anchor="mt")
@@ -341,7 +347,7 @@ def _draw_panel(img: Image.Image, draw: ImageDraw.ImageDraw, ax: Panel) -> None:
     if xpower:
         draw.text((x1, y1 + tick_len + _px(3.5) + _px(12)), xpower, fill=_TEXT, font=tick_font, anchor="rt")
     if ax.title:
-        draw.text(((x0 + x1) / 2, y0 - _px(4)), ax.title, fill=_TEXT, font=font(10), anchor="md")
+        draw.text(((x0 + x1) / 2, y0 - _px(4)), ax.title, fill=_TEXT, font=tick_font, anchor="md")
     if ax.legend_on:
         _draw_legend(draw, [ln for ln in ax.lines if ln.label], x1, y0)
 
@@ -350,7 +356,7 @@ def _draw_legend(draw: ImageDraw.ImageDraw, lines: list[Line], x1: float, y0: fl
     """The legend box in the upper right corner (matplotlib's loc="upper right", fontsize 8)."""
     if not lines:
         return
-    f = font(8)
+    f, thin = font(8), _thin()
     row = _px(8) * 1.45
     sample = _px(8) * 2.0
     widest = max(_text_size(ln.label, f)[0] for ln in lines)
@@ -360,7 +366,7 @@ def _draw_legend(draw: ImageDraw.ImageDraw, lines: list[Line], x1: float, y0: fl
     bx1, by0 = x1 - _px(8) * 0.5, y0 + _px(8) * 0.5
     bx0, by1 = bx1 - w, by0 + h
     draw.rounded_rectangle([bx0, by0, bx1, by1], radius=_px(2), fill=(255, 255, 255), outline=(204, 204, 204),
-                           width=max(1, int(round(_px(0.8)))))
+                           width=thin)
     for k, ln in enumerate(lines):
         cy = by0 + pad + row * (k + 0.5)
         xy = np.array([[bx0 + pad, cy], [bx0 + pad + sample, cy]])
