@@ -53,13 +53,22 @@ def _start_server(socket: Path, pythonpath: str | None):
         env["PYTHONPATH"] = pythonpath
     proc = subprocess.Popen([sys.executable, "-m", "haptic_sim.cli", "serve", "--idle", "3600"], env=env,
                             stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 300
-    while not socket.exists():
+    _await_ready(socket, proc, 300.0)
+    return proc
+
+
+def _await_ready(socket: Path, proc, timeout_s: float = 60.0) -> None:
+    """Until the server on ``socket`` is idle with its spare writer loaded (haptic_sim.server.ready):
+    each command of the benchmark starts on a quiet machine, as a user's next run after an
+    edit does, not while the server loads the spare that the last run took."""
+    from .server import ready
+
+    deadline = time.monotonic() + timeout_s
+    while not ready(socket):
         if proc.poll() is not None or time.monotonic() > deadline:
             proc.kill()
-            raise RuntimeError("haptic-sim serve did not start listening")
-        time.sleep(0.05)
-    return proc
+            raise RuntimeError("haptic-sim serve did not get ready")
+        time.sleep(0.02)
 
 
 def bench_e2e(scenario: str | Path, repeats: int = 5, against: str | Path | None = None,
@@ -74,8 +83,9 @@ def bench_e2e(scenario: str | Path, repeats: int = 5, against: str | Path | None
     same repeats, interleaved, for before/after ratios (its phases are not read: it may
     predate ``--timings``). ``served``: also the same commands answered by a ``haptic-sim
     serve`` of this checkout started for the benchmark (version "served"; its CPU is the
-    client's alone, the worker being the server's child). A server the user runs is never
-    used: "this" runs in its own process."""
+    client's alone, the worker being the server's child; its phases apart). Every command
+    then starts once the server is idle and ready (:func:`_await_ready`). A server the user
+    runs is never used: "this" runs in its own process."""
     import json
     import os
     import shutil
@@ -96,8 +106,9 @@ def bench_e2e(scenario: str | Path, repeats: int = 5, against: str | Path | None
         versions["against"] = (Path(against).resolve(), str(Path(against).resolve()), alone)
     scenario = Path(scenario).resolve()
     samples = {v: {c: [] for c in E2E_COMMANDS} for v in versions}
-    phases: dict[str, list[tuple[float, float]]] = {}
-    server = _start_server(Path(tmp) / "server" / "s.sock", here) if served else None
+    phases: dict[str, dict[str, list[tuple[float, float]]]] = {v: {} for v in versions if v != "against"}
+    sock = Path(tmp) / "server" / "s.sock"
+    server = _start_server(sock, here) if served else None
     try:
         bad = Path(tmp) / "invalid.yaml"
         bad.write_text(_INVALID)
@@ -109,16 +120,18 @@ def bench_e2e(scenario: str | Path, repeats: int = 5, against: str | Path | None
         for _ in range(repeats):
             for command in E2E_COMMANDS:
                 for v, (cwd, pp, env) in versions.items():  # interleaved: all see the same machine
-                    extra = ["--timings", str(timings)] if command == "run" and v == "this" else []
+                    extra = ["--timings", str(timings)] if command == "run" and v in phases else []
+                    if server is not None:
+                        _await_ready(sock, server)
                     t_spawn = time.time()
                     wall, cpu, rc = _child_times(argv[command] + extra, cwd, pp, env)
                     samples[v][command].append((wall, cpu, rc))
                     if extra:
                         rec = json.loads(timings.read_text())
-                        phases.setdefault("interpreter start-up", []).append((rec["started_epoch_s"] - t_spawn,
-                                                                              float("nan")))
+                        start = "interpreter start-up" if v == "this" else "client start-up, to the worker's start"
+                        phases[v].setdefault(start, []).append((rec["started_epoch_s"] - t_spawn, float("nan")))
                         for name, (w, c) in rec["phases"].items():
-                            phases.setdefault(name, []).append((w, c))
+                            phases[v].setdefault(name, []).append((w, c))
     finally:
         if server is not None:
             server.send_signal(signal.SIGTERM)  # it removes its socket and waits for its workers (SIGINT
@@ -129,13 +142,14 @@ def bench_e2e(scenario: str | Path, repeats: int = 5, against: str | Path | None
     def stats(xs):
         return {"median": statistics.median(xs), "best": min(xs)}
 
-    out = {"scenario": str(scenario), "repeats": repeats, "commands": {}, "phases": {}}
+    out = {"scenario": str(scenario), "repeats": repeats, "commands": {}, "phases": {v: {} for v in phases}}
     for v in versions:
         out["commands"][v] = {c: {"wall_s": stats([s[0] for s in samples[v][c]]),
                                   "cpu_s": stats([s[1] for s in samples[v][c]]),
                                   "exit_codes": sorted({s[2] for s in samples[v][c]})} for c in E2E_COMMANDS}
-    for name, xs in phases.items():
-        out["phases"][name] = {"wall_s": stats([x[0] for x in xs]), "cpu_s": stats([x[1] for x in xs])}
+    for v, by_name in phases.items():
+        for name, xs in by_name.items():
+            out["phases"][v][name] = {"wall_s": stats([x[0] for x in xs]), "cpu_s": stats([x[1] for x in xs])}
     if against is not None:
         out["against"] = str(versions["against"][0])
         out["ratio_this_over_against"] = {
@@ -159,9 +173,10 @@ def format_e2e(res: dict) -> str:
         for c, r in res["ratio_this_over_against"].items():
             lines.append(f"  {c:<14} wall {r['wall_s_median']:.2f} (best {r['wall_s_best']:.2f}), "
                          f"CPU {r['cpu_s_median']:.2f} (best {r['cpu_s_best']:.2f})")
-    lines.append(f"phases of '{res['scenario']}' (run --timings; median, best)")
-    lines.append(f"{'phase':<38}{'wall s':>16}{'CPU s':>16}")
-    for name, r in res["phases"].items():
-        cpu = "" if r["cpu_s"]["median"] != r["cpu_s"]["median"] else fmt(r["cpu_s"])
-        lines.append(f"{name:<38}{fmt(r['wall_s']):>16}{cpu:>16}")
+    for v, by_name in res["phases"].items():
+        lines.append(f"phases of '{res['scenario']}', {v} (run --timings; median, best)")
+        lines.append(f"{'phase':<38}{'wall s':>16}{'CPU s':>16}")
+        for name, r in by_name.items():
+            cpu = "" if r["cpu_s"]["median"] != r["cpu_s"]["median"] else fmt(r["cpu_s"])
+            lines.append(f"{name:<38}{fmt(r['wall_s']):>16}{cpu:>16}")
     return "\n".join(lines)

@@ -67,12 +67,14 @@ def _run_and_write(scn: Scenario, out_dir: Path, storage: LogStorage, rrd: bool,
                    report: bool, ph: Phases, parallel: bool) -> dict:
     """run_scenario's run, its log kept by ``storage``."""
     rrd = rrd and scn.logging.rrd
+    rrd_in_child = rrd and not spawn  # spawn: this process writes run.rrd and starts the viewer
+    arrow = "timeseries.parquet, run.rrd" if rrd_in_child else "timeseries.parquet"  # the Arrow writer's files
     children = {}  # output file -> its writer's child, forked before any thread exists (live stream, recording)
     if parallel and forked_writers.available():  # each inherits the log's file: no copy of the rows is sent
         if report:
             children["report.png"] = forked_writers.ReportProcess(storage)
-        if rrd and not spawn:
-            children["run.rrd"] = forked_writers.RrdProcess(storage)
+        # a spare lent by haptic-sim serve, or a child of this process (rerun imported where rrd)
+        children[arrow] = forked_writers.arrow_writer(storage, rrd=rrd_in_child)
     try:
         with ph("import simulation"):  # after the forks: the children import Pillow and rerun meanwhile
             from haptic_sim.cosim import simulate
@@ -96,9 +98,11 @@ def _run_and_write(scn: Scenario, out_dir: Path, storage: LogStorage, rrd: bool,
         if "report.png" in children:
             with ph("report.png: log sent to the child"):
                 children["report.png"].send(result.log, path=out_dir / "report.png", ratings=ratings, title=title)
-        if "run.rrd" in children:
-            with ph("run.rrd: log sent to the child"):
-                children["run.rrd"].send(result.log, path=out_dir / "run.rrd", model=result.model, **rrd_kwargs)
+        if arrow in children:
+            with ph(f"{arrow}: log sent to the child"):
+                children[arrow].send(result.log, parquet=out_dir / "timeseries.parquet",
+                                       rrd=dict(path=out_dir / "run.rrd", model=result.model, **rrd_kwargs)
+                                       if rrd_in_child else None)
     except BaseException:  # nothing to write, or only part of it sent
         for child in children.values():
             child.kill()
@@ -108,13 +112,14 @@ def _run_and_write(scn: Scenario, out_dir: Path, storage: LogStorage, rrd: bool,
     waiting = list(children.items())  # the children not collected yet
     failed = None
     try:
-        if rrd and "run.rrd" not in children:
+        if rrd and not (arrow in children and rrd_in_child):
             with ph("run.rrd"):
                 from haptic_sim.outputs.recording import write_rrd
 
                 write_rrd(out_dir / "run.rrd", result.model, result.log, spawn=spawn, **rrd_kwargs)
-        with ph("timeseries.parquet"):
-            result.log.write_parquet(out_dir / "timeseries.parquet")
+        if arrow not in children:
+            with ph("timeseries.parquet"):
+                result.log.write_parquet(out_dir / "timeseries.parquet")
         if report and "report.png" not in children:
             with ph("report.png"):
                 from haptic_sim.outputs.figures import write_report

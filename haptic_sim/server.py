@@ -8,14 +8,21 @@ default scenario for a few milliseconds, and then listens on a UNIX socket
 it is there and sends its arguments, its working directory, its environment and its
 standard input, output and error (the descriptors themselves, SCM_RIGHTS); the server forks
 a worker per request, which takes them as its own and runs the command as the CLI would run
-it (the same code: the CLI's ``run_here``, given to :func:`serve`), its output going straight to the client's terminal
-or files; the worker sends its exit code back and exits. An interrupt of the client (Ctrl-C)
-is passed to the worker as SIGINT. The results are the CLI's own: the worker is a fresh
-fork of the same warm state for every run (nothing a run changes survives it), as a sweep
-worker runs many scenarios in one process.
+it (the same code: the CLI's ``run_here``, given to :func:`serve`), its output going straight
+to the client's terminal or files; the worker sends its exit code back and exits. An
+interrupt of the client (Ctrl-C) is passed to the worker as SIGINT. The results are the
+CLI's own: the worker is a fresh fork of the same warm state for every run (nothing a run
+changes survives it), as a sweep worker runs many scenarios in one process.
 
-A worker refuses a request, and the client then runs the command itself, when the server
-no longer matches what the client would load: a source file of haptic_sim or a model file
+pyarrow and rerun, which timeseries.parquet and run.rrd need, start threads when imported,
+and a process with threads cannot be forked safely: the server keeps them out of its own
+state and holds a *spare writer* instead (:class:`_Spare`, outputs.forked_writers.fork_spare),
+a child that has imported them and waits; it is lent to the next request's worker, whose run
+hands it the log (about 1 s of imports off the run), and the server forks the next spare once
+no request runs.
+
+The server refuses a request, and the client then runs the command itself, when it no
+longer matches what the client would load: a source file of haptic_sim or a model file
 changed since the server started (then the server stops too), or the environment differs
 in a variable read at import (:data:`IMPORT_ENV`). No server: the client's connection
 attempt is one failed ``stat``.
@@ -47,14 +54,12 @@ from haptic_sim.paths import DATA_ROOT, MODELS_DIR
 
 SOCKET_ENV = "HAPTIC_SIM_SERVER"
 """The socket's path, where the default (:func:`socket_path`) does not suit."""
-IMPORT_ENV = ("NUMBA_", "MUJOCO_", "OPENBLAS_", "OMP_", "MKL_", "PYTHON", "LD_")
+IMPORT_ENV = ("NUMBA_", "MUJOCO_", "OPENBLAS_", "OMP_", "MKL_", "PYTHON", "LD_", "RERUN_", "ARROW_")
 """Environment variables read when the libraries are imported: a request whose values
 differ from the server's is run by the client itself."""
 _LEN = struct.Struct("<Q")
 _CODE = struct.Struct("<q")
 _STALE, _PID, _EXIT = b"S", b"P", b"C"
-_REFUSED = 100
-"""A worker's exit status when it refused its request (the client runs it) or got none."""
 
 
 def available() -> bool:
@@ -108,6 +113,23 @@ def forward(argv: list[str]) -> int | None:
         return _await_exit(sock)
 
 
+def ready(path: Path | None = None, timeout_s: float = 1.0) -> bool:
+    """Whether a server listens on ``path`` (:func:`socket_path`) with every library of a run loaded
+    (its spare writer's too) and no request running: for ``haptic-sim bench e2e --served``,
+    which times each served run from that state, as a user's next run after an edit finds it."""
+    sock = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+    sock.settimeout(timeout_s)
+    try:
+        sock.connect(str(socket_path() if path is None else path))
+        req = pickle.dumps({"ready": True})
+        sock.sendall(_LEN.pack(len(req)) + req)
+        return sock.recv(1) == b"1"
+    except OSError:
+        return False
+    finally:
+        sock.close()
+
+
 def _recv_exactly(sock: socket.socket, n: int) -> bytes | None:
     buf = b""
     while len(buf) < n:
@@ -150,9 +172,11 @@ def _await_exit(sock: socket.socket) -> int | None:
 
 
 def _stamps() -> dict[str, tuple[int, int]]:
-    """(mtime_ns, size) of every haptic_sim source file this process loaded, and of every
-    model file: what a worker compares before it runs."""
-    files = set()
+    """(mtime_ns, size) of every haptic_sim source file (the package's, the controllers' and
+    those this process loaded) and of every model file: what the server compares before it
+    runs a request."""
+    files = {os.path.join(d, f) for d, _, names in os.walk(DATA_ROOT, followlinks=True) for f in names
+             if f.endswith(".py")}
     for name, mod in list(sys.modules.items()):
         f = getattr(mod, "__file__", None)
         if f and (name == "haptic_sim" or name.startswith("haptic_sim.")):
@@ -171,7 +195,7 @@ def _stamps() -> dict[str, tuple[int, int]]:
 def _preload() -> None:
     """Import what a run needs and load the loop's kernels (a 5 ms run of the default
     scenario) and the report's fonts (its figure drawn in memory); nothing is written.
-    rerun and pyarrow are left to the workers' children: both start threads at import."""
+    rerun and pyarrow start threads at import: they are the spare writer's (:class:`_Spare`)."""
     import io
 
     from haptic_sim import run  # noqa: F401 - the run's modules
@@ -221,8 +245,61 @@ def _not_served(path: Path) -> None:
     raise InputError(f"a server already listens on {path}: use it, or stop it first (Ctrl-C where it runs)")
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
+_stopping = [False]
+"""Set by Ctrl-C or SIGTERM: the server stops at its next turn (within a second), never in
+the middle of a fork or of the spare's hand-over, as an exception raised there could."""
+
+
+def _request_stop(signum, frame):
+    _stopping[0] = True
+
+
+class _Spare:
+    """The server's spare Arrow writer (outputs.forked_writers.fork_spare: pyarrow and rerun
+    imported ahead of the run that needs them), lent to one worker at a time; a worker that
+    takes it writes a byte to :attr:`taken` first, so that the server, when that worker ends,
+    knows whether to lend it again or to fork the next one."""
+
+    def __init__(self, close: set[int]):
+        from haptic_sim.outputs import forked_writers
+
+        self.taken_r, self.taken_w = os.pipe()
+        self.pid, self.fd = forked_writers.fork_spare({*close, self.taken_r, self.taken_w})
+        self.ready = False
+        self.lent_to: int | None = None  # the worker holding it
+
+    def fds(self) -> set[int]:
+        return {self.fd, self.taken_r, self.taken_w}
+
+    def is_ready(self) -> bool:
+        """Whether its libraries are imported (it said so on its socket); asked only while it
+        is not lent (its socket is then the server's alone)."""
+        if not self.ready and self.lent_to is None:
+            from haptic_sim.outputs import forked_writers
+
+            try:
+                self.ready = forked_writers.spare_ready(self.fd)
+            except OSError:
+                pass
+        return self.ready
+
+    def was_taken(self) -> bool:
+        os.set_blocking(self.taken_r, False)
+        try:
+            return bool(os.read(self.taken_r, 1))
+        except BlockingIOError:
+            return False
+
+    def close(self, stop: bool) -> None:
+        """Close the server's ends (the spare then reads the end of its socket and exits;
+        ``stop``: SIGTERM it too, whatever it is doing)."""
+        for fd in self.fds():
+            os.close(fd)
+        if stop:
+            try:
+                os.kill(self.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
 
 
 def serve(run_command: Callable[[list[str]], int], idle_s: float = 900.0) -> int:
@@ -231,7 +308,6 @@ def serve(run_command: Callable[[list[str]], int], idle_s: float = 900.0) -> int
     ``run_command(argv) -> exit code`` (the CLI's ``run_here``). Returns 0."""
     from haptic_sim.config.base import InputError
 
-    signal.signal(signal.SIGTERM, _interrupt)  # stopped as by Ctrl-C: the socket removed
     path = socket_path()
     _private_folder(path.parent)
     _not_served(path)
@@ -240,94 +316,159 @@ def serve(run_command: Callable[[list[str]], int], idle_s: float = 900.0) -> int
         raise InputError(f"the preloaded libraries started {_threads() - 1} thread(s), so workers cannot be forked "
                          "safely: unset OPENBLAS_NUM_THREADS / OMP_NUM_THREADS (a value above 1 starts a pool)")
     stamps, env = _stamps(), _import_env(os.environ)
+    for signum in (signal.SIGINT, signal.SIGTERM):  # from now on a stop removes the socket
+        signal.signal(signum, _request_stop)
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     listener.bind(str(path))
     os.chmod(path, 0o600)
     listener.listen(16)
-    listener.settimeout(1.0)
     workers: dict[int, float] = {}  # pid -> start
+    spares: set[int] = set()  # the spares forked, until collected
+    spare = None
     last = time.monotonic()
     stop = False
     print(f"haptic-sim: serving on {path} (stops after {idle_s:g} s without a run)", file=sys.stderr, flush=True)
     try:
-        while not stop:
-            _reap(workers)
+        while not stop and not _stopping[0]:
+            ended, took = _reap(workers, spares), None
+            if spare is not None and spare.lent_to is not None and spare.lent_to not in workers:
+                if spare.was_taken():  # used by the worker that ended: it exits once written
+                    took = spare.lent_to
+                    spare.close(stop=False)
+                    spare = None
+                else:  # not taken (an invalid file, a teleoperation run): the next worker's
+                    spare.lent_to = None
+            _log_ended(ended, took)
+            if spare is None and not workers:  # forked while no run needs the cores
+                spare = _Spare({listener.fileno()})
+                spares.add(spare.pid)
+            listener.settimeout(0.02 if workers else 1.0)  # a worker's end is seen at once
             try:
                 conn, _ = listener.accept()
             except socket.timeout:
                 if not workers and time.monotonic() - last > idle_s:
                     break
                 continue
-            last = time.monotonic()
-            if _stamps() != stamps:  # the code or a model changed: this state is stale
-                conn.sendall(_STALE)
-                conn.close()
-                print("haptic-sim: the sources changed since the server started: stopping", file=sys.stderr)
-                stop = True
-                continue
-            pid = os.fork()
-            if pid == 0:
-                listener.close()
-                os.setsid()  # its own session: a Ctrl-C where the server runs lets the running requests finish
-                code = 4
+            with conn:
+                got = _request(conn)
+                if got is None:  # no request (a probe of _not_served)
+                    continue
+                req, fds = got
                 try:
-                    code = _worker(conn, env, run_command)
-                except BaseException:  # noqa: BLE001 - a worker's own failure: on the client's stderr once it has it
-                    traceback.print_exc()
+                    if req.get("ready"):  # haptic-sim bench e2e --served: is a run's every library loaded?
+                        idle = not workers and spare is not None and spare.lent_to is None
+                        conn.sendall(b"1" if idle and spare.is_ready() else b"0")
+                        continue
+                    last = time.monotonic()
+                    if _stamps() != stamps:  # the code or a model changed: this state is stale
+                        conn.sendall(_STALE)
+                        print("haptic-sim: the sources changed since the server started: stopping", file=sys.stderr)
+                        stop = True
+                        continue
+                    if (len(fds) != 3 or _import_env(req["env"]) != env
+                            or req["executable"] != os.path.realpath(sys.executable)):
+                        conn.sendall(_STALE)
+                        print("haptic-sim serve: request refused (another interpreter or import environment): "
+                              "the client runs it", file=sys.stderr, flush=True)
+                        continue
+                    lend = spare if spare is not None and spare.lent_to is None else None
+                    pid = os.fork()
+                    if pid == 0:
+                        listener.close()
+                        os.setsid()  # its own session: a Ctrl-C where the server runs lets the running requests finish
+                        code = 4
+                        try:
+                            if spare is not None and lend is None:  # lent to another worker
+                                for fd in spare.fds():
+                                    os.close(fd)
+                            code = _worker(conn, req, fds, lend, run_command)
+                        except BaseException:  # noqa: BLE001 - a worker's own failure: on the client's stderr once it has it
+                            traceback.print_exc()
+                        finally:
+                            sys.stderr.flush()
+                            os._exit(code)
+                    workers[pid] = time.monotonic()
+                    if lend is not None:
+                        lend.lent_to = pid
                 finally:
-                    sys.stderr.flush()
-                    os._exit(code)
-            workers[pid] = time.monotonic()
-            conn.close()
-    except KeyboardInterrupt:
-        pass
+                    for fd in fds:
+                        os.close(fd)
     finally:
         listener.close()
         try:
             path.unlink()
         except FileNotFoundError:
             pass
-        _reap(workers, block=True)  # the running ones finish
+        if spare is not None:  # one lent writes its run's files; an idle one stops now
+            spare.close(stop=spare.lent_to is None)
+        _log_ended(_reap(workers, spares, block=True))  # the running ones finish
     return 0
 
 
-def _reap(workers: dict[int, float], block: bool = False) -> None:
-    """Collect the finished workers (all of them: ``block``) and log each on stderr."""
+def _request(conn: socket.socket) -> tuple[dict, list[int]] | None:
+    """A client's request and its descriptors (those of a request for a run: its standard
+    input, output and error), None if it sent none (in 10 s)."""
+    conn.settimeout(10.0)
+    try:
+        head, fds, _, _ = socket.recv_fds(conn, _LEN.size, 3)
+        if len(head) < _LEN.size:
+            for fd in fds:
+                os.close(fd)
+            return None
+        body = _recv_exactly(conn, _LEN.unpack(head[: _LEN.size])[0] - (len(head) - _LEN.size))
+        return pickle.loads(head[_LEN.size:] + (body or b"")), fds
+    except (OSError, pickle.UnpicklingError, EOFError):
+        return None
+
+
+def _reap(workers: dict[int, float], spares: set[int], block: bool = False) -> dict[int, tuple[int, float]]:
+    """Collect the finished workers and spares (all of them: ``block``); return each worker
+    collected: pid -> (exit code, seconds it ran)."""
+    for pid in list(spares):
+        try:
+            if os.waitpid(pid, 0 if block else os.WNOHANG)[0]:
+                spares.discard(pid)
+        except ChildProcessError:
+            spares.discard(pid)
+    ended = {}
     for pid in list(workers):
         try:
             got, status = os.waitpid(pid, 0 if block else os.WNOHANG)
         except ChildProcessError:
             got, status = pid, 0
-        if not got:
-            continue
-        code = os.waitstatus_to_exitcode(status)
-        what = "not run here (refused: the client runs it; or no request)" if code == _REFUSED else f"exit {code}"
-        print(f"haptic-sim serve: request {pid}: {what} after {time.monotonic() - workers.pop(pid):.2f} s",
-              file=sys.stderr, flush=True)
+        if got:
+            ended[pid] = (os.waitstatus_to_exitcode(status), time.monotonic() - workers.pop(pid))
+    return ended
 
 
-def _worker(conn: socket.socket, env: dict, run_command: Callable[[list[str]], int]) -> int:
-    """Take the request's descriptors and environment, run the command, send the exit code."""
-    head, fds, _, _ = socket.recv_fds(conn, _LEN.size, 3)
-    if len(head) < _LEN.size or len(fds) != 3:  # no request (a probe of _not_served)
-        return _REFUSED
-    body = _recv_exactly(conn, _LEN.unpack(head[: _LEN.size])[0] - (len(head) - _LEN.size)) or b""
-    req = pickle.loads(head[_LEN.size:] + body)
-    if _import_env(req["env"]) != env or req["executable"] != os.path.realpath(sys.executable):
-        conn.sendall(_STALE)
-        return _REFUSED
+def _log_ended(ended: dict[int, tuple[int, float]], took_spare: int | None = None) -> None:
+    for pid, (code, secs) in ended.items():
+        print(f"haptic-sim serve: request {pid}: exit {code} after {secs:.2f} s"
+              + (" (it took the spare writer)" if pid == took_spare else ""), file=sys.stderr, flush=True)
+
+
+def _worker(conn: socket.socket, req: dict, fds: list[int], spare: _Spare | None,
+            run_command: Callable[[list[str]], int]) -> int:
+    """Take the request's descriptors and environment (and the spare writer lent, if any),
+    run the command, send the exit code."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # the client's Ctrl-C, forwarded
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if spare is not None:
+        from haptic_sim.outputs import forked_writers
+
+        os.close(spare.taken_r)
+        forked_writers.hold_spare(spare.pid, spare.fd, spare.taken_w)
     conn.sendall(_PID + _CODE.pack(os.getpid()))
     for target, fd in enumerate(fds):
         os.dup2(fd, target)
         os.close(fd)
+    fds.clear()
     sys.stdin = open(0, closefd=False)
     sys.stdout = open(1, "w", buffering=1, encoding="utf-8", errors="backslashreplace", closefd=False)
     sys.stderr = open(2, "w", buffering=1, encoding="utf-8", errors="backslashreplace", closefd=False)
     os.chdir(req["cwd"])
     os.environ.clear()
     os.environ.update(req["env"])
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     code = run_command(req["argv"])
     sys.stdout.flush()
     sys.stderr.flush()

@@ -1,4 +1,4 @@
-"""report.png and run.rrd written by forked children (outputs.forked_writers): the same files
+"""report.png, timeseries.parquet and run.rrd written by forked children (outputs.forked_writers): the same files
 as written in-process, a failure in a child is an error of the run, nothing left behind."""
 import numpy as np
 import pytest
@@ -60,7 +60,7 @@ def test_a_failing_child_fails_the_run(tmp_path):
     assert not list(tmp_path.iterdir()), "no file, not even a temporary one"
 
 
-@pytest.mark.parametrize("kind", [forked_writers.ReportProcess, forked_writers.RrdProcess])
+@pytest.mark.parametrize("kind", [forked_writers.ReportProcess, forked_writers.ArrowProcess])
 def test_kill_before_any_log_leaves_nothing(tmp_path, kind):
     child = kind()
     child.kill()
@@ -73,7 +73,7 @@ def test_killing_an_earlier_child_does_not_wait_for_a_later_one(tmp_path):
     holding its pipe open, whenever a run stopped between the forks and the sending)."""
     import time
 
-    first, second = forked_writers.ReportProcess(), forked_writers.RrdProcess()
+    first, second = forked_writers.ReportProcess(), forked_writers.ArrowProcess()
     t0 = time.monotonic()
     first.wait()  # nothing sent: the pipe's end reaches the first child at once
     assert time.monotonic() - t0 < 30
@@ -115,8 +115,8 @@ def test_the_rrd_child_writes_the_same_recording_as_the_process(tmp_path):
     res = simulate(load_scenario(SCENARIOS_DIR / "default.yaml", ["duration=0.2"]))
     kwargs = dict(recording_name="same", ratings=ratings_of(res.motors))
     write_rrd(tmp_path / "a.rrd", res.model, res.log, **kwargs)
-    child = forked_writers.RrdProcess()  # the log through the pipe
-    child.send(res.log, path=tmp_path / "b.rrd", model=res.model, **kwargs)
+    child = forked_writers.ArrowProcess()  # the log through the pipe
+    child.send(res.log, parquet=tmp_path / "b.parquet", rrd=dict(path=tmp_path / "b.rrd", model=res.model, **kwargs))
     child.wait()
     a, b = _contents(tmp_path / "a.rrd"), _contents(tmp_path / "b.rrd")
     assert a.keys() == b.keys() and len(a) > 100
@@ -132,8 +132,116 @@ def test_a_failing_rrd_child_fails_the_run(tmp_path):
 
     from haptic_sim.paths import DEFAULT_MODEL
 
-    child = forked_writers.RrdProcess()
-    child.send(log, path=tmp_path / "run.rrd", model=mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL)))
-    with pytest.raises(RuntimeError, match="run.rrd could not be written"):
+    child = forked_writers.ArrowProcess()
+    child.send(log, parquet=tmp_path / "timeseries.parquet",
+               rrd=dict(path=tmp_path / "run.rrd", model=mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL))))
+    with pytest.raises(RuntimeError, match="timeseries.parquet or run.rrd could not be written"):
         child.wait()
-    assert not list(tmp_path.iterdir()), "no file, not even a temporary one"
+    assert [p.name for p in tmp_path.iterdir()] == ["timeseries.parquet"], "no run.rrd, not even a temporary one"
+
+
+def _ready_spare(close=frozenset()):
+    """A spare Arrow writer (as haptic-sim serve forks it), once it says its libraries are
+    imported; this process is its parent here, so it collects it (os.waitpid)."""
+    import time
+
+    pid, fd = forked_writers.fork_spare(set(close))
+    deadline = time.monotonic() + 60
+    while not forked_writers.spare_ready(fd):
+        assert time.monotonic() < deadline, "the spare did not get ready in 60 s"
+        time.sleep(0.02)
+    return pid, fd
+
+
+def _tables_equal(a, b):
+    import pyarrow.parquet as pq
+
+    ta, tb = pq.read_table(a), pq.read_table(b)
+    assert ta.column_names == tb.column_names and ta.num_rows == tb.num_rows > 0
+    for c in ta.column_names:
+        np.testing.assert_array_equal(ta.column(c).to_numpy(), tb.column(c).to_numpy(), err_msg=c)
+
+
+def test_an_adopted_spare_writes_what_a_fresh_child_writes(tmp_path, monkeypatch):
+    """The spare of haptic-sim serve (its libraries imported before the run, the log file's
+    descriptor, the working directory and the environment handed over its socket) writes the
+    parquet table and the recording a child forked for the run writes, from the same log
+    kept in the same file; and it answers its exit code and the CPU time of its job."""
+    import os
+
+    from haptic_sim.cosim import simulate
+    from haptic_sim.engine.motors import ratings_of
+
+    with LogStorage.in_directory(tmp_path) as storage:
+        res = simulate(load_scenario(SCENARIOS_DIR / "default.yaml", ["duration=0.2"]), log_storage=storage)
+        assert res.log.file_layout is not None
+        kwargs = dict(recording_name="same", ratings=ratings_of(res.motors))
+        fresh = forked_writers.ArrowProcess(storage)
+        fresh.send(res.log, parquet=tmp_path / "a.parquet", rrd=dict(path=tmp_path / "a.rrd", model=res.model, **kwargs))
+        fresh.wait()
+        pid, fd = _ready_spare()
+        (tmp_path / "sub").mkdir()
+        monkeypatch.chdir(tmp_path)  # a relative path is the adopter's
+        spare = forked_writers.ArrowProcess.adopt(pid, fd, storage)
+        spare.send(res.log, parquet="sub/b.parquet", rrd=dict(path=tmp_path / "b.rrd", model=res.model, **kwargs))
+        cwd = os.getcwd()
+        cpu = spare.wait()
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0 and 0 < cpu < 60
+    assert os.getcwd() == cwd
+    _tables_equal(tmp_path / "a.parquet", tmp_path / "sub" / "b.parquet")
+    a, b = _contents(tmp_path / "a.rrd"), _contents(tmp_path / "b.rrd")
+    assert a.keys() == b.keys() and len(a) > 100
+    for key in a:
+        assert a[key] == b[key], key
+
+
+def test_a_failing_spare_fails_the_run_and_a_killed_one_leaves_nothing(tmp_path):
+    import os
+
+    import mujoco
+
+    from haptic_sim.paths import DEFAULT_MODEL
+
+    log = RunLog(["t_s"], 3, n_bodies=1)  # one body for a model of many: write_rrd refuses it
+    for k in range(3):
+        log.append(np.array([k * 1e-3]), np.zeros((1, 3)), np.zeros((1, 4)))
+    pid, fd = _ready_spare()
+    spare = forked_writers.ArrowProcess.adopt(pid, fd, None)
+    spare.send(log, parquet=tmp_path / "t.parquet",
+               rrd=dict(path=tmp_path / "run.rrd", model=mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL))))
+    with pytest.raises(RuntimeError, match="timeseries.parquet or run.rrd could not be written"):
+        spare.wait()
+    assert os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]) == 1
+    assert [p.name for p in tmp_path.iterdir()] == ["t.parquet"], "no run.rrd, not even a temporary one"
+    pid, fd = _ready_spare()
+    spare = forked_writers.ArrowProcess.adopt(pid, fd, None)
+    spare.send(_wave_log(), parquet=tmp_path / "w.parquet", rrd=None)
+    spare.kill()
+    os.waitpid(pid, 0)
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "w.parquet") == ["t.parquet"]
+
+
+def test_a_held_spare_is_taken_once_and_an_unused_one_ends_with_its_socket(tmp_path):
+    """arrow_writer takes the spare this process holds (and says so on the taken pipe), then
+    forks children of its own; a spare whose socket ends without a job exits 0, writing
+    nothing."""
+    import os
+
+    pid, fd = _ready_spare()
+    taken_r, taken_w = os.pipe()
+    forked_writers.hold_spare(pid, fd, taken_w)
+    first = forked_writers.arrow_writer(None, rrd=False)
+    assert first.pid == pid and os.read(taken_r, 1) == b"T"
+    second = forked_writers.arrow_writer(None, rrd=False)
+    assert second.pid != pid
+    for w in (first, second):
+        w.send(_wave_log(), parquet=tmp_path / f"{w.pid}.parquet", rrd=None)
+        w.wait()
+    os.waitpid(pid, 0)
+    _tables_equal(tmp_path / f"{first.pid}.parquet", tmp_path / f"{second.pid}.parquet")
+    os.close(taken_r)
+    pid, fd = _ready_spare()
+    os.close(fd)
+    assert os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]) == 0
+    assert len(list(tmp_path.iterdir())) == 2

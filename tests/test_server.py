@@ -73,10 +73,10 @@ def test_a_served_run_writes_what_its_own_process_writes(served, tmp_path):
         if c not in WALL_CLOCK:
             np.testing.assert_array_equal(ta.column(c).to_numpy(), tb.column(c).to_numpy(), err_msg=c)
     assert sorted(p.name for p in (tmp_path / "served").iterdir()) == sorted(p.name for p in (tmp_path / "alone").iterdir())
-    # the request was the server's: its worker's exit is in the server's log
+    # the request was the server's, its files written by the spare writer: the server's log says so
     _stop(proc)
     log = proc.stderr.read()
-    assert "exit 0" in log, log
+    assert "exit 0" in log and "(it took the spare writer)" in log, log
 
 
 def test_bad_input_through_the_server_is_exit_2_with_the_message(served, tmp_path):
@@ -98,6 +98,33 @@ def test_a_request_with_another_import_environment_runs_in_the_client(served, tm
     assert r.returncode == 0 and (tmp_path / "o" / "metrics.json").exists(), r.stderr
     _stop(proc)
     assert "refused" in proc.stderr.read()
+
+
+def _until_ready(path, timeout_s=60.0):
+    deadline = time.monotonic() + timeout_s
+    while not server.ready(path):
+        assert time.monotonic() < deadline, f"the server was not ready in {timeout_s} s"
+        time.sleep(0.05)
+
+
+def test_the_spare_writer_waits_for_a_run_that_needs_it(served, tmp_path):
+    """The spare is lent to each request's worker, taken only by a run that writes files: an
+    invalid file leaves it to the next request, whose run takes it; the server is ready
+    again (a new spare loaded) once that run has ended."""
+    from pathlib import Path
+
+    env, proc = served
+    path = Path(env[server.SOCKET_ENV])
+    _until_ready(path)
+    (tmp_path / "bad.yaml").write_text("name: bad\nduration: -1\n")
+    assert _cli(["run", "bad.yaml"], env, tmp_path).returncode == 2
+    r = _cli(["run", "scenarios/default.yaml", "--set", "duration=0.05", "--out", str(tmp_path / "o")], env, tmp_path)
+    assert r.returncode == 0, r.stderr
+    _until_ready(path)
+    _stop(proc)
+    lines = [ln for ln in proc.stderr.read().splitlines() if "request" in ln]
+    assert len(lines) == 2 and "exit 2" in lines[0] and "spare" not in lines[0], lines
+    assert "exit 0" in lines[1] and "(it took the spare writer)" in lines[1], lines
 
 
 def test_the_stamps_see_an_edited_model(tmp_path, monkeypatch):

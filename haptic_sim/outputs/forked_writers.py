@@ -1,25 +1,35 @@
-"""report.png and run.rrd written by forked child processes, so that a single ``haptic-sim
-run`` uses a second core while it simulates and writes its other outputs. POSIX only
-(os.fork); elsewhere the caller writes in-process.
+"""report.png, timeseries.parquet and run.rrd written by forked child processes, so that a
+single ``haptic-sim run`` uses a second core while it simulates. POSIX only (os.fork);
+elsewhere the caller writes in-process.
 
-Both children (:class:`ReportProcess`, :class:`RrdProcess`) are forked before the simulation
+Both children (:class:`ReportProcess`; :class:`ArrowProcess`, for the two files written
+through Arrow: pyarrow's parquet and rerun's recording) are forked before the simulation
 (one thread then: nothing but this process's own state is copied), so that each imports its
-library while the parent simulates: Pillow for report.png, and rerun (about 0.9 s, which used
-to follow the simulation, issue 14). Once the log is finished the parent sends each a small
-pickled header through a pipe (the writer's arguments; run.rrd's MjModel pickles as its MJB,
-0.4 MB: the pipe is widened to 1 MB so that the parent does not wait for the child). A log
-kept in the file of the run's LogStorage (outputs.logstore: a removed file of the output
-folder, its descriptor inherited at the fork) is mapped by the children and written from the
-pages the parent wrote, so that the outputs cost no second copy of the log (250 MB of rows
-and poses on a 100 s run, issue 14 item 4); a log kept in memory (no file could be made)
-goes through the pipe as raw float64 bytes, and each child holds a copy. The parent waits
-for the children at the end.
+library while the parent simulates: Pillow for report.png, pyarrow and rerun (about 1 s,
+which used to follow the simulation, issue 14) for the others. Once the log is finished the
+parent sends each a small pickled header through a pipe (the writer's arguments; run.rrd's
+MjModel pickles as its MJB, 0.4 MB: the pipe is widened to 1 MB so that the parent does not
+wait for the child). A log kept in the file of the run's LogStorage (outputs.logstore: a
+removed file of the output folder, its descriptor inherited at the fork) is mapped by the
+children and written from the pages the parent wrote, so that the outputs cost no second
+copy of the log (250 MB of rows and poses on a 100 s run, issue 14 item 4); a log kept in
+memory (no file could be made) goes through the pipe as raw float64 bytes, and each child
+holds a copy. The parent waits for the children at the end.
 
-The rrd child keeps pandas out (:class:`_NoPandas`): pyarrow, under rerun, asks whether each
+A *spare* Arrow writer (:func:`fork_spare`) is one forked ahead of any run by ``haptic-sim
+serve`` (haptic_sim.server), which has its libraries imported by the time a run needs it: the
+server lends it to the worker of one request (:func:`hold_spare`), whose :func:`arrow_writer`
+takes it (:meth:`ArrowProcess.adopt`) instead of forking a child that would import them again
+during the run. It is the server's child, not the worker's, so it talks over a UNIX socket:
+the worker sends it the log file's descriptor and its own standard output and error
+(SCM_RIGHTS), its working directory and environment, then the same header and log as through
+a pipe; the spare answers with its exit code and CPU time.
+
+The Arrow child keeps pandas out (:class:`_NoPandas`): pyarrow, under rerun, asks whether each
 small input is a pandas object, and that question imports pandas (0.3-0.4 s) when it is
 installed; without it pyarrow takes its documented pandas-less path.
 
-Each child writes its file atomically (outputs.files) and exits 0, or prints its traceback
+Each child writes its files atomically (outputs.files) and exits 0, or prints its traceback
 and exits 1, which :meth:`_EarlyChild.wait` turns into an error of the run. A run that stops
 (a failure, an interrupt) stops its children (:meth:`_EarlyChild.kill`): nothing half-made
 is left. Each child closes the pipes of the children forked before it and ignores SIGINT
@@ -32,8 +42,9 @@ import importlib.abc
 import os
 import pickle
 import signal
-import sys
+import socket
 import struct
+import sys
 import threading
 import time
 import traceback
@@ -44,6 +55,10 @@ from haptic_sim.outputs.logstore import LogStorage
 from haptic_sim.outputs.runlog import RunLog
 
 _LEN = struct.Struct("<Q")
+_READY, _JOB, _END = b"R", b"J", b"E"
+"""A spare's bytes: ready (its libraries imported), a job follows (with its descriptors), and
+its end (followed by :data:`_RESULT`)."""
+_RESULT = struct.Struct("<bd")  # a spare's exit code and the CPU time [s] its job took
 
 
 def available() -> bool:
@@ -114,17 +129,70 @@ def _report_child(fd: int, storage: LogStorage | None) -> None:
         write_report(log=got[1], **got[0])
 
 
-def _rrd_child(fd: int, storage: LogStorage | None) -> None:
+def _arrow_imports(rrd: bool) -> None:
     sys.meta_path.insert(0, _NoPandas())
-    import rerun as rr  # while the parent simulates
+    import pyarrow.parquet  # noqa: F401 - while the parent simulates
 
-    from haptic_sim.outputs.recording import write_rrd
+    if rrd:
+        import rerun as rr
 
-    rr.set_strict_mode(True)  # a rerun warning fails the file instead of thinning it
+        from haptic_sim.outputs import recording  # noqa: F401
+
+        rr.set_strict_mode(True)  # a rerun warning fails the file instead of thinning it
+
+
+def _arrow_write(header: dict, log: RunLog) -> None:
+    """timeseries.parquet (``header["parquet"]``: its path), then run.rrd where
+    ``header["rrd"]`` gives write_rrd's arguments."""
+    log.write_parquet(header["parquet"])
+    rrd = header.get("rrd")
+    if rrd is not None:
+        from haptic_sim.outputs.recording import write_rrd
+
+        write_rrd(rrd.pop("path"), rrd.pop("model"), log, **rrd)
+
+
+def _arrow_child(fd: int, storage: LogStorage | None, rrd: bool = True) -> None:
+    _arrow_imports(rrd)
     got = _receive(fd, storage)
     if got is not None:
-        h, log = got
-        write_rrd(h.pop("path"), h.pop("model"), log, **h)
+        _arrow_write(*got)
+
+
+def _spare_child(fd: int, storage: None) -> float:
+    """A spare's life: import, say so, wait for a job (or the end of its socket), take the
+    worker's descriptors, place and environment, write. Returns the job's CPU time [s]."""
+    _arrow_imports(True)
+    try:
+        os.write(fd, _READY)
+    except OSError:  # the server stopped meanwhile
+        return 0.0
+    sock = socket.socket(fileno=fd)
+    try:
+        kind, fds, _, _ = socket.recv_fds(sock, 1, 3)
+    finally:
+        sock.detach()  # the descriptor stays this function's
+    if kind != _JOB:  # the server stopped, or the worker went without a job
+        return 0.0
+    cpu0 = time.process_time()
+    storage_fd, out, err = fds if len(fds) == 3 else (None, *fds)
+    for target, src in ((1, out), (2, err)):
+        os.dup2(src, target)
+        os.close(src)
+    head = bytearray(_LEN.size)
+    if not _read_exactly(fd, memoryview(head)):
+        return 0.0
+    env = bytearray(_LEN.unpack(head)[0])
+    if not _read_exactly(fd, memoryview(env)):
+        return 0.0
+    cwd, environ = pickle.loads(env)
+    os.chdir(cwd)
+    os.environ.clear()
+    os.environ.update(environ)
+    got = _receive(fd, None if storage_fd is None else LogStorage(storage_fd))
+    if got is not None:
+        _arrow_write(*got)
+    return time.process_time() - cpu0
 
 
 KILL_AFTER_S = 5.0
@@ -147,12 +215,16 @@ def _stop(signum, frame):
     os._exit(1)
 
 
-def _child_main(self_type, r: int, w: int, storage: LogStorage | None) -> None:
-    """The child's life, ended by ``os._exit`` (0 written, 1 failed or stopped)."""
-    code = 1
+def _child_main(work, r: int, close: set[int], storage: LogStorage | None, options: dict,
+                spare: bool = False) -> None:
+    """The child's life, ended by ``os._exit`` (0 written, 1 failed or stopped): ``work(r,
+    storage, **options)`` after closing the descriptors of ``close`` and the pipes of the
+    children forked before it. A spare (``spare``) sends its exit code and CPU time on its
+    socket ``r`` before it ends (:data:`_END`)."""
+    code, cpu = 1, 0.0
     try:
         keep = {r, None if storage is None else storage.fd}
-        for fd in {w, *_EarlyChild._write_ends} - keep:
+        for fd in {*close, *_EarlyChild._write_ends} - keep:
             with contextlib.suppress(OSError):  # closed already
                 os.close(fd)
         _EarlyChild._write_ends = set()
@@ -162,7 +234,7 @@ def _child_main(self_type, r: int, w: int, storage: LogStorage | None) -> None:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
             _writing[0] = True
             signal.signal(signal.SIGTERM, _stop)
-        self_type._work(r, storage)
+        cpu = work(r, storage, **options) or 0.0
         code = 0
     except _Stopped:  # the parent's kill(): the file's temporary was removed on the way out
         pass
@@ -171,7 +243,65 @@ def _child_main(self_type, r: int, w: int, storage: LogStorage | None) -> None:
     finally:
         _writing[0] = False
         sys.stderr.flush()
+        if spare:
+            with contextlib.suppress(OSError):  # the worker gone
+                os.write(r, _END + _RESULT.pack(code, cpu))
         os._exit(code)
+
+
+def fork_spare(close: set[int]) -> tuple[int, int]:
+    """Fork a spare Arrow writer (for haptic_sim.server, which must hold no thread): it imports
+    pyarrow and rerun, then waits for the job of the worker it is lent to. ``close``: the
+    caller's descriptors the spare must not keep (its listening socket). Returns the spare's
+    pid and the caller's end of its socket (:meth:`ArrowProcess.adopt` takes it)."""
+    mine, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
+    pid = os.fork()
+    if pid == 0:
+        try:
+            _child_main(_spare_child, theirs.fileno(), {*close, mine.fileno()}, None, {}, spare=True)
+        finally:
+            os._exit(1)
+    theirs.close()
+    return pid, mine.detach()
+
+
+def spare_ready(fd: int) -> bool:
+    """Whether the spare on the caller's socket ``fd`` has its libraries imported (it said so:
+    the byte is read here, once), without waiting."""
+    import select
+
+    if not select.select([fd], [], [], 0)[0]:
+        return False
+    return os.read(fd, 1) == _READY
+
+
+_held: list[tuple[int, int, int]] = []
+"""The spare lent to this process (a worker of haptic_sim.server): (pid, socket, taken pipe)."""
+
+
+def hold_spare(pid: int, fd: int, taken: int) -> None:
+    """This process (a server's worker) may take the spare ``pid`` on socket ``fd``; it writes
+    a byte to ``taken`` first, so that the server lends it no further (a worker that ends
+    without taking it leaves it to the next)."""
+    _held[:] = [(pid, fd, taken)]
+    _EarlyChild._write_ends.update((fd, taken))  # never kept open by this process's own children
+
+
+def arrow_writer(storage: LogStorage | None, rrd: bool) -> ArrowProcess:
+    """The Arrow writer of a run: the spare this process holds (:func:`hold_spare`), else a
+    child forked now, which imports pyarrow (and rerun where ``rrd``) while the run goes on."""
+    if _held:
+        pid, fd, taken = _held.pop()
+        _EarlyChild._write_ends.difference_update((fd, taken))
+        try:
+            os.write(taken, b"T")
+        finally:
+            os.close(taken)
+        try:
+            return ArrowProcess.adopt(pid, fd, storage)
+        except OSError:  # the spare is gone (killed, failed at its import): a child of our own
+            pass
+    return ArrowProcess(storage, rrd=rrd)
 
 
 class _EarlyChild:
@@ -181,21 +311,22 @@ class _EarlyChild:
     pipe), hand it the log with :meth:`send`, collect it with :meth:`wait` (which raises if
     the child failed); :meth:`kill` when there is nothing to write or the run stopped."""
 
-    _work = None  # the child's function: (pipe's read end, storage)
+    _work = None  # the child's function: (pipe's read end, storage, **options)
     failure = ""
     #: this process's write ends of its children's pipes: a child forked later must not keep
     #: one open (closed in it at once), or an earlier child would never see its pipe end
     #: when the parent cancels it (and the parent would wait for it for ever)
     _write_ends: set[int] = set()
 
-    def __init__(self, storage: LogStorage | None = None):
+    def __init__(self, storage: LogStorage | None = None, **options):
         self.storage = storage
+        self._sock = None  # an adopted spare's socket (the pipe's write end otherwise)
         r, w = os.pipe()
         _widen(w)
         pid = os.fork()
         if pid == 0:  # the child: whatever happens, it ends here, never back in the parent's code
             try:
-                _child_main(type(self), r, w, storage)
+                _child_main(type(self)._work, r, {w}, storage, options)
             finally:  # reached only if a SIGTERM interrupted _child_main's own ending
                 os._exit(1)
         os.close(r)
@@ -203,11 +334,20 @@ class _EarlyChild:
         _EarlyChild._write_ends.add(w)
 
     def _close(self) -> None:
-        """Close the pipe's write end: the child reads its end (the log, or nothing)."""
-        if self._w is not None:
+        """Close the pipe's write end (or end an adopted spare's sending): the child reads its
+        end (the log, or nothing)."""
+        if self._sock is not None:
+            with contextlib.suppress(OSError):
+                self._sock.shutdown(socket.SHUT_WR)
+        elif self._w is not None:
             _EarlyChild._write_ends.discard(self._w)
             os.close(self._w)
             self._w = None
+
+    def _close_socket(self) -> None:
+        """An adopted spare's socket closed, once its answer is read (or it was stopped)."""
+        _EarlyChild._write_ends.discard(self._sock.fileno())
+        self._sock.close()
 
     def send(self, log: RunLog, **header) -> None:
         """``header`` (the writer's arguments, pickled) and the log: its samples' rows and
@@ -216,14 +356,19 @@ class _EarlyChild:
         in_file = self.storage is not None and log.storage is self.storage and log.file_layout is not None
         layout = log.file_layout if in_file else None
         meta = pickle.dumps((header, list(log.columns), log.n, log.n_bodies, list(log.body_names), layout))
+        parts = [_LEN.pack(len(meta)), meta]
+        if not in_file:
+            parts += [_bytes(np.ascontiguousarray(a[: log.n])) for a in (log.data, log.body_xpos, log.body_xquat)]
+        if self._sock is not None:
+            for part in parts:
+                self._sock.sendall(part)
+            self._sock.shutdown(socket.SHUT_WR)
+            return
         _EarlyChild._write_ends.discard(self._w)
         with os.fdopen(self._w, "wb") as f:
             self._w = None
-            f.write(_LEN.pack(len(meta)))
-            f.write(meta)
-            if not in_file:
-                for a in (log.data, log.body_xpos, log.body_xquat):
-                    f.write(_bytes(np.ascontiguousarray(a[: log.n])))
+            for part in parts:
+                f.write(part)
 
     def kill(self) -> None:
         """Stop the child now, whatever it is doing (nothing to write, a failed or interrupted
@@ -236,6 +381,14 @@ class _EarlyChild:
             os.kill(self.pid, signal.SIGTERM)
         except ProcessLookupError:
             pass
+        if self._sock is not None:  # the server's child: its end is the end of its socket
+            try:
+                self._result(KILL_AFTER_S)
+            except (TimeoutError, OSError):
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(self.pid, signal.SIGKILL)
+            self._close_socket()
+            return
         deadline = time.monotonic() + KILL_AFTER_S
         while os.waitpid(self.pid, os.WNOHANG)[0] == 0:
             if time.monotonic() > deadline:
@@ -244,13 +397,36 @@ class _EarlyChild:
                 break
             time.sleep(0.005)
 
+    def _result(self, timeout: float | None) -> tuple[int, float] | None:
+        """An adopted spare's exit code and CPU time, None if it ended without them."""
+        self._sock.settimeout(timeout)
+        got = b""
+        while True:
+            part = self._sock.recv(64)
+            if not part:
+                break
+            got += part
+        got = got.lstrip(_READY)  # its readiness, where the server did not read it
+        if not got.startswith(_END) or len(got) < 1 + _RESULT.size:
+            return None
+        return _RESULT.unpack(got[1: 1 + _RESULT.size])
+
     def wait(self) -> float:
-        """Wait for the child; return its CPU time [s]; raise if it failed."""
+        """Wait for the child; return its CPU time [s] (an adopted spare's: of its job); raise
+        if it failed."""
         self._close()  # never sent: the child ends without writing
-        _, status, ru = os.wait4(self.pid, 0)
-        if os.waitstatus_to_exitcode(status) != 0:
+        if self._sock is not None:
+            try:
+                res = self._result(None)
+            finally:
+                self._close_socket()
+            code, cpu = (1, 0.0) if res is None else res
+        else:
+            _, status, ru = os.wait4(self.pid, 0)
+            code, cpu = os.waitstatus_to_exitcode(status), ru.ru_utime + ru.ru_stime
+        if code != 0:
             raise RuntimeError(f"{self.failure} (the child process's error is above)")
-        return ru.ru_utime + ru.ru_stime
+        return cpu
 
 
 class ReportProcess(_EarlyChild):
@@ -261,13 +437,33 @@ class ReportProcess(_EarlyChild):
     failure = "report.png could not be drawn"
 
 
-class RrdProcess(_EarlyChild):
-    """Writes run.rrd: ``send(log, path=..., model=..., **write_rrd_kwargs)``
-    (recording.write_rrd's arguments; the MjModel is pickled, as MJB; ``spawn`` is the
-    parent's, after :meth:`wait`)."""
+class ArrowProcess(_EarlyChild):
+    """Writes timeseries.parquet, then run.rrd: ``ArrowProcess(storage, rrd=...)`` (``rrd``:
+    import rerun too), ``send(log, parquet=path, rrd=None or dict(path=..., model=...,
+    **write_rrd_kwargs))`` (recording.write_rrd's arguments; the MjModel is pickled, as MJB;
+    ``spawn`` is the parent's, after :meth:`wait`)."""
 
-    _work = staticmethod(_rrd_child)
-    failure = "run.rrd could not be written"
+    _work = staticmethod(_arrow_child)
+    failure = "timeseries.parquet or run.rrd could not be written"
+
+    @classmethod
+    def adopt(cls, pid: int, fd: int, storage: LogStorage | None) -> ArrowProcess:
+        """The spare ``pid`` (:func:`fork_spare`) on socket ``fd``, given this process's log
+        file, standard output and error, working directory and environment; OSError if it
+        is gone."""
+        self = cls.__new__(cls)
+        self.storage, self.pid, self._w = storage, pid, None
+        self._sock = socket.socket(fileno=fd)
+        try:
+            fds = ([] if storage is None or storage.fd is None else [storage.fd]) + [1, 2]
+            socket.send_fds(self._sock, [_JOB], fds)
+            env = pickle.dumps((os.getcwd(), dict(os.environ)))
+            self._sock.sendall(_LEN.pack(len(env)) + env)
+        except OSError:
+            self._sock.close()
+            raise
+        _EarlyChild._write_ends.add(fd)  # a child forked later must not keep it open
+        return self
 
 
 class _NoPandas(importlib.abc.MetaPathFinder):
