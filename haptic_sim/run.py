@@ -68,13 +68,18 @@ def _run_and_write(scn: Scenario, out_dir: Path, storage: LogStorage, rrd: bool,
     """run_scenario's run, its log kept by ``storage``."""
     rrd = rrd and scn.logging.rrd
     rrd_in_child = rrd and not spawn  # spawn: this process writes run.rrd and starts the viewer
-    arrow = "timeseries.parquet, run.rrd" if rrd_in_child else "timeseries.parquet"  # the Arrow writer's files
-    children = {}  # output file -> its writer's child, forked before any thread exists (live stream, recording)
+    children = {}  # output file(s) -> its writer's child, forked before any thread exists (live stream, recording)
+    arrow_files = ()  # the files of the Arrow writer's child (forked_writers.ArrowProcess)
     if parallel and forked_writers.available():  # each inherits the log's file: no copy of the rows is sent
         if report:
             children["report.png"] = forked_writers.ReportProcess(storage)
-        # a spare lent by haptic-sim serve, or a child of this process (rerun imported where rrd)
-        children[arrow] = forked_writers.arrow_writer(storage, rrd=rrd_in_child)
+        spare = forked_writers.take_spare(storage)  # haptic-sim serve's: pyarrow and rerun loaded
+        if spare is not None:  # both Arrow files (this process has no pyarrow)
+            arrow_files = ("timeseries.parquet", "run.rrd") if rrd_in_child else ("timeseries.parquet",)
+            children[", ".join(arrow_files)] = spare
+        elif rrd_in_child:  # imports rerun while this process simulates; the parquet table is written here
+            arrow_files = ("run.rrd",)
+            children["run.rrd"] = forked_writers.ArrowProcess(storage)
     try:
         with ph("import simulation"):  # after the forks: the children import Pillow and rerun meanwhile
             from haptic_sim.cosim import simulate
@@ -98,11 +103,13 @@ def _run_and_write(scn: Scenario, out_dir: Path, storage: LogStorage, rrd: bool,
         if "report.png" in children:
             with ph("report.png: log sent to the child"):
                 children["report.png"].send(result.log, path=out_dir / "report.png", ratings=ratings, title=title)
-        if arrow in children:
-            with ph(f"{arrow}: log sent to the child"):
-                children[arrow].send(result.log, parquet=out_dir / "timeseries.parquet",
-                                       rrd=dict(path=out_dir / "run.rrd", model=result.model, **rrd_kwargs)
-                                       if rrd_in_child else None)
+        if arrow_files:
+            name = ", ".join(arrow_files)
+            with ph(f"{name}: log sent to the child"):
+                children[name].send(result.log, parquet=out_dir / "timeseries.parquet"
+                                    if "timeseries.parquet" in arrow_files else None,
+                                    rrd=dict(path=out_dir / "run.rrd", model=result.model, **rrd_kwargs)
+                                    if "run.rrd" in arrow_files else None)
     except BaseException:  # nothing to write, or only part of it sent
         for child in children.values():
             child.kill()
@@ -112,12 +119,12 @@ def _run_and_write(scn: Scenario, out_dir: Path, storage: LogStorage, rrd: bool,
     waiting = list(children.items())  # the children not collected yet
     failed = None
     try:
-        if rrd and not (arrow in children and rrd_in_child):
+        if rrd and "run.rrd" not in arrow_files:
             with ph("run.rrd"):
                 from haptic_sim.outputs.recording import write_rrd
 
                 write_rrd(out_dir / "run.rrd", result.model, result.log, spawn=spawn, **rrd_kwargs)
-        if arrow not in children:
+        if "timeseries.parquet" not in arrow_files:
             with ph("timeseries.parquet"):
                 result.log.write_parquet(out_dir / "timeseries.parquet")
         if report and "report.png" not in children:

@@ -257,7 +257,7 @@ def _request_stop(signum, frame):
 class _Spare:
     """The server's spare Arrow writer (outputs.forked_writers.fork_spare: pyarrow and rerun
     imported ahead of the run that needs them), lent to one worker at a time; a worker that
-    takes it writes a byte to :attr:`taken` first, so that the server, when that worker ends,
+    takes it writes a byte to :attr:`taken_w` first, so that the server, when that worker ends,
     knows whether to lend it again or to fork the next one."""
 
     def __init__(self, close: set[int]):

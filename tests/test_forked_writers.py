@@ -116,7 +116,7 @@ def test_the_rrd_child_writes_the_same_recording_as_the_process(tmp_path):
     kwargs = dict(recording_name="same", ratings=ratings_of(res.motors))
     write_rrd(tmp_path / "a.rrd", res.model, res.log, **kwargs)
     child = forked_writers.ArrowProcess()  # the log through the pipe
-    child.send(res.log, parquet=tmp_path / "b.parquet", rrd=dict(path=tmp_path / "b.rrd", model=res.model, **kwargs))
+    child.send(res.log, rrd=dict(path=tmp_path / "b.rrd", model=res.model, **kwargs))
     child.wait()
     a, b = _contents(tmp_path / "a.rrd"), _contents(tmp_path / "b.rrd")
     assert a.keys() == b.keys() and len(a) > 100
@@ -133,11 +133,10 @@ def test_a_failing_rrd_child_fails_the_run(tmp_path):
     from haptic_sim.paths import DEFAULT_MODEL
 
     child = forked_writers.ArrowProcess()
-    child.send(log, parquet=tmp_path / "timeseries.parquet",
-               rrd=dict(path=tmp_path / "run.rrd", model=mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL))))
-    with pytest.raises(RuntimeError, match="timeseries.parquet or run.rrd could not be written"):
+    child.send(log, rrd=dict(path=tmp_path / "run.rrd", model=mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL))))
+    with pytest.raises(RuntimeError, match="^run.rrd could not be written"):
         child.wait()
-    assert [p.name for p in tmp_path.iterdir()] == ["timeseries.parquet"], "no run.rrd, not even a temporary one"
+    assert not list(tmp_path.iterdir()), "no file, not even a temporary one"
 
 
 def _ready_spare(close=frozenset()):
@@ -165,8 +164,9 @@ def _tables_equal(a, b):
 def test_an_adopted_spare_writes_what_a_fresh_child_writes(tmp_path, monkeypatch):
     """The spare of haptic-sim serve (its libraries imported before the run, the log file's
     descriptor, the working directory and the environment handed over its socket) writes the
-    parquet table and the recording a child forked for the run writes, from the same log
-    kept in the same file; and it answers its exit code and the CPU time of its job."""
+    parquet table the run's own process writes and the recording a child forked for the run
+    writes, from the same log kept in the same file; and it answers its exit code and the
+    CPU time of its job."""
     import os
 
     from haptic_sim.cosim import simulate
@@ -177,8 +177,9 @@ def test_an_adopted_spare_writes_what_a_fresh_child_writes(tmp_path, monkeypatch
         assert res.log.file_layout is not None
         kwargs = dict(recording_name="same", ratings=ratings_of(res.motors))
         fresh = forked_writers.ArrowProcess(storage)
-        fresh.send(res.log, parquet=tmp_path / "a.parquet", rrd=dict(path=tmp_path / "a.rrd", model=res.model, **kwargs))
+        fresh.send(res.log, rrd=dict(path=tmp_path / "a.rrd", model=res.model, **kwargs))
         fresh.wait()
+        res.log.write_parquet(tmp_path / "a.parquet")
         pid, fd = _ready_spare()
         (tmp_path / "sub").mkdir()
         monkeypatch.chdir(tmp_path)  # a relative path is the adopter's
@@ -210,7 +211,7 @@ def test_a_failing_spare_fails_the_run_and_a_killed_one_leaves_nothing(tmp_path)
     spare = forked_writers.ArrowProcess.adopt(pid, fd, None)
     spare.send(log, parquet=tmp_path / "t.parquet",
                rrd=dict(path=tmp_path / "run.rrd", model=mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL))))
-    with pytest.raises(RuntimeError, match="timeseries.parquet or run.rrd could not be written"):
+    with pytest.raises(RuntimeError, match="^timeseries.parquet, run.rrd could not be written"):
         spare.wait()
     assert os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]) == 1
     assert [p.name for p in tmp_path.iterdir()] == ["t.parquet"], "no run.rrd, not even a temporary one"
@@ -223,23 +224,21 @@ def test_a_failing_spare_fails_the_run_and_a_killed_one_leaves_nothing(tmp_path)
 
 
 def test_a_held_spare_is_taken_once_and_an_unused_one_ends_with_its_socket(tmp_path):
-    """arrow_writer takes the spare this process holds (and says so on the taken pipe), then
-    forks children of its own; a spare whose socket ends without a job exits 0, writing
-    nothing."""
+    """take_spare takes the spare this process holds (and says so on the taken pipe) once;
+    a spare whose socket ends without a job exits 0, writing nothing."""
     import os
 
     pid, fd = _ready_spare()
     taken_r, taken_w = os.pipe()
     forked_writers.hold_spare(pid, fd, taken_w)
-    first = forked_writers.arrow_writer(None, rrd=False)
-    assert first.pid == pid and os.read(taken_r, 1) == b"T"
-    second = forked_writers.arrow_writer(None, rrd=False)
-    assert second.pid != pid
-    for w in (first, second):
-        w.send(_wave_log(), parquet=tmp_path / f"{w.pid}.parquet", rrd=None)
-        w.wait()
+    spare = forked_writers.take_spare(None)
+    assert spare.pid == pid and os.read(taken_r, 1) == b"T"
+    assert forked_writers.take_spare(None) is None
+    spare.send(_wave_log(), parquet=tmp_path / "spare.parquet", rrd=None)
+    spare.wait()
     os.waitpid(pid, 0)
-    _tables_equal(tmp_path / f"{first.pid}.parquet", tmp_path / f"{second.pid}.parquet")
+    _wave_log().write_parquet(tmp_path / "here.parquet")
+    _tables_equal(tmp_path / "here.parquet", tmp_path / "spare.parquet")
     os.close(taken_r)
     pid, fd = _ready_spare()
     os.close(fd)

@@ -1,31 +1,32 @@
-"""report.png, timeseries.parquet and run.rrd written by forked child processes, so that a
-single ``haptic-sim run`` uses a second core while it simulates. POSIX only (os.fork);
-elsewhere the caller writes in-process.
+"""report.png and run.rrd (and, for a served run, timeseries.parquet) written by forked child
+processes, so that a single ``haptic-sim run`` uses a second core while it simulates.
+POSIX only (os.fork); elsewhere the caller writes in-process.
 
-Both children (:class:`ReportProcess`; :class:`ArrowProcess`, for the two files written
-through Arrow: pyarrow's parquet and rerun's recording) are forked before the simulation
-(one thread then: nothing but this process's own state is copied), so that each imports its
-library while the parent simulates: Pillow for report.png, pyarrow and rerun (about 1 s,
-which used to follow the simulation, issue 14) for the others. Once the log is finished the
-parent sends each a small pickled header through a pipe (the writer's arguments; run.rrd's
-MjModel pickles as its MJB, 0.4 MB: the pipe is widened to 1 MB so that the parent does not
-wait for the child). A log kept in the file of the run's LogStorage (outputs.logstore: a
-removed file of the output folder, its descriptor inherited at the fork) is mapped by the
-children and written from the pages the parent wrote, so that the outputs cost no second
-copy of the log (250 MB of rows and poses on a 100 s run, issue 14 item 4); a log kept in
-memory (no file could be made) goes through the pipe as raw float64 bytes, and each child
-holds a copy. The parent waits for the children at the end.
+Both children (:class:`ReportProcess`; :class:`ArrowProcess`, rerun's recording) are forked
+before the simulation (one thread then: nothing but this process's own state is copied),
+so that each imports its library while the parent simulates: Pillow for report.png, rerun
+(about 0.9 s, which used to follow the simulation, issue 14) for run.rrd. Once the log is
+finished the parent sends each a small pickled header through a pipe (the writer's
+arguments; run.rrd's MjModel pickles as its MJB, 0.4 MB: the pipe is widened to 1 MB so
+that the parent does not wait for the child). A log kept in the file of the run's
+LogStorage (outputs.logstore: a removed file of the output folder, its descriptor inherited
+at the fork) is mapped by the children and written from the pages the parent wrote, so that
+the outputs cost no second copy of the log (250 MB of rows and poses on a 100 s run, issue
+14 item 4); a log kept in memory (no file could be made) goes through the pipe as raw
+float64 bytes, and each child holds a copy. The parent writes timeseries.parquet meanwhile
+(pyarrow imported then, in parallel with the children) and waits for them at the end.
 
 A *spare* Arrow writer (:func:`fork_spare`) is one forked ahead of any run by ``haptic-sim
-serve`` (haptic_sim.server), which has its libraries imported by the time a run needs it: the
-server lends it to the worker of one request (:func:`hold_spare`), whose :func:`arrow_writer`
-takes it (:meth:`ArrowProcess.adopt`) instead of forking a child that would import them again
-during the run. It is the server's child, not the worker's, so it talks over a UNIX socket:
+serve`` (haptic_sim.server), with pyarrow and rerun imported by the time a run needs them:
+the server lends it to the worker of one request (:func:`hold_spare`), whose run takes it
+(:func:`take_spare`, :meth:`ArrowProcess.adopt`) for both Arrow files, timeseries.parquet
+then run.rrd, instead of forking a child that would import rerun again and importing
+pyarrow itself. It is the server's child, not the worker's, so it talks over a UNIX socket:
 the worker sends it the log file's descriptor and its own standard output and error
-(SCM_RIGHTS), its working directory and environment, then the same header and log as through
-a pipe; the spare answers with its exit code and CPU time.
+(SCM_RIGHTS), its working directory and environment, then the same header and log as
+through a pipe; the spare answers its exit code and the CPU time of its job.
 
-The Arrow child keeps pandas out (:class:`_NoPandas`): pyarrow, under rerun, asks whether each
+The Arrow writer keeps pandas out (:class:`_NoPandas`): pyarrow, under rerun, asks whether each
 small input is a pandas object, and that question imports pandas (0.3-0.4 s) when it is
 installed; without it pyarrow takes its documented pandas-less path.
 
@@ -129,22 +130,24 @@ def _report_child(fd: int, storage: LogStorage | None) -> None:
         write_report(log=got[1], **got[0])
 
 
-def _arrow_imports(rrd: bool) -> None:
+def _arrow_imports(parquet: bool) -> None:
+    """rerun (which imports pyarrow) and this package's recording; pyarrow.parquet too for a
+    writer of the parquet table (``parquet``: a spare)."""
     sys.meta_path.insert(0, _NoPandas())
-    import pyarrow.parquet  # noqa: F401 - while the parent simulates
+    if parquet:
+        import pyarrow.parquet  # noqa: F401
+    import rerun as rr
 
-    if rrd:
-        import rerun as rr
+    from haptic_sim.outputs import recording  # noqa: F401
 
-        from haptic_sim.outputs import recording  # noqa: F401
-
-        rr.set_strict_mode(True)  # a rerun warning fails the file instead of thinning it
+    rr.set_strict_mode(True)  # a rerun warning fails the file instead of thinning it
 
 
 def _arrow_write(header: dict, log: RunLog) -> None:
-    """timeseries.parquet (``header["parquet"]``: its path), then run.rrd where
+    """timeseries.parquet where ``header["parquet"]`` gives its path, then run.rrd where
     ``header["rrd"]`` gives write_rrd's arguments."""
-    log.write_parquet(header["parquet"])
+    if header.get("parquet") is not None:
+        log.write_parquet(header["parquet"])
     rrd = header.get("rrd")
     if rrd is not None:
         from haptic_sim.outputs.recording import write_rrd
@@ -152,8 +155,8 @@ def _arrow_write(header: dict, log: RunLog) -> None:
         write_rrd(rrd.pop("path"), rrd.pop("model"), log, **rrd)
 
 
-def _arrow_child(fd: int, storage: LogStorage | None, rrd: bool = True) -> None:
-    _arrow_imports(rrd)
+def _arrow_child(fd: int, storage: LogStorage | None) -> None:
+    _arrow_imports(parquet=False)  # while the parent simulates
     got = _receive(fd, storage)
     if got is not None:
         _arrow_write(*got)
@@ -162,7 +165,7 @@ def _arrow_child(fd: int, storage: LogStorage | None, rrd: bool = True) -> None:
 def _spare_child(fd: int, storage: None) -> float:
     """A spare's life: import, say so, wait for a job (or the end of its socket), take the
     worker's descriptors, place and environment, write. Returns the job's CPU time [s]."""
-    _arrow_imports(True)
+    _arrow_imports(parquet=True)
     try:
         os.write(fd, _READY)
     except OSError:  # the server stopped meanwhile
@@ -215,10 +218,9 @@ def _stop(signum, frame):
     os._exit(1)
 
 
-def _child_main(work, r: int, close: set[int], storage: LogStorage | None, options: dict,
-                spare: bool = False) -> None:
+def _child_main(work, r: int, close: set[int], storage: LogStorage | None, spare: bool = False) -> None:
     """The child's life, ended by ``os._exit`` (0 written, 1 failed or stopped): ``work(r,
-    storage, **options)`` after closing the descriptors of ``close`` and the pipes of the
+    storage)`` after closing the descriptors of ``close`` and the pipes of the
     children forked before it. A spare (``spare``) sends its exit code and CPU time on its
     socket ``r`` before it ends (:data:`_END`)."""
     code, cpu = 1, 0.0
@@ -234,7 +236,7 @@ def _child_main(work, r: int, close: set[int], storage: LogStorage | None, optio
             signal.signal(signal.SIGINT, signal.SIG_IGN)
             _writing[0] = True
             signal.signal(signal.SIGTERM, _stop)
-        cpu = work(r, storage, **options) or 0.0
+        cpu = work(r, storage) or 0.0
         code = 0
     except _Stopped:  # the parent's kill(): the file's temporary was removed on the way out
         pass
@@ -258,7 +260,7 @@ def fork_spare(close: set[int]) -> tuple[int, int]:
     pid = os.fork()
     if pid == 0:
         try:
-            _child_main(_spare_child, theirs.fileno(), {*close, mine.fileno()}, None, {}, spare=True)
+            _child_main(_spare_child, theirs.fileno(), {*close, mine.fileno()}, None, spare=True)
         finally:
             os._exit(1)
     theirs.close()
@@ -287,21 +289,22 @@ def hold_spare(pid: int, fd: int, taken: int) -> None:
     _EarlyChild._write_ends.update((fd, taken))  # never kept open by this process's own children
 
 
-def arrow_writer(storage: LogStorage | None, rrd: bool) -> ArrowProcess:
-    """The Arrow writer of a run: the spare this process holds (:func:`hold_spare`), else a
-    child forked now, which imports pyarrow (and rerun where ``rrd``) while the run goes on."""
-    if _held:
-        pid, fd, taken = _held.pop()
-        _EarlyChild._write_ends.difference_update((fd, taken))
-        try:
-            os.write(taken, b"T")
-        finally:
-            os.close(taken)
-        try:
-            return ArrowProcess.adopt(pid, fd, storage)
-        except OSError:  # the spare is gone (killed, failed at its import): a child of our own
-            pass
-    return ArrowProcess(storage, rrd=rrd)
+def take_spare(storage: LogStorage | None) -> ArrowProcess | None:
+    """The spare this process holds (:func:`hold_spare`), taken: an Arrow writer with pyarrow
+    and rerun loaded, for timeseries.parquet and run.rrd (this process has no pyarrow); None
+    where none is held or it is gone (the run then forks its own writers)."""
+    if not _held:
+        return None
+    pid, fd, taken = _held.pop()
+    _EarlyChild._write_ends.difference_update((fd, taken))
+    try:
+        os.write(taken, b"T")
+    finally:
+        os.close(taken)
+    try:
+        return ArrowProcess.adopt(pid, fd, storage)
+    except OSError:  # the spare is gone (killed, failed at its import)
+        return None
 
 
 class _EarlyChild:
@@ -311,14 +314,14 @@ class _EarlyChild:
     pipe), hand it the log with :meth:`send`, collect it with :meth:`wait` (which raises if
     the child failed); :meth:`kill` when there is nothing to write or the run stopped."""
 
-    _work = None  # the child's function: (pipe's read end, storage, **options)
+    _work = None  # the child's function: (pipe's read end, storage)
     failure = ""
     #: this process's write ends of its children's pipes: a child forked later must not keep
     #: one open (closed in it at once), or an earlier child would never see its pipe end
     #: when the parent cancels it (and the parent would wait for it for ever)
     _write_ends: set[int] = set()
 
-    def __init__(self, storage: LogStorage | None = None, **options):
+    def __init__(self, storage: LogStorage | None = None):
         self.storage = storage
         self._sock = None  # an adopted spare's socket (the pipe's write end otherwise)
         r, w = os.pipe()
@@ -326,7 +329,7 @@ class _EarlyChild:
         pid = os.fork()
         if pid == 0:  # the child: whatever happens, it ends here, never back in the parent's code
             try:
-                _child_main(type(self)._work, r, {w}, storage, options)
+                _child_main(type(self)._work, r, {w}, storage)
             finally:  # reached only if a SIGTERM interrupted _child_main's own ending
                 os._exit(1)
         os.close(r)
@@ -438,13 +441,20 @@ class ReportProcess(_EarlyChild):
 
 
 class ArrowProcess(_EarlyChild):
-    """Writes timeseries.parquet, then run.rrd: ``ArrowProcess(storage, rrd=...)`` (``rrd``:
-    import rerun too), ``send(log, parquet=path, rrd=None or dict(path=..., model=...,
-    **write_rrd_kwargs))`` (recording.write_rrd's arguments; the MjModel is pickled, as MJB;
-    ``spawn`` is the parent's, after :meth:`wait`)."""
+    """Writes run.rrd, and timeseries.parquet first where asked: ``send(log, parquet=None or
+    path, rrd=None or dict(path=..., model=..., **write_rrd_kwargs))`` (recording.write_rrd's
+    arguments; the MjModel is pickled, as MJB; ``spawn`` is the parent's, after
+    :meth:`wait`). A child forked for a run imports rerun while the run simulates (its
+    parent, which imports pyarrow after the run in parallel with it, writes the parquet
+    table); an adopted spare (:meth:`adopt`) has both loaded, and writes both."""
 
     _work = staticmethod(_arrow_child)
-    failure = "timeseries.parquet or run.rrd could not be written"
+    failure = "run.rrd could not be written"
+
+    def send(self, log: RunLog, parquet=None, rrd: dict | None = None) -> None:
+        files = [name for name, given in (("timeseries.parquet", parquet), ("run.rrd", rrd)) if given is not None]
+        self.failure = f"{', '.join(files) or 'nothing'} could not be written"
+        super().send(log, parquet=parquet, rrd=rrd)
 
     @classmethod
     def adopt(cls, pid: int, fd: int, storage: LogStorage | None) -> ArrowProcess:
