@@ -469,7 +469,10 @@ def main(argv=None) -> int:
         from haptic_sim import server
 
         code = server.forward(sys.argv[1:])  # a warm server of this checkout runs it (haptic-sim serve)
-        _exit_now(_main(args) if code is None else code)
+        if code is None:  # none: run here, then start one for the next run where a user types them
+            code = _main(args)
+            server.autostart()
+        _exit_now(code)
     return _main(args)
 
 

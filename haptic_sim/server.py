@@ -21,6 +21,11 @@ a child that has imported them and waits; it is lent to the next request's worke
 hands it the log (about 1 s of imports off the run), and the server forks the next spare once
 no request runs.
 
+A ``haptic-sim run`` typed on a terminal that finds no server starts one in the background
+once it has finished (:func:`autostart`), which stops after :data:`AUTO_IDLE_S` without a
+run; a lock file beside the socket keeps one server per socket (:func:`_lock`). Scripts,
+pipes and tests (no terminal) start none, nor does ``HAPTIC_SIM_SERVER=off``.
+
 The server refuses a request, and the client then runs the command itself, when it no
 longer matches what the client would load: a source file of haptic_sim or a model file
 changed since the server started (then the server stops too), or the environment differs
@@ -53,7 +58,11 @@ from pathlib import Path
 from haptic_sim.paths import DATA_ROOT, MODELS_DIR
 
 SOCKET_ENV = "HAPTIC_SIM_SERVER"
-"""The socket's path, where the default (:func:`socket_path`) does not suit."""
+"""The socket's path, where the default (:func:`socket_path`) does not suit; ``off``: no
+server is asked or started."""
+OFF = "off"
+AUTO_IDLE_S = 600.0
+"""How long a server started by :func:`autostart` waits for a run before it stops."""
 IMPORT_ENV = ("NUMBA_", "MUJOCO_", "OPENBLAS_", "OMP_", "MKL_", "PYTHON", "LD_", "RERUN_", "ARROW_")
 """Environment variables read when the libraries are imported: a request whose values
 differ from the server's is run by the client itself."""
@@ -78,6 +87,10 @@ def socket_path() -> Path:
     return Path(base) / f"haptic-sim-{os.getuid()}" / f"{key}.sock"
 
 
+def _off() -> bool:
+    return os.environ.get(SOCKET_ENV, "").strip().lower() == OFF
+
+
 def _import_env(env) -> dict:
     return {k: v for k, v in env.items() if k.startswith(IMPORT_ENV)}
 
@@ -88,7 +101,7 @@ def _import_env(env) -> dict:
 def forward(argv: list[str]) -> int | None:
     """Run ``haptic-sim`` with ``argv`` on the server; its exit code, or None when there is
     no server or it refuses the request (the caller then runs the command itself)."""
-    if not available():
+    if not available() or _off():
         return None
     path = socket_path()
     try:
@@ -111,6 +124,39 @@ def forward(argv: list[str]) -> int | None:
         except OSError:  # a standard stream closed, the server gone meanwhile
             return None
         return _await_exit(sock)
+
+
+def autostart() -> None:
+    """After a ``haptic-sim run`` that ran in its own process, typed on a terminal (standard
+    input and error are terminals): start a server in the background for the next runs, as
+    build tools start their daemons, and say so on stderr. It stops after
+    :data:`AUTO_IDLE_S` without a run; its log is beside its socket. Nothing where
+    $HAPTIC_SIM_SERVER is ``off``, in a script, a pipe or a test (no terminal), or where the
+    socket's folder is not private. A server already there, or starting, keeps its place:
+    the new one stops at once (:func:`serve`'s lock)."""
+    if not available() or _off():
+        return
+    try:
+        if not (sys.stdin.isatty() and sys.stderr.isatty()):
+            return
+    except (AttributeError, ValueError):  # a stream closed or replaced
+        return
+    import subprocess
+
+    from haptic_sim.config.base import InputError
+
+    path = socket_path()
+    try:
+        _private_folder(path.parent)
+        with open(path.with_suffix(".log"), "ab") as log:
+            proc = subprocess.Popen([sys.executable, "-m", "haptic_sim.cli", "serve", "--idle", f"{AUTO_IDLE_S:g}"],
+                                    stdin=subprocess.DEVNULL, stdout=log, stderr=log, start_new_session=True,
+                                    env=dict(os.environ, **{SOCKET_ENV: str(path)}))
+    except (InputError, OSError):
+        return
+    print(f"haptic-sim: started a server for the next runs in the background (pid {proc.pid}; it stops after "
+          f"{AUTO_IDLE_S / 60:g} min without a run; log {path.with_suffix('.log')}; {SOCKET_ENV}={OFF}: never)",
+          file=sys.stderr, flush=True)
 
 
 def ready(path: Path | None = None, timeout_s: float = 1.0) -> bool:
@@ -227,6 +273,22 @@ def _private_folder(folder: Path) -> None:
                          f"another socket path in {SOCKET_ENV}")
 
 
+def _lock(path: Path):
+    """The server's lock file beside ``path``, locked (flock, released when the process ends);
+    InputError if another server holds it."""
+    import fcntl
+
+    from haptic_sim.config.base import InputError
+
+    f = open(path.with_suffix(".lock"), "w")
+    try:
+        fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        f.close()
+        raise InputError(f"another server of this socket is starting or running ({path}): use it, or stop it first")
+    return f
+
+
 def _not_served(path: Path) -> None:
     """Remove a socket left at ``path`` by a server that is gone; refuse one that answers."""
     from haptic_sim.config.base import InputError
@@ -310,6 +372,7 @@ def serve(run_command: Callable[[list[str]], int], idle_s: float = 900.0) -> int
 
     path = socket_path()
     _private_folder(path.parent)
+    lock = _lock(path)  # held while this server lives: a second one (two runs starting one) stops here
     _not_served(path)
     _preload()
     if _threads() != 1:  # a fork copies only the forking thread: another one's locks would stay held
@@ -402,6 +465,7 @@ def serve(run_command: Callable[[list[str]], int], idle_s: float = 900.0) -> int
         if spare is not None:  # one lent writes its run's files; an idle one stops now
             spare.close(stop=spare.lent_to is None)
         _log_ended(_reap(workers, spares, block=True))  # the running ones finish
+        lock.close()
     return 0
 
 

@@ -9,8 +9,8 @@ import pytest
 from haptic_sim import cli, server
 
 # the CLI processes the tests start run in their own process, never in a `haptic-sim serve`
-# a developer left running (tests/test_server.py starts its own)
-os.environ[server.SOCKET_ENV] = os.path.join(os.path.dirname(__file__), "no-server.sock")
+# a developer left running, and start none (tests/test_server.py starts its own)
+os.environ[server.SOCKET_ENV] = server.OFF
 
 
 @dataclass

@@ -187,3 +187,71 @@ def test_the_socket_folder_must_be_private(tmp_path):
         server._private_folder(folder)
     server._private_folder(tmp_path / "mine")
     assert (tmp_path / "mine").stat().st_mode & 0o777 == 0o700
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_a_run_typed_on_a_terminal_starts_a_server_for_the_next_run(tmp_path):
+    """``haptic-sim run`` on a terminal (a pseudo-terminal here) runs in its own process when
+    no server is there, then starts one in the background and says so; the next run is the
+    server's; a second server of the same socket stops at once; off: none is started."""
+    import pty
+    import re
+
+    sock = tmp_path / "sock" / "s.sock"
+    env = dict(os.environ, **{server.SOCKET_ENV: str(sock)})
+    args = [sys.executable, "-m", "haptic_sim.cli", "run", "scenarios/default.yaml", "--set", "duration=0.05"]
+
+    def on_terminal(extra, env):
+        master, slave = pty.openpty()
+        try:
+            p = subprocess.run([*args, *extra], stdin=slave, stdout=subprocess.PIPE, stderr=slave, env=env,
+                               cwd=tmp_path, timeout=300)
+        finally:
+            os.close(slave)
+        out = b""
+        while True:
+            try:
+                part = os.read(master, 4096)
+            except OSError:  # EIO: the terminal's other side is closed
+                break
+            if not part:
+                break
+            out += part
+        os.close(master)
+        return p.returncode, out.decode(errors="replace")
+
+    code, err = on_terminal(["--out", str(tmp_path / "off")], dict(env, **{server.SOCKET_ENV: server.OFF}))
+    assert code == 0 and "started a server" not in err, err
+    code, err = on_terminal(["--out", str(tmp_path / "first")], env)
+    assert code == 0, err
+    found = re.search(r"started a server for the next runs in the background \(pid (\d+);", err)
+    assert found, err
+    pid = int(found.group(1))
+    try:
+        deadline = time.monotonic() + 120
+        while not server.ready(sock):
+            assert _pid_alive(pid) and time.monotonic() < deadline, "the started server did not get ready"
+            time.sleep(0.1)
+        second = _cli(["serve"], env, tmp_path)  # the lock: a second server of the socket stops at once
+        assert second.returncode == 2 and "another server of this socket" in second.stderr, second.stderr
+        code, err = on_terminal(["--out", str(tmp_path / "second")], env)
+        assert code == 0 and "started a server" not in err, err
+        deadline = time.monotonic() + 30  # the server logs a request once it has collected its worker
+        while "exit 0" not in sock.with_suffix(".log").read_text() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        log = sock.with_suffix(".log").read_text()
+        assert "exit 0 after" in log and "(it took the spare writer)" in log, log
+    finally:
+        if _pid_alive(pid):  # not our child (its client's, which ended): its socket tells its end
+            os.kill(pid, signal.SIGTERM)
+        deadline = time.monotonic() + 60
+        while sock.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+    assert not sock.exists(), "the server removes its socket when it stops"
