@@ -239,10 +239,13 @@ def _stamps() -> dict[str, tuple[int, int]]:
 
 
 def _preload() -> None:
-    """Import what a run needs and load the loop's kernels (a 5 ms run of the default
-    scenario) and the report's fonts (its figure drawn in memory); nothing is written.
+    """Import what a run needs (tqdm too, for a run on a terminal) and load the loop's kernels
+    (a 5 ms run of the default scenario) and the report's fonts (its figure drawn in memory);
+    nothing is written.
     rerun and pyarrow start threads at import: they are the spare writer's (:class:`_Spare`)."""
     import io
+
+    import tqdm  # noqa: F401 - the progress bar of a run on a terminal (no thread until a bar is shown)
 
     from haptic_sim import run  # noqa: F401 - the run's modules
     from haptic_sim.config.scenario import load_scenario
