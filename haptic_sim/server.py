@@ -405,6 +405,9 @@ def serve(run_command: Callable[[list[str]], int], idle_s: float = 900.0) -> int
                 else:  # not taken (an invalid file, a teleoperation run): the next worker's
                     spare.lent_to = None
             _log_ended(ended, took)
+            if spare is not None and spare.lent_to is None and spare.pid not in spares:  # it died idle
+                spare.close(stop=False)
+                spare = None
             if spare is None and not workers:  # forked while no run needs the cores
                 spare = _Spare({listener.fileno()})
                 spares.add(spare.pid)
@@ -465,9 +468,15 @@ def serve(run_command: Callable[[list[str]], int], idle_s: float = 900.0) -> int
             path.unlink()
         except FileNotFoundError:
             pass
-        if spare is not None:  # one lent writes its run's files; an idle one stops now
-            spare.close(stop=spare.lent_to is None)
-        _log_ended(_reap(workers, spares, block=True))  # the running ones finish
+        if spare is not None and spare.lent_to is None:  # an idle spare stops now
+            spare.close(stop=True)
+            spare = None
+        ended, took = _reap(workers, set(), block=True), None  # the running requests finish
+        if spare is not None:  # lent: its worker has ended, having written with it or not
+            took = spare.lent_to if spare.was_taken() else None
+            spare.close(stop=took is None)
+        _log_ended(ended, took)
+        _reap({}, spares, block=True)
         lock.close()
     return 0
 

@@ -127,6 +127,30 @@ def test_the_spare_writer_waits_for_a_run_that_needs_it(served, tmp_path):
     assert "exit 0" in lines[1] and "(it took the spare writer)" in lines[1], lines
 
 
+def test_a_spare_that_dies_idle_is_replaced(served, tmp_path):
+    """A spare writer killed while it waits is collected and replaced: the server gets ready
+    again, and the next run takes the new one."""
+    from pathlib import Path
+
+    env, proc = served
+    path = Path(env[server.SOCKET_ENV])
+    children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
+    if not children.exists():
+        pytest.skip("needs /proc/PID/task/TID/children (Linux) to find the spare")
+    _until_ready(path)
+    (spare,) = children.read_text().split()
+    os.kill(int(spare), signal.SIGKILL)
+    deadline = time.monotonic() + 60
+    while children.read_text().split() in ([], [spare]):
+        assert time.monotonic() < deadline, "no new spare in 60 s"
+        time.sleep(0.05)
+    _until_ready(path)
+    r = _cli(["run", "scenarios/default.yaml", "--set", "duration=0.05", "--out", str(tmp_path / "o")], env, tmp_path)
+    assert r.returncode == 0, r.stderr
+    _stop(proc)
+    assert "(it took the spare writer)" in proc.stderr.read()
+
+
 def test_the_stamps_see_an_edited_model(tmp_path, monkeypatch):
     """What makes a server stale: a model file changed (its size or modification time)."""
     (tmp_path / "m.xml").write_text("<mujoco/>")
