@@ -97,17 +97,31 @@ def _bytes(a: np.ndarray) -> memoryview:
     return memoryview(a.reshape(-1).view(np.uint8))
 
 
+def _framed(obj) -> bytes:
+    """``obj`` pickled, after its length (:data:`_LEN`): what :func:`_read_pickle` reads."""
+    body = pickle.dumps(obj)
+    return _LEN.pack(len(body)) + body
+
+
+def _read_pickle(fd: int):
+    """A length-prefixed pickle (:data:`_LEN`, then the bytes) read from ``fd``; None at its end."""
+    head = bytearray(_LEN.size)
+    if not _read_exactly(fd, memoryview(head)):
+        return None
+    body = bytearray(_LEN.unpack(head)[0])
+    if not _read_exactly(fd, memoryview(body)):
+        return None
+    return pickle.loads(body)
+
+
 def _receive(fd: int, storage: LogStorage | None) -> tuple[dict, RunLog] | None:
     """The header and the log :meth:`_EarlyChild.send` sent: the log's arrays mapped where the
     parent wrote them (its file), or read from the pipe; None when the parent closed the pipe
     before sending (nothing to write) or stopped while sending."""
-    head = bytearray(_LEN.size)
-    if not _read_exactly(fd, memoryview(head)):
+    meta = _read_pickle(fd)
+    if meta is None:
         return None
-    meta = bytearray(_LEN.unpack(head)[0])
-    if not _read_exactly(fd, memoryview(meta)):
-        return None
-    header, columns, n, n_bodies, body_names, layout = pickle.loads(meta)
+    header, columns, n, n_bodies, body_names, layout = meta
     log = RunLog(columns, 0, 0, body_names=body_names)
     if layout is not None:  # the parent's rows and poses, where it wrote them
         log.data, log.body_xpos, log.body_xquat = storage.log_arrays(layout, n)
@@ -182,13 +196,10 @@ def _spare_child(fd: int, storage: None) -> float:
     for target, src in ((1, out), (2, err)):
         os.dup2(src, target)
         os.close(src)
-    head = bytearray(_LEN.size)
-    if not _read_exactly(fd, memoryview(head)):
+    place = _read_pickle(fd)
+    if place is None:
         return 0.0
-    env = bytearray(_LEN.unpack(head)[0])
-    if not _read_exactly(fd, memoryview(env)):
-        return 0.0
-    cwd, environ = pickle.loads(env)
+    cwd, environ = place
     os.chdir(cwd)
     os.environ.clear()
     os.environ.update(environ)
@@ -358,8 +369,7 @@ class _EarlyChild:
         :attr:`storage`. The parent leaves them as they are until :meth:`wait`."""
         in_file = self.storage is not None and log.storage is self.storage and log.file_layout is not None
         layout = log.file_layout if in_file else None
-        meta = pickle.dumps((header, list(log.columns), log.n, log.n_bodies, list(log.body_names), layout))
-        parts = [_LEN.pack(len(meta)), meta]
+        parts = [_framed((header, list(log.columns), log.n, log.n_bodies, list(log.body_names), layout))]
         if not in_file:
             parts += [_bytes(np.ascontiguousarray(a[: log.n])) for a in (log.data, log.body_xpos, log.body_xquat)]
         if self._sock is not None:
@@ -467,8 +477,7 @@ class ArrowProcess(_EarlyChild):
         try:
             fds = ([] if storage is None or storage.fd is None else [storage.fd]) + [1, 2]
             socket.send_fds(self._sock, [_JOB], fds)
-            env = pickle.dumps((os.getcwd(), dict(os.environ)))
-            self._sock.sendall(_LEN.pack(len(env)) + env)
+            self._sock.sendall(_framed((os.getcwd(), dict(os.environ))))
         except OSError:
             self._sock.close()
             raise
