@@ -95,9 +95,9 @@ def main(argv=None) -> int:
         print(json.dumps(res, indent=2))
         return 0
     print(f"{len(thesis)} thesis scenarios on {args.workers} workers, {args.repeats} repeats (median, best)")
-    print(f"{'batch':<22}{'runs/min':>16}{'task s':>16}{'loop s':>16}{'overhead s':>16}{'overhead/loop':>16}")
+    print(f"{'batch':<22}{'runs/min':>19}{'task s':>19}{'loop s':>19}{'overhead s':>19}{'overhead/loop':>19}")
     for label, f in res["figures"].items():
-        print(f"{label:<22}" + "".join(f"{f[k]['median']:>9.3f}{f[k]['best']:>7.3f}" for k in
+        print(f"{label:<22}" + "".join(f"{f[k]['median']:>10.3f}{f[k]['best']:>9.3f}" for k in
                                        ("runs_per_min", "task_s", "loop_s", "overhead_s", "overhead_over_loop")))
     return 0
 

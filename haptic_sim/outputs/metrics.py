@@ -6,17 +6,25 @@ import numpy as np
 AXES = ("x", "y", "z")
 
 
-def _axes_and_norm(log, prefix: str, fn) -> dict | None:
-    """None where the quantity does not exist: no such column, or a column that is NaN
-    throughout (a device without a force sensor)."""
+def _force_stats(log, prefix: str) -> tuple[dict | None, dict | None]:
+    """(max |.|, RMS) of the force ``prefix``_{x,y,z}_N along each axis and of its norm,
+    each {"x", "y", "z", "norm"}; (None, None) where the quantity does not exist: no such
+    column, or a column that is NaN throughout (a device without a force sensor). One pass
+    over the four series (a series at a time: each reduction sums as NumPy does a 1-D one)."""
     if f"{prefix}_x_N" not in log.index:
-        return None
-    cols = np.stack([log.column(f"{prefix}_{a}_N") for a in AXES], axis=1)
+        return None, None
+    cols = log.data[: log.n, [log.index[f"{prefix}_{a}_N"] for a in AXES]].T  # (3, n)
     if cols.size and np.isnan(cols).all():
-        return None
-    out = {a: fn(cols[:, i]) for i, a in enumerate(AXES)}
-    out["norm"] = fn(np.linalg.norm(cols, axis=1))
-    return out
+        return None, None
+    keys = (*AXES, "norm")
+    if not cols.size:
+        return dict.fromkeys(keys, float("nan")), dict.fromkeys(keys, float("nan"))
+    series = np.empty((4, cols.shape[1]))  # x, y, z and |F| (as np.linalg.norm(axis=1))
+    series[:3] = cols
+    series[3] = np.sqrt(np.square(cols).sum(axis=0))
+    peak = np.max(np.abs(series), axis=1)
+    rms = np.sqrt(np.mean(np.square(series), axis=1))
+    return dict(zip(keys, map(float, peak))), dict(zip(keys, map(float, rms)))
 
 
 def _max_abs(x):
@@ -74,6 +82,7 @@ def _compute(result, scenario) -> dict:
     step = log.column("controller_step_us")[1:]  # the first call includes warm-up
     step = step[np.isfinite(step)]
     theta_m = log.column("theta_m_rad") if "theta_m_rad" in log.index else None
+    err, err_true, measured = (_force_stats(log, p) for p in ("F_err", "F_err_true", "F_m"))
     return {
         "scenario": scenario.name,
         "status": result.status,
@@ -81,13 +90,13 @@ def _compute(result, scenario) -> dict:
         "sim_time_s": float(result.sim_time_s),
         "wall_time_s": float(result.wall_time_s),
         "realtime_factor": float(result.sim_time_s / result.wall_time_s) if result.wall_time_s > 0 else None,
-        "force_error_max_N": _axes_and_norm(log, "F_err", _max_abs),
-        "force_error_rms_N": _axes_and_norm(log, "F_err", _rms),
-        "force_error_true_max_N": _axes_and_norm(log, "F_err_true", _max_abs),
-        "force_error_true_rms_N": _axes_and_norm(log, "F_err_true", _rms),
-        "force_measured_max_N": _axes_and_norm(log, "F_m", _max_abs),
-        "force_measured_rms_N": _axes_and_norm(log, "F_m", _rms),
-        "force_desired_max_N": _axes_and_norm(log, "F_d", _max_abs),
+        "force_error_max_N": err[0],
+        "force_error_rms_N": err[1],
+        "force_error_true_max_N": err_true[0],
+        "force_error_true_rms_N": err_true[1],
+        "force_measured_max_N": measured[0],
+        "force_measured_rms_N": measured[1],
+        "force_desired_max_N": _force_stats(log, "F_d")[0],
         "motor_torque_rms_Nm": [_rms(tau[:, k]) for k in range(n)],
         "motor_torque_max_Nm": [_max_abs(tau[:, k]) for k in range(n)],
         "motor_torque_nominal_Nm": [m.C_nom for m in motors],
