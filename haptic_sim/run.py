@@ -42,11 +42,13 @@ def run_scenario(scn: Scenario, out_dir: Path, rrd: bool = True, spawn: bool = F
     report.png and write run.rrd in child processes forked before the simulation
     (outputs.forked_writers: they import Pillow and rerun while it runs) while this
     process writes the other files: for one run on a machine with a free core (the CLI); a
-    sweep already keeps every core busy. The log is kept in a file-backed mapping of a
+    sweep already keeps every core busy. A run served by ``haptic-sim serve`` takes the
+    server's spare Arrow writer instead of forking its own, for timeseries.parquet and
+    run.rrd (forked_writers.take_spare). The log is kept in a file-backed mapping of a
     removed file in ``out_dir`` (outputs.logstore: the kernel may write its pages to the disk
     and drop them, so the run does not need the log's size in memory; the writers read the
-    same pages), in memory where that cannot be made; ``out_dir`` is made first (the folders it made are removed
-    again, if still empty, when the run stops on an error)."""
+    same pages), in memory where that cannot be made; ``out_dir`` is made first (the folders
+    it made are removed again, if still empty, when the run stops on an error)."""
     if scn.teleop is not None:  # a master-slave run: its own outputs
         from haptic_sim.teleop.outputs import run_teleop
 
