@@ -33,7 +33,7 @@ acceleration spectrum's, by its window, the environment law's) follow the record
 same float64 array, the controller's state words, at the offsets and shapes of the
 record's table ``parts``: the sample takes one array for all of them (each array
 argument costs about 0.15 us of numba's dispatch). The
-environment's law is compiled too where it has one (``haptic_sim.engine.environments.force_into``),
+environment's law is compiled too where it has one (``haptic_sim.engine.environments.environment_force``),
 else it is called between the estimate and the terms. One compiled sample costs about 3 us
 with tau_f and the theta_m PD, 12 us with every term (8 of them tau_n's: the acceleration
 spectrum's sliding DFT and centroids over n_p = 1024 bins, the ICT and holding-torque slopes);
@@ -51,12 +51,13 @@ from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface.kinematics import KinematicsError
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
 from haptic_sim.engine import environments
+from haptic_sim.engine.environments import environment_force
 from haptic_sim.engine.jit import njit, stack_empty
 from haptic_sim.engine.lti import DiscreteLTI, advance
 
-from .base import Reading
+from .base import CompiledSample, Controller, Reading
 from .estimator import FIELDS as ESTIMATE_FIELDS, Estimator, estimate, failure_text
-from .internal_motion import InternalMotionControl, tau_n
+from .internal_motion import InternalMotionControl, Motion, Spectrum, Work, tau_n
 from .observers import TorqueDisturbanceObserver, observe
 from .terms import NAMES, TERMS
 
@@ -64,7 +65,6 @@ if TYPE_CHECKING:
     from haptic_sim.config.scenario import ImpedanceControllerSpec
 
 AXES = ("x", "y", "z")
-environment_force = njit(environments.force_into)  #: the environments' laws, compiled
 
 # the terms' switches in the record's "switches": tau_f on; tau_d 0 off, 1 inverse dynamics, 2 gravity
 # compensation; tau_oss on; tau_n 1 internal motion, 0 the null-space PD
@@ -328,8 +328,9 @@ def _sample(stage, words, c, theta_mot, force):
         Qn, own = s.im_Qn[:], s.im_sig[:]
         buf, k, X = part(words, SP_BUF)[0], part(words, SP_K)[0, 0], part(words, SP_X)
         tw, f_ext = part(words, SP_TW)[0], part(words, SP_F)[0, 0]
-        st = tau_n(s.dq[:], s.dqd[:], qdd, H, cv, G, dJ, s.Jdot_qd[:], force, buf, k, X, tw, f_ext,
-                   s.im_spectrum_par[:], s.im_gv[:], c, s.im_a[:], s.im_F_ext[:], s.im_n[:], s.im_fbar[:], Qn, own)
+        st = tau_n(Motion(s.dq[:], s.dqd[:], qdd, H, cv, G, dJ, s.Jdot_qd[:]), force,
+                   Spectrum(buf, k, X, tw, f_ext, s.im_spectrum_par[:]), s.im_gv[:], c,
+                   Work(s.im_a[:], s.im_F_ext[:], s.im_n[:], s.im_fbar[:]), Qn, own)
         if st != kern.OK:
             return INTERNAL_MOTION + st
         kern.motor_torques(Qn, q3, c, term)
@@ -359,7 +360,7 @@ def _sample(stage, words, c, theta_mot, force):
 
 
 # ----------------------------------------------------------------------------- the controller
-class ImpedanceController:
+class ImpedanceController(Controller):
     """The controller of eq. 8.2 with the gains and switches of ``spec`` (a
     ``haptic_sim.config.scenario.ImpedanceControllerSpec``: its fields, defaults and
     reasons are the one place they are declared); ``Kt`` and ``i_max`` per motor, the
@@ -431,14 +432,13 @@ class ImpedanceController:
             raise self.error(st, reading)
         return self._i_ref
 
-    def compiled(self) -> tuple | None:
-        """(words, c, i_ref): what a compiled loop (haptic_sim.compiled_loop) needs to take this
-        controller's step itself, ``_sample(WHOLE, words, c, theta_mot, force)`` (then
-        :meth:`error` on a failure code; the references are in i_ref, the signals in
-        :meth:`signals`); None where the step needs Python (an environment without a compiled law)."""
+    def compiled(self) -> CompiledSample | None:
+        """This controller's step as a compiled loop (haptic_sim.compiled_loop) takes it
+        itself, ``_sample(WHOLE, words, c, theta_mot, force)`` (then :meth:`error` on a
+        failure code); None where the step needs Python (an environment without a compiled law)."""
         if part(self._words, ENV_PAR)[0, 0].size == 0:
             return None
-        return self._words, self._c, self._i_ref
+        return CompiledSample(self._words, self._c, self._i_ref, self._sig)
 
     def error(self, st: int, reading: Reading) -> KinematicsError:
         """The failure of a step that returned code ``st`` on ``reading``."""

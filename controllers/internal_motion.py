@@ -79,7 +79,7 @@ Choices where the thesis is silent or does not close (each a parameter, see
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -238,28 +238,61 @@ def _acceleration_gradient(q, qdd, H, cv, G, J, F_ext, gv, c, n):
     return kern.OK, -gv[7] * dot(Q, C_m) / w1
 
 
+class Motion(NamedTuple):
+    """The sampled motion and its dynamics terms (kernels.dynamics_terms at (q, q_dot)): q,
+    q_dot, the estimated q_ddot, H, the Coriolis and gravity terms cv, G, J and dJ/dt q_dot."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    H: np.ndarray
+    cv: np.ndarray
+    G: np.ndarray
+    J: np.ndarray
+    Jdot_qd: np.ndarray
+
+
+class Spectrum(NamedTuple):
+    """The acceleration spectrum's arrays (AccelerationSpectrum.arrays: buf, k, X, tw, f_ext)
+    and its parameters par = (a_floor, ms_scale)."""
+
+    buf: np.ndarray
+    k: np.ndarray
+    X: np.ndarray
+    tw: np.ndarray
+    f_ext: np.ndarray
+    par: np.ndarray
+
+
+class Work(NamedTuple):
+    """tau_n's work arrays: the end-effector acceleration a, -F_m, the null vector n, the centroids."""
+
+    a: np.ndarray
+    F_ext: np.ndarray
+    n: np.ndarray
+    fbar: np.ndarray
+
+
 @njit(nogil=False)  # not nogil: the spectrum's object-mode FFT takes the GIL
-def tau_n(q, qd, qdd, H, cv, G, J, Jdot_qd, force, buf, k, X, tw, f_ext, spectrum_par, gv, c, a, F_ext, n, fbar, Qn,
-          sig):
+def tau_n(m, force, sp, gv, c, w, Qn, sig):
     """Q_n of eq. 8.27 (joint side) into Qn, the signals into sig; returns a status code.
 
-    q, qd, H, cv, G, J, Jdot_qd: the dynamics terms at (q, q_dot) (kernels.dynamics_terms), qdd
-    the estimated q_ddot, force the force-sensor reading [N] (on the operator's hand); buf, k,
-    X, tw, f_ext, spectrum_par = (a_floor, ms_scale): the acceleration spectrum's arrays
-    (AccelerationSpectrum); gv the gains (_GAINS), c the device's constants; a, F_ext, n,
-    fbar: work arrays (the end-effector acceleration, -F_m, the null vector, the centroids)."""
+    m: the :class:`Motion`, force the force-sensor reading [N] (on the operator's hand); sp
+    the :class:`Spectrum`; gv the gains (_GAINS), c the device's constants; w the
+    :class:`Work` arrays."""
+    q, qdd, J, a, F_ext = m.q, m.qdd, m.J, w.a, w.F_ext
     # end-effector acceleration d/dt (J q_dot) = J q_ddot + dJ/dt q_dot and its spectrum (4.67-4.72)
     for j in range(3):
-        a[j] = dot(J[j], qdd) + Jdot_qd[j]
+        a[j] = dot(J[j], qdd) + m.Jdot_qd[j]
         F_ext[j] = -force[j]  # the operator's force on the end-effector
-    push(buf, k, a, X, tw)
-    _centroids(X, f_ext, buf.shape[1] // 2, spectrum_par[0], spectrum_par[1], fbar)
+    push(sp.buf, sp.k, a, sp.X, sp.tw)
+    _centroids(sp.X, sp.f_ext, sp.buf.shape[1] // 2, sp.par[0], sp.par[1], w.fbar)
     s011 = math.nan
     if gv[23] == 0.0 and gv[6] != 0.0:  # torque_gradient 'acceleration' with alpha != 0
-        st, s011 = _acceleration_gradient(q, qdd, H, cv, G, J, F_ext, gv, c, n)
+        st, s011 = _acceleration_gradient(q, qdd, m.H, m.cv, m.G, J, F_ext, gv, c, w.n)
         if st != kern.OK:
             return st
-    return _tau_n_core(q, qd, J, H, F_ext, fbar, gv, c, s011, n, Qn, sig)
+    return _tau_n_core(q, m.qd, J, m.H, F_ext, w.fbar, gv, c, s011, w.n, Qn, sig)
 
 
 class InternalMotionControl:
@@ -302,9 +335,9 @@ class InternalMotionControl:
 
     def step(self, q, qd, qdd: np.ndarray, J, dyn, force: np.ndarray) -> np.ndarray:
         w = self._arrays
-        st = tau_n(dyn.q, dyn.qd, np.asarray(qdd, dtype=float), dyn.H, dyn.c, dyn.G, dyn.J, dyn.Jdot_qd,
-                   np.asarray(force, dtype=float), *self.spectrum.arrays, w["im_spectrum_par"], w["im_gv"], self._c,
-                   w["im_a"], w["im_F_ext"], w["im_n"], w["im_fbar"], w["im_Qn"], w["im_sig"])
+        st = tau_n(Motion(dyn.q, dyn.qd, np.asarray(qdd, dtype=float), dyn.H, dyn.c, dyn.G, dyn.J, dyn.Jdot_qd),
+                   np.asarray(force, dtype=float), Spectrum(*self.spectrum.arrays, w["im_spectrum_par"]), w["im_gv"],
+                   self._c, Work(w["im_a"], w["im_F_ext"], w["im_n"], w["im_fbar"]), w["im_Qn"], w["im_sig"])
         if st != kern.OK:
             raise K.KinematicsError(f"internal motion at q = {dyn.q.tolist()}: {kern.STATUS_TEXT[st]}")
         return w["im_Qn"]

@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Reading
+from .base import Controller, Reading
 
 
-class Passive:
+class Passive(Controller):
     signal_names: tuple[str, ...] = ()
 
     def __init__(self, Tc: float = 1e-3, n: int = 4):

@@ -24,14 +24,14 @@ from haptic_sim.devices.sloth.dynamics import Terms
 from haptic_sim.devices.sloth.params import DEFAULT, SlothParams
 from haptic_sim.engine.lti import DiscreteLTI
 
-from .base import Reading
+from .base import Controller, Reading
 
 AXES = ("x", "y", "z")
 #: samples of the scenario's reference evaluated per vectorised call
 REFERENCE_BLOCK = 500
 
 
-class SlaveController:
+class SlaveController(Controller):
     """Base of the joint-space and Cartesian controllers of the S.L.O.T.H.; subclasses
     define :meth:`law` (carriage forces F [N] from self.t, self.q, self.qd and the
     reference) and may add signals."""

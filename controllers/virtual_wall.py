@@ -18,12 +18,12 @@ import numpy as np
 
 from haptic_sim.devices.one_dof.params import DEFAULT, OneDofParams
 
-from .base import Reading
+from .base import Controller, Reading
 
 AXES = ("x", "y", "z")
 
 
-class VirtualWall:
+class VirtualWall(Controller):
     signal_names = (*(f"F_d_{a}_N" for a in AXES), *(f"P_est_{a}_m" for a in AXES), "v_est_m_s", "tau_cmd_1_Nm")
 
     def __init__(self, environment, Kt: float, Tc: float = 1e-3, i_max: float | None = None,

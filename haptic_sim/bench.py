@@ -90,7 +90,7 @@ class _InputRecorder:
         m, d = sim.model, sim.data
         self.state0 = np.empty(mujoco.mj_stateSize(m, self.SPEC))
         mujoco.mj_getState(m, d, self.state0, self.SPEC)
-        self.pre_step = sim._pre_step is not None
+        self.pre_step = sim.pl.pre_step is not None
         mujoco.set_mjcb_control(self._control)
 
     def update(self, sim) -> None:

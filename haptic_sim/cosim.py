@@ -20,27 +20,25 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from haptic_sim.controllers.base import Reading
-from haptic_sim.controllers.impedance import ImpedanceController, environment_force
-from haptic_sim.controllers.passive import Passive
-from haptic_sim.controllers.slave import SLAVE_CONTROLLERS, build_slave_controller
-from haptic_sim.controllers.virtual_wall import VirtualWall
-
-from haptic_sim import mujoco_log
-from haptic_sim.compiled_loop import DONE, HANDOVER, PAUSED, SATURATED, CompiledSamples
-from haptic_sim.engine import actuators as act
-from haptic_sim.engine.hand import BLOCK_STEPS, HandOnGrid
-from haptic_sim import mujoco_c
-from .devices import KinematicsError, simulated_device
-from .devices.simulated import DeviceModelError, SimulatedDevice
-from haptic_sim.outputs.logstore import LogStorage
-from haptic_sim.outputs.runlog import RunLog
+from haptic_sim import mujoco_c, mujoco_log
+from haptic_sim.compiled_loop import (CHECK_FAILED, CONTROLLER_FAILED, DONE, HANDOVER, PAUSED, SAMPLES_PER_CALL,
+                                      SATURATED, UNSTABLE, CompiledSamples)
 from haptic_sim.config.scenario import Scenario, ScenarioError
-from haptic_sim.phases import NoPhases, Phases
+from haptic_sim.controllers.base import Reading
+from haptic_sim.devices import KinematicsError
+from haptic_sim.devices.simulated import SimulatedDevice
+from haptic_sim.engine.environments import environment_force
+from haptic_sim.engine.hand import BLOCK_STEPS, HandOnGrid
 from haptic_sim.engine.sensors import ForceSensor, Resolver
 from haptic_sim.engine.stability import StabilityMonitor
 from haptic_sim.loop_kernels import (NON_FINITE, VIOLATION, WARNING, _contact_force, _physics_inputs, _physics_steps,
-                                     _plant_check, _plant_values, _record, _sample_checks)
+                                     _plant_check, _plant_values, _record, _sample_checks, load_kernels)
+from haptic_sim.loop_parts import _built, _warm_up_key, build_actuators, build_controller, build_plant, warm_up
+from haptic_sim.loop_state import (POSITION, Contact, Divergence, Drive, LogTargets, Loop, Monitor, Motors, MuJoCo,
+                                   Rates, Truth)
+from haptic_sim.outputs.logstore import LogStorage
+from haptic_sim.outputs.runlog import RunLog
+from haptic_sim.phases import NoPhases, Phases
 
 AXES = ("x", "y", "z")
 #: the part of MuJoCo's arena a run may have used (MjData.maxuse_arena) for its steps to run
@@ -49,38 +47,6 @@ AXES = ("x", "y", "z")
 ARENA_COMPILED = 0.5
 #: the reading of a device without a force sensor
 NO_FORCE = np.full(3, np.nan)
-
-
-def build_plant(scn: Scenario) -> SimulatedDevice:
-    """The scenario's device in MuJoCo, overrides applied, at its keyframe, with what the
-    loop reads from it (haptic_sim.devices.simulated); a device section that names no
-    usable model is a ScenarioError."""
-    try:
-        return simulated_device(scn)
-    except DeviceModelError as exc:
-        raise ScenarioError(str(exc)) from None
-
-
-def build_actuators(scn: Scenario, pl: SimulatedDevice) -> act.Actuators:
-    if not scn.actuators.enabled:
-        return act.IdealActuators(pl.motors)
-    return act.CurrentLoop(pl.motors, bandwidth_hz=np.array(pl.current_bandwidth_hz),
-                           tau_v=scn.actuators.amplifier_time_constant_s,
-                           torque_output=scn.actuators.torque_output)
-
-
-def build_controller(scn: Scenario, environment, pl: SimulatedDevice):
-    """The scenario's controller, built from its spec (haptic_sim.config.scenario) and the
-    device's motors (torque constants, current clamps) and parameters."""
-    c, motors = scn.controller, pl.motors
-    if c.type == "passive":
-        return Passive(scn.rates.Tc, n=len(motors))
-    if c.type in SLAVE_CONTROLLERS:
-        return build_slave_controller(scn, environment, pl)
-    if c.type == "virtual_wall":
-        return VirtualWall(environment, Kt=motors[0].Kt, Tc=scn.rates.Tc, i_max=motors[0].i_peak, params=pl.params)
-    return ImpedanceController(c, environment, Kt=[m.Kt for m in motors], Tc=scn.rates.Tc,
-                               i_max=[m.i_peak for m in motors], params=pl.params)
 
 
 def plant_columns(pl: SimulatedDevice) -> tuple[str, ...]:
@@ -157,8 +123,7 @@ class CoSimulation:
                              if pl.force_sensor else None)
 
         # the hand on the physics grid, a block of steps at a time (engine.hand); no operator: no hand force
-        dt, n_sub = self.dt, self.n_sub
-        trajectory = None
+        dt, n_sub, trajectory = self.dt, self.n_sub, None
         if scn.operator is not None:
             if pl.knob is None:
                 raise ScenarioError(f"operator: the {scn.device.type} device has no knob to hold; set operator: null")
@@ -177,70 +142,49 @@ class CoSimulation:
         self.post_columns = (*(f"x_ref_{a}_m" for a in AXES), *(f"F_err_{a}_N" for a in AXES), *pl.post_columns)
         self.n_plant = len(self._plant_columns)
         self._per_sample = slice(self._plant_columns.index("P_x_m"), self._plant_columns.index("eq_gap_m"))
-        self.log_signals_of(self.controller)
 
         # readers of MuJoCo's buffers (qpos, qvel, ctrl, xfrc_applied, warning keep their memory)
         knob, mot = pl.knob_joints, pl.motor_joints
         self.P_now, self.V_now = knob.position, knob.velocity
-        self.F_knob = d.xfrc_applied[pl.knob, :3] if scn.operator is not None else np.zeros(3)
-        self._pre_step = pl.pre_step  # e.g. state-dependent friction limits
-        self._motor_force = d.actuator_force[:len(self.motors)]  # passive (friction) actuators may follow the motors
-        # every warning counts (BADCTRL too: MuJoCo zeroes non-finite controls and carries on)
-        self._warnings = d.warning.number
-        self._warn0 = self._warnings.copy()
-        self._n_warnings0 = len(self.warnings)  # those of loading the model are kept, not failures
-
-        # F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5), with the hand's part F_hand on the grid
-        self.F_op = np.zeros(3)
-        self._contact = (self.hand.F, self.K_T, self.R_T, d.qpos, d.qvel, knob.qpos_adr, knob.dof_adr, knob.scale)
-        self._motor_angles = (d.qpos, mot.qpos_adr, mot.scale)  # what the resolvers read
-        self._F_hand_side = np.zeros(3)  # -F_op, what the force sensor measures
-        self._contact_force(0, out=self.F_op)
+        F_knob = d.xfrc_applied[pl.knob, :3] if scn.operator is not None else np.zeros(3)
+        self.F_op = np.zeros(3)  # F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5), the hand's part F_hand on the grid
         self.F_d_true = np.zeros(3)  # of sample 0 now, then by check() (_sample_checks)
+        self.i_hold = np.zeros(n := len(self.motors))
+        self._F_hand_side = np.zeros(3)  # -F_op, what the force sensor measures
         env = self._environment_true
-        environment_force(env.par, env.state, self.P_now(), self.V_now(), self.F_d_true)
-        self._gap_bound = scn.divergence.max_constraint_violation_m
         self.monitor = StabilityMonitor(scn.divergence, self.Tc, [mo.i_peak for mo in self.motors], self.model)
+        # the loop's records (haptic_sim.loop_state), passed whole to its kernels; every warning
+        # counts (BADCTRL too: MuJoCo zeroes non-finite controls and carries on), those of
+        # loading the model are kept, not failures
+        self.loop = Loop(
+            Rates(self.n_samples, n_sub, scn.logging.decimation, self.Tc, dt),
+            Contact(self.hand.F, self.K_T, self.R_T, d.qpos, d.qvel, knob.qpos_adr, knob.dof_adr, knob.scale, F_knob,
+                    self.F_op),
+            Motors(mot.qpos_adr, mot.dof_adr, mot.scale, np.zeros(n), self.i_hold, d.actuator_force[:n], d.ctrl),
+            Drive(*_built("actuators", self.actuators.kernel, dt)),
+            Truth(env.par, env.state, np.zeros(3), np.zeros(3), self.F_d_true),
+            Monitor(*self.monitor.kernel()),
+            Divergence(scn.divergence.max_constraint_violation_m, d.warning.number, d.warning.number.copy(),
+                       len(self.warnings)),
+            MuJoCo(*mujoco_c.addresses(self.model, d)),
+            None)  # the log's targets: log_signals_of
+        self.arena_compiled = ARENA_COMPILED * self.model.narena if mujoco_c.MJ_STEP else 0  # 0: never compiled
+        self._position, self.fast = np.zeros(1, dtype=POSITION), None  # the compiled samples' (compile_samples)
+        self.log_signals_of(self.controller)
+        self._contact_force(0, out=self.F_op)
+        environment_force(env.par, env.state, self.P_now(), self.V_now(), self.F_d_true)
         self.reading = self._read(0.0)
         if self.force_sensor is not None:
             _built("sensors.force", self.force_sensor.reset, self.reading.force - np.asarray(fs.bias_N))
             self.reading = self._read(0.0)
         if hasattr(self.actuators, "reset"):
             self.actuators.reset()
-        self.i_hold = np.zeros(len(self.motors))
-        # the arguments of the compiled kernels: one call per physics step, one per log row
-        mode, lin, w, y, i_peak, gain = _built("actuators", self.actuators.kernel, dt)
-        head = (*self._contact, self.F_knob, mot.dof_adr, mot.scale, np.zeros(len(self.motors)), self.i_hold, mode, lin)
-        self._physics = (*head, w, y, i_peak, gain, d.ctrl)
-        self._steps = (*mujoco_c.addresses(self.model, d), *self._physics)
-        self._arena_compiled = ARENA_COMPILED * self.model.narena if mujoco_c.MJ_STEP else 0  # 0: never compiled
-        self._plant = (d.qpos, d.qvel, knob.qpos_adr, knob.scale, self.F_op)
-        self._poses = (d.xpos, d.xquat)
-        self._motors = (self._motor_force, self.i_hold, w, mot.dof_adr, mot.scale)
-        self._checks = (*self._contact, self.F_op, env.par, env.state, np.zeros(3), np.zeros(3), self.F_d_true,
-                        self.i_hold, *self.monitor.kernel())
-        # the kernels load (or compile, on a machine's first run) now, before a run's clock
-        # starts, each called once on copies of the state it would change
-        _physics_inputs(0, *head, w.copy(), y, i_peak, gain, d.ctrl.copy())
-        _physics_steps(0, 0, 0, *self._steps)  # stops at once: loads, steps nothing
-        i_clamp, sat_since, j_adr, j_lo, j_hi, hist, lim, out = self.monitor.kernel()
-        _sample_checks(0, 0.0, *self._contact, self.F_op.copy(), env.par, env.state.copy(), np.zeros(3), np.zeros(3),
-                       np.zeros(3), self.i_hold, i_clamp, sat_since.copy(), j_adr, j_lo, j_hi, hist.copy(), lim,
-                       out.copy())
-        log = self.log
-        _record(np.zeros_like(log.data[:1]), 0, 0.0, 0.0, 0.0, self._per_sample.start, self._i_gap, self._i_us,
-                self.n_plant, self._no_signals, np.zeros_like(log.body_xpos[:1]), np.zeros_like(log.body_xquat[:1]),
-                d.xpos, d.xquat, *self._plant, self.reading.force, self.F_d_true, *self._motors, pl.values())
-        _plant_check(0, 1, 0.0, pl.gap(), 0.0, 1.0, self._warnings, self._warn0, False, True)
+        load_kernels(self.loop, self.reading.force, self.pl.values(), self.pl.gap())
         self._pending: list[tuple[int, np.ndarray]] = []
         self.status, self.reason = "ok", ""
-        self.gap = 0.0
-        self.k = 0
-        self.k_phys = 0
-        self._k_read = 0  # the sample of self.reading
-        self._k_contact = 0  # the sample whose contact force self.F_op holds
-        self._k_checked = 0  # the sample of the stability check and of F_d_true
-        self.step_us = float("nan")
+        self.gap, self.step_us, self.k, self.k_phys = 0.0, float("nan"), 0, 0
+        # the samples of self.reading, of the contact force in self.F_op, of the stability check and F_d_true
+        self._k_read = self._k_contact = self._k_checked = 0
         if self.controller is not None:
             _built("controller", self.controller.reset, self.reading)
 
@@ -251,12 +195,13 @@ class CoSimulation:
             raise RuntimeError("log_signals_of: the log has started")
         self._signals = source
         self.signal_names = () if source is None else tuple(source.signal_names)
-        m, decim = self.model, self.scn.logging.decimation
+        m, d, decim = self.model, self.data, self.scn.logging.decimation
         # every decim-th sample, and the sample a divergence stops at (which may fall between)
         self.log = log = RunLog(list(self._plant_columns) + list(self.signal_names), self.n_samples // decim + 2,
                                 m.nbody, [m.body(b).name for b in range(m.nbody)], storage=self._log_storage)
-        self._i_gap, self._i_us = log.index["eq_gap_m"], log.index["controller_step_us"]
-        self._decimation = decim
+        self.loop = self.loop._replace(log=LogTargets(
+            log.data, log.body_xpos, log.body_xquat, d.xpos, d.xquat, self._per_sample.start, log.index["eq_gap_m"],
+            log.index["controller_step_us"], self.n_plant))
         self._no_signals = np.zeros(0)
 
     @property
@@ -264,9 +209,7 @@ class CoSimulation:
         """The time of sample k [s]."""
         return self.k * self.Tc
 
-    @property
-    def ok(self) -> bool:
-        return self.status == "ok"
+    ok = property(lambda self: self.status == "ok")
 
     @property
     def done(self) -> bool:
@@ -275,12 +218,12 @@ class CoSimulation:
 
     def _contact_force(self, k, out):
         """F_op at physics step k into out (eq. 8.6)."""
-        _contact_force(k - self.hand.cover(k, k), *self._contact, out)
+        _contact_force(k - self.hand.cover(k, k), self.loop.contact, out)
 
     def _read(self, t):
-        # the force sensor measures what the knob applies on the hand: -F_op (§8.1.5);
-        # the sensors' output buffers are reused, so the reading keeps copies
-        theta = self.resolver.read_joints(*self._motor_angles).copy()
+        # the force sensor measures -F_op, the knob's force on the hand (§8.1.5); the reading keeps copies
+        mo = self.loop.motors
+        theta = self.resolver.read_joints(self.data.qpos, mo.q_adr, mo.scale).copy()
         if self.force_sensor is None:
             return Reading(t, theta, NO_FORCE)
         return Reading(t, theta, self.force_sensor.read(np.negative(self.F_op, out=self._F_hand_side)).copy())
@@ -300,32 +243,31 @@ class CoSimulation:
         MuJoCo answers a bad state (NaN, huge qacc) by a warning and a reset of mjData, which
         sets its time back to zero: a time behind the schedule flags it at once, the warning
         counters name it."""
-        d, k = self.data, self.k
+        d, k, dv = self.data, self.k, self.loop.divergence
         t = k * self.Tc
         gap = self.gap = self.pl.gap()
-        code, which = _plant_check(k, self.n_samples, d.time, gap, self.k_phys * self.dt - 0.5 * self.dt,
-                                   self._gap_bound, self._warnings, self._warn0,
-                                   len(self.warnings) > self._n_warnings0, self.status == "ok")
+        code, which = _plant_check(k, self.n_samples, d.time, gap, self.k_phys * self.dt - 0.5 * self.dt, dv,
+                                   len(self.warnings) > dv.n_texts0, self.status == "ok")
         if code:
             self.fail(self.plant_reason(code, which))
         if self.status == "ok" and k > self._k_checked:  # once per sample: the true F_d is stateful
             self._k_checked = self._k_contact = k
             row = self.k_phys - self.hand.cover(self.k_phys, self.k_phys)  # the step's row of the hand's block
-            code = _sample_checks(row, t, *self._checks)  # F_op, F_d_true, the monitor's checks
+            code = _sample_checks(row, t, self.loop)  # F_op, F_d_true, the monitor's checks
             if code:
                 self.fail(self.monitor.reason(code, t), "unstable")
         return self.status == "ok"
 
     def plant_reason(self, code: int, which: int) -> str:
         """The reason of a failed :func:`_plant_check` (code, which) at sample k."""
-        t = self.k * self.Tc
+        t, dv = self.k * self.Tc, self.loop.divergence
         if code == NON_FINITE:
             return f"non-finite or reset state at t = {t:.4f} s"
         if code == VIOLATION:
-            return f"constraint violation {self.gap:.3e} m > {self._gap_bound:g} m at t = {t:.4f} s"
+            return f"constraint violation {self.gap:.3e} m > {dv.bound:g} m at t = {t:.4f} s"
         if code == WARNING:
             return f"MuJoCo warning {mujoco.mjtWarning(which).name} at t = {t:.4f} s"
-        return f"MuJoCo warning at t = {t:.4f} s: {self.warnings[self._n_warnings0]}"
+        return f"MuJoCo warning at t = {t:.4f} s: {self.warnings[dv.n_texts0]}"
 
     def _operator_force(self) -> None:
         """F_op of sample k into self.F_op, evaluated once per sample (check and sample both
@@ -370,19 +312,17 @@ class CoSimulation:
         ``eq_gap_m`` (plant_columns): knob position, F_op, the force reading, the true F_d,
         the motors' torques, held references, currents, voltages, speeds, the device's joints."""
         out = np.empty(self._per_sample.stop - self._per_sample.start)
-        _plant_values(out, 0, *self._plant, self.reading.force, self.F_d_true, *self._motors, self.pl.values())
+        _plant_values(out, 0, self.loop, self.reading.force, self.pl.values())
         return out
 
     def record(self) -> None:
         """Log row of sample k (every ``logging.decimation``-th sample, and the last one
         of a diverged run), with the signals of the loop's controller (log_signals_of)."""
-        if self.k % self._decimation and self.status == "ok":
+        if self.k % self.loop.rates.decimation and self.status == "ok":
             return
         log = self.log
         sig = self._no_signals if self._signals is None else self._signals.signals()
-        _record(log.data, log.n, self.k * self.Tc, self.gap, self.step_us, self._per_sample.start, self._i_gap,
-                self._i_us, self.n_plant, sig, log.body_xpos, log.body_xquat, *self._poses, *self._plant,
-                self.reading.force, self.F_d_true, *self._motors, self.pl.values())
+        _record(log.n, self.k * self.Tc, self.gap, self.step_us, sig, self.loop, self.reading.force, self.pl.values())
         log.n += 1
         self.step_us = float("nan")
 
@@ -390,40 +330,67 @@ class CoSimulation:
         """The physics substeps from k Tc to (k + 1) Tc: the hand's force on the knob, the
         current loops on the held references (MuJoCo clamps ctrl to ctrlrange = C_max).
         Compiled (:func:`_physics_steps`) between changes of the held references, up to a
-        step whose current loop saturates (finished here: Actuators.saturated_step); one
-        step at a time, through the bindings' mj_step, where the device runs a ``pre_step``
-        or once the run has used half of MuJoCo's arena (a fatal error there then raises
-        mujoco.FatalError instead of ending the process)."""
-        m, d, pre_step = self.model, self.data, self._pre_step
-        pending, i_hold, k_phys = self._pending, self.i_hold, self.k_phys
+        step whose current loop saturates (:meth:`finish_saturated_step`); one step at a
+        time, :func:`_physics_inputs` then the bindings' mj_step, where the device runs a
+        ``pre_step`` or past ARENA_COMPILED (a fatal error then raises mujoco.FatalError)."""
+        m, d, pre_step, lp = self.model, self.data, self.pl.pre_step, self.loop
+        pending, i_hold = self._pending, self.i_hold
         end = (self.k + 1) * self.n_sub  # k_phys there, or a step inside the period (compiled_loop's SATURATED)
-        first = self.hand.cover(k_phys, end - 1)  # the hand's rows of these steps
-        while k_phys < end:
-            while pending and pending[0][0] <= k_phys:
+        first = self.hand.cover(self.k_phys, end - 1)  # the hand's rows of these steps
+        while self.k_phys < end:
+            while pending and pending[0][0] <= self.k_phys:
                 i_hold[:] = pending.pop(0)[1]
-            if pre_step is None and d.maxuse_arena < self._arena_compiled:
+            if pre_step is None and d.maxuse_arena < self.arena_compiled:
                 stop = min(end, pending[0][0]) if pending else end
-                k_phys = _physics_steps(k_phys, stop, first, *self._steps)
-                if k_phys == stop:
-                    continue
+                self.k_phys = _physics_steps(self.k_phys, stop, first, lp)
+                if self.k_phys < stop:
+                    self.finish_saturated_step()
+                continue
+            if not _physics_inputs(self.k_phys - first, lp.contact, lp.motors, lp.drive):
                 self.actuators.saturated_step(self.dt, d.ctrl)
-            else:
-                if not _physics_inputs(k_phys - first, *self._physics):
-                    self.actuators.saturated_step(self.dt, d.ctrl)
-                if pre_step is not None:
-                    pre_step()
+            if pre_step is not None:
+                pre_step()
             mujoco.mj_step(m, d)
-            k_phys += 1
-        self.k_phys = k_phys
+            self.k_phys += 1
         self.k += 1
 
     def finish_saturated_step(self) -> None:
-        """Physics step k_phys, whose inputs a compiled call computed and found a current loop
-        saturating (haptic_sim.compiled_loop's SATURATED), finished as :meth:`advance` does;
-        :meth:`advance` then takes the period's remaining steps."""
+        """Physics step k_phys, where _physics_steps stopped on a saturating current loop:
+        the rest of its actuator step (Actuators.saturated_step), then MuJoCo's step."""
         self.actuators.saturated_step(self.dt, self.data.ctrl)
         mujoco.mj_step(self.model, self.data)
         self.k_phys += 1
+
+    def compile_samples(self) -> None:
+        """``fast``: this loop's compiled samples (CompiledSamples.of; None where a sample needs
+        Python), their kernel loaded (or compiled) now by a call of no sample."""
+        self.fast = CompiledSamples.of(self)
+        if self.fast is not None:
+            self.run_compiled(0)
+
+    def run_compiled(self, max_samples: int = SAMPLES_PER_CALL) -> int:
+        """Samples from k on, up to max_samples, in one compiled call; the loop is left where
+        it stopped (sample, step, log rows, reading, a failure's reason). Returns the stop
+        (compiled_loop's codes), or HANDOVER uncalled past ARENA_COMPILED of MuJoCo's arena."""
+        if self.data.maxuse_arena >= self.arena_compiled:
+            return HANDOVER
+        pos, log = self._position, self.log
+        pos[0] = (self.k, self.k_phys, self._k_checked, log.n, 0, 0, self.gap, self.step_us)
+        out = self.fast.run(pos, self.hand.first, self.hand.stop, max_samples)
+        self.k, self.k_phys, self._k_checked, log.n, code, which, self.gap, self.step_us = pos[0].tolist()
+        self._k_contact = max(self._k_contact, self._k_checked)  # F_op is the last checked sample's
+        read = self.k if out in (DONE, SATURATED, CONTROLLER_FAILED) else self.k - 1  # the last sample read
+        if read > self._k_read:
+            self._k_read = read
+            self.reading = self.fast.reading(read * self.Tc)
+        if out == CHECK_FAILED:
+            self.fail(self.plant_reason(code, which))
+        elif out == UNSTABLE:
+            self.fail(self.monitor.reason(code, self.t), "unstable")
+        elif out == CONTROLLER_FAILED:
+            exc = self.controller.error(code, self.reading)
+            self.fail(f"controller failed at t = {self.t:.4f} s: {exc}")
+        return out
 
     def result(self, wall_time_s: float) -> RunResult:
         """The finished run: the post-run columns filled (force error, the device's own)."""
@@ -439,40 +406,6 @@ class CoSimulation:
                          log.column("t_s")[-1] if log.n else 0.0, self.motors, list(self.warnings))
 
 
-def warm_up(make, reading: Reading, own=None, key=None) -> None:
-    """Reset and step a spare controller ``make()`` once on ``reading``: its compiled (numba)
-    kernels load, or compile on a machine's first run, now, before a run's clock starts; the
-    run's own controller is left untouched. (A spare from the same factory, not a copy: a
-    deep copy can change an array's flags, and numba would compile again for those.) A
-    factory that hands back ``own``, the run's controller, gets no warm-up, and neither does
-    a ``key`` warmed before in this process (:data:`_WARMED`: a sweep worker's later runs;
-    the warm-up changes no number, only when the kernels load)."""
-    if key is not None and key in _WARMED:
-        return
-    try:
-        spare = make()
-        if spare is own:
-            return
-        spare.reset(reading)
-        spare.step(reading)
-    except Exception:  # noqa: BLE001 - a failing first step is the run's to report, not the warm-up's
-        return
-    if key is not None:
-        _WARMED.add(key)
-
-
-#: the controllers :func:`warm_up` has stepped in this process, by :func:`_warm_up_key`
-_WARMED: set = set()
-
-
-def _warm_up_key(scn: Scenario, controller) -> tuple:
-    """What decides which kernels a controller's step runs: its class, its section's type and
-    switches (the blocks of eq. 8.2 on), the environment's type (numbers such as gains run
-    the same kernels)."""
-    switches = tuple(sorted(k for k, v in scn.controller.model_dump().items() if v is True))
-    return type(controller), scn.controller.type, switches, scn.environment.type
-
-
 def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = None,
              log_storage: LogStorage | None = None) -> RunResult:
     """Run the scenario; stops early, keeping what was logged until then, with status
@@ -481,14 +414,11 @@ def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = No
     current saturation, a joint through its stop, a wild contact force, growing
     oscillation).
 
-    ``progress(k, n)`` is called after each interpreted sample and after each compiled call
-    of samples (haptic_sim.compiled_loop: up to 250 of them, where no sample needs Python);
+    ``progress(k, n)`` is called after each interpreted sample and each compiled call of samples;
     ``live`` (e.g. haptic_sim.outputs.live.LiveStream) gets ``start(sim)`` before the clock
     starts, ``update(sim)`` after each logged sample or compiled call and ``finish(sim)``
     with the finished log.
-    ``log_storage``: where the log's rows and poses are kept (outputs.logstore; None: in
-    memory), e.g. the file-backed mapping of ``haptic-sim run``, which the processes that
-    write report.png and run.rrd read.
+    ``log_storage``: where the log's rows and poses are kept (outputs.logstore; None: memory).
 
     Python's garbage collector is paused during the run, as in a real-time loop: its
     pauses would otherwise land inside the 1 kHz cycle (the loop allocates little)."""
@@ -505,19 +435,6 @@ def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = No
             gc.enable()
 
 
-def _built(section: str, build, *args, **kwargs):
-    """``build(*args)`` for one section of the scenario; a value the schema let through but
-    the block's design cannot use (a filter pole that rounds to z = 1, an overflowing gain)
-    is bad input naming the section, not a traceback."""
-    try:
-        return build(*args, **kwargs)
-    except (ArithmeticError, ValueError) as exc:
-        if isinstance(exc, ScenarioError):
-            raise
-        raise ScenarioError(f"{section}: cannot be simulated with these values: {type(exc).__name__}: "
-                            f"{str(exc)[:200]} (bring the section's values to a physical range)") from None
-
-
 def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases, log_storage=None) -> RunResult:
     """The run of :func:`simulate`; ``phases`` (haptic_sim.phases) records the set-up (plant
     build, controller, sensors), the controller's warm-up (its compiled kernels load), the
@@ -529,13 +446,13 @@ def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases, log
         # stateful law, the obstacle's time ramp, would start the run one sample in)
         warm_up(lambda: build_controller(scn, scn.environment.build(sim.P0, sim.Tc), sim.pl), sim.reading,
                 sim.controller, _warm_up_key(scn, sim.controller))
-        fast = CompiledSamples.of(sim)  # its kernel loads (haptic_sim.compiled_loop)
+        sim.compile_samples()  # its kernel loads (haptic_sim.compiled_loop)
     if live is not None:
         live.start(sim)
     t_wall, c_loop = time.perf_counter(), time.process_time()
     while True:
-        if fast is not None and sim.k > 0:  # sample 0 interpreted: its reading is the set-up's
-            stopped = fast.run()
+        if sim.fast is not None and sim.k > 0:  # sample 0 interpreted: its reading is the set-up's
+            stopped = sim.run_compiled()
             if stopped == SATURATED:  # inside a step of sample k: the rest of its advance here
                 sim.finish_saturated_step()
                 sim.advance()

@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from haptic_sim import mujoco_c
-from haptic_sim.controllers.impedance import environment_force
 from haptic_sim.engine import actuators as act
+from haptic_sim.engine.environments import environment_force
 from haptic_sim.engine.jit import njit
 from haptic_sim.engine.stability import _check as _stability_check
 
@@ -19,42 +21,46 @@ WARNING_CHECK_EVERY = 10
 
 
 @njit
-def _contact_force(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, out):
-    """out = F_hand[k] - K_T P - R_T V: the operator contact of eq. 8.6 with the hand's part
-    F_hand = K_T x_ref + R_T v_ref evaluated on the physics grid (engine.hand.HandOnGrid's
-    block, k the step's row in it), the knob's
+def _contact_force(k, contact, out):
+    """out = F_hand[k] - K_T P - R_T V: the operator contact of eq. 8.6 (loop_state.Contact)
+    with the hand's part F_hand = K_T x_ref + R_T v_ref evaluated on the physics grid
+    (engine.hand.HandOnGrid's block, k the step's row in it), the knob's
     P, V = knob_s qpos[knob_q], knob_s qvel[knob_v] (devices.simulated.JointSignals)."""
+    c = contact
+    F_hand, qpos, qvel, knob_q, knob_v, knob_s = c.F_hand, c.qpos, c.qvel, c.knob_q, c.knob_v, c.knob_s
     for a in range(3):
-        out[a] = F_hand[k, a] - K_T * (knob_s[a] * qpos[knob_q[a]]) - R_T * (knob_s[a] * qvel[knob_v[a]])
+        out[a] = F_hand[k, a] - c.K_T * (knob_s[a] * qpos[knob_q[a]]) - c.R_T * (knob_s[a] * qvel[knob_v[a]])
 
 
 @njit
-def _physics_inputs(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v, motor_s, omega,
-                    i_hold, mode, lin, w, y, i_peak, gain, ctrl):
+def _physics_inputs(k, contact, motors, drive):
     """What physics step k needs, in one compiled call: the hand's force on the knob F_knob
-    (eq. 8.6, :func:`_contact_force`), the motor speeds omega = motor_s qvel[motor_v] and
-    the actuators' step on the held references i_hold into ctrl (engine.actuators.drive,
-    its arguments from Actuators.kernel). Returns False where a current loop saturates
+    (eq. 8.6, :func:`_contact_force`), the motor speeds omega = scale qvel[v_adr] and the
+    actuators' step on the held references i_hold into ctrl (engine.actuators.drive on the
+    records loop_state.Motors and Drive). Returns False where a current loop saturates
     within the step (the caller finishes it: Actuators.saturated_step)."""
-    _contact_force(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob)
-    for j in range(omega.size):
-        omega[j] = motor_s[j] * qvel[motor_v[j]]
-    return act.drive(mode, lin, w, y, i_hold, omega, i_peak, gain, ctrl)
+    _contact_force(k, contact, contact.F_knob)
+    m, qvel = motors, contact.qvel
+    for j in range(m.omega.size):
+        m.omega[j] = m.scale[j] * qvel[m.v_adr[j]]
+    d = drive
+    return act.drive(d.mode, d.lin, d.w, d.y, m.i_hold, m.omega, d.i_peak, d.gain, m.ctrl)
 
 
 @njit
-def _sample_checks(k, t, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_op, env_par, env_state, P, V,
-                   F_d_true, i_hold, i_clamp, sat_since, j_adr, j_lo, j_hi, hist, lim, out):
+def _sample_checks(k, t, loop):
     """The numbers of sample k that :meth:`CoSimulation.check` needs, in one compiled call: the
     contact force F_op of physics step k (eq. 8.6, :func:`_contact_force`), the true F_d of the
-    environment's compiled law at the knob's true P, V (environment_force, stateful: once per
-    sample), and the instability checks on them (engine.stability._check, the monitor's
-    arguments from StabilityMonitor.kernel). Returns the check's code."""
-    _contact_force(k, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_op)
+    environment's compiled law at the knob's true P, V (engine.environments.environment_force,
+    stateful: once per sample), and the instability checks on them (engine.stability._check on
+    the monitor's record). Returns the check's code."""
+    c, tr, mo = loop.contact, loop.truth, loop.monitor
+    _contact_force(k, c, c.F_op)
     for a in range(3):
-        P[a], V[a] = knob_s[a] * qpos[knob_q[a]], knob_s[a] * qvel[knob_v[a]]
-    environment_force(env_par, env_state, P, V, F_d_true)
-    return _stability_check(t, i_hold, i_clamp, sat_since, qpos, j_adr, j_lo, j_hi, F_op, hist, lim, out)
+        tr.P[a], tr.V[a] = c.knob_s[a] * c.qpos[c.knob_q[a]], c.knob_s[a] * c.qvel[c.knob_v[a]]
+    environment_force(tr.par, tr.state, tr.P, tr.V, tr.F_d)
+    return _stability_check(t, loop.motors.i_hold, mo.i_clamp, mo.sat_since, c.qpos, mo.j_adr, mo.j_lo, mo.j_hi,
+                            c.F_op, mo.hist, mo.lim, mo.out)
 
 
 #: the codes of :func:`_plant_check`
@@ -62,19 +68,20 @@ NON_FINITE, VIOLATION, WARNING, WARNING_TEXT = 1, 2, 3, 4
 
 
 @njit
-def _plant_check(k, n, time, gap, time_due, bound, number, number0, new_text, ok):
+def _plant_check(k, n, time, gap, time_due, divergence, new_text, ok):
     """The plant's divergence at sample k of n (:meth:`CoSimulation.check`): (code, which),
     code 0 or the last failure found: NON_FINITE (a non-finite constraint gap, or MuJoCo's
-    time behind time_due: it reset mjData), VIOLATION (gap > bound), WARNING (counter
-    ``which`` of MuJoCo's warnings above number0: compared when something failed, every
-    WARNING_CHECK_EVERY samples, at the last and when a new text arrived), WARNING_TEXT
+    time behind time_due: it reset mjData), VIOLATION (gap > divergence.bound), WARNING
+    (counter ``which`` of MuJoCo's warnings above its start: compared when something failed,
+    every WARNING_CHECK_EVERY samples, at the last and when a new text arrived), WARNING_TEXT
     (new_text alone). ``ok``: the run had not failed before."""
     code, which = 0, -1
     if not math.isfinite(gap) or time < time_due:
         code = NON_FINITE
-    elif gap > bound:
+    elif gap > divergence.bound:
         code = VIOLATION
     if code != 0 or not ok or k % WARNING_CHECK_EVERY == 0 or k == n or new_text:
+        number, number0 = divergence.number, divergence.number0
         for i in range(number.size):
             if number[i] > number0[i]:
                 code, which = WARNING, i
@@ -85,33 +92,34 @@ def _plant_check(k, n, time, gap, time_due, bound, number, number0, new_text, ok
 
 
 @njit
-def _physics_steps(k, stop, first, mj_step, m, d, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v,
-                   motor_s, omega, i_hold, mode, lin, w, y, i_peak, gain, ctrl):
+def _physics_steps(k, stop, first, loop):
     """Physics steps k, k + 1, ... up to stop (excluded) in one compiled call: each one
     :func:`_physics_inputs`, then MuJoCo's C mj_step (haptic_sim.mujoco_c.step, on the
-    addresses mj_step, m, d); F_hand holds the hand's block from step ``first``
+    addresses of loop.mj); the contact's F_hand holds the hand's block from step ``first``
     (engine.hand.HandOnGrid). Returns the step it stopped at: stop, or a step whose current
     loop saturates (its inputs computed, not stepped: the caller finishes it)."""
+    mj, contact, motors, drive = loop.mj, loop.contact, loop.motors, loop.drive
     while k < stop:
-        if not _physics_inputs(k - first, F_hand, K_T, R_T, qpos, qvel, knob_q, knob_v, knob_s, F_knob, motor_v,
-                               motor_s, omega, i_hold, mode, lin, w, y, i_peak, gain, ctrl):
+        if not _physics_inputs(k - first, contact, motors, drive):
             return k
-        mujoco_c.step(mj_step, m, d)
+        mujoco_c.step(mj.step, mj.model, mj.data)
         k += 1
     return k
 
 
 @njit
-def _plant_values(out, i, qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w, motor_v,
-                  motor_s, values):
+def _plant_values(out, i, loop, force, values):
     """The block of :meth:`CoSimulation.plant_values` into out from index i, compiled: P,
     F_op, the force reading, the true F_d, the motors' torques, the held references, the
     currents and voltages (the actuators' state w), the motor speeds, the device's values."""
+    c, m, w, F_d_true = loop.contact, loop.motors, loop.drive.w, loop.truth.F_d
+    qpos, qvel, knob_q, knob_s, F_op = c.qpos, c.qvel, c.knob_q, c.knob_s, c.F_op
     for a in range(3):
         out[i + a], out[i + 3 + a], out[i + 6 + a], out[i + 9 + a] = (knob_s[a] * qpos[knob_q[a]], F_op[a], force[a],
                                                                       F_d_true[a])
     i += 12
     n = w.shape[0]
+    motor_force, i_hold, motor_v, motor_s = m.torque, m.i_hold, m.v_adr, m.scale
     for j in range(n):
         out[i + j], out[i + n + j], out[i + 2 * n + j] = motor_force[j], i_hold[j], w[j, 0]
         out[i + 3 * n + j], out[i + 4 * n + j] = w[j, 1], motor_s[j] * qvel[motor_v[j]]
@@ -121,19 +129,39 @@ def _plant_values(out, i, qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, mot
 
 
 @njit
-def _record(rows, n, t, gap, step_us, start, i_gap, i_us, n_plant, signals, body_xpos, body_xquat, xpos, xquat,
-            qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w, motor_v, motor_s, values):
-    """Log row n of one sample, compiled (:meth:`CoSimulation.record`): time, the plant's block
-    from column ``start`` (:func:`_plant_values`), the constraint gap, the controller's step
-    time and signals (from column n_plant); the body poses into their rows n (RunLog's arrays)."""
-    row, xpos_row, xquat_row = rows[n], body_xpos[n], body_xquat[n]
-    row[0], row[i_gap], row[i_us] = t, gap, step_us
-    _plant_values(row, start, qpos, qvel, knob_q, knob_s, F_op, force, F_d_true, motor_force, i_hold, w,
-                  motor_v, motor_s, values)
+def _record(n, t, gap, step_us, signals, loop, force, values):
+    """Log row n of one sample, compiled (:meth:`CoSimulation.record`), into loop.log: time,
+    the plant's block from column ``start`` (:func:`_plant_values`), the constraint gap, the
+    controller's step time and signals (from column n_plant); the body poses into their rows
+    n (RunLog's arrays)."""
+    log = loop.log
+    row, xpos_row, xquat_row, xpos, xquat = log.rows[n], log.body_xpos[n], log.body_xquat[n], log.xpos, log.xquat
+    row[0], row[log.i_gap], row[log.i_us] = t, gap, step_us
+    _plant_values(row, log.start, loop, force, values)
     for j in range(signals.size):
-        row[n_plant + j] = signals[j]
+        row[log.n_plant + j] = signals[j]
     for b in range(xpos.shape[0]):
         for c in range(3):
             xpos_row[b, c] = xpos[b, c]
         for c in range(4):
             xquat_row[b, c] = xquat[b, c]
+
+
+def load_kernels(loop, force, values, gap: float) -> None:
+    """The kernels load (or compile, on a machine's first run) now, before a run's clock
+    starts, each called once on the loop's records (haptic_sim.loop_state) with copies of the
+    state it would change; ``force``, ``values``: a reading and the device's log values,
+    ``gap`` its constraint gap."""
+    c, mo, dr, tr, log = loop.contact, loop.motors, loop.drive, loop.truth, loop.log
+    spare = loop._replace(contact=c._replace(F_op=c.F_op.copy(), F_knob=c.F_knob.copy()),
+                          motors=mo._replace(omega=mo.omega.copy(), ctrl=mo.ctrl.copy()),
+                          drive=dr._replace(w=dr.w.copy()),
+                          truth=tr._replace(state=tr.state.copy(), P=tr.P.copy(), V=tr.V.copy(), F_d=tr.F_d.copy()),
+                          monitor=loop.monitor._make(a.copy() for a in loop.monitor),
+                          log=log._replace(rows=np.zeros_like(log.rows[:1]), body_xpos=np.zeros_like(log.body_xpos[:1]),
+                                           body_xquat=np.zeros_like(log.body_xquat[:1])))
+    _physics_inputs(0, spare.contact, spare.motors, spare.drive)
+    _physics_steps(0, 0, 0, spare)  # stops at once: loads, steps nothing
+    _sample_checks(0, 0.0, spare)
+    _record(0, 0.0, 0.0, 0.0, np.zeros(0), spare, force, values)
+    _plant_check(0, 1, 0.0, gap, 0.0, loop.divergence, False, True)

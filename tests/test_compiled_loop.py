@@ -4,12 +4,16 @@ number, the status, the reason and the sample a run stops at are equal, for a ru
 ok and for each way a compiled call hands the run back (a failed check, an unstable loop, a
 current loop saturating inside a step, a failed controller, the hand's block ending). The
 one column allowed to differ is controller_step_us, a wall time."""
+import importlib
+import inspect
+import pkgutil
 import time
 
 import mujoco
 import numpy as np
 import pytest
 
+import haptic_sim
 from haptic_sim import compiled_loop, cosim, mujoco_c, mujoco_log
 from haptic_sim.config.scenario import full_controller_overrides, load_scenario
 from haptic_sim.devices.haptic_interface import constants
@@ -153,3 +157,38 @@ def test_captured_warning_texts_are_counted():
         d.qpos[0] = np.nan
         mujoco.mj_step(m, d)
     assert len(texts) == 1 and "QPOS" in texts[0] and texts.number[0] == 1
+
+
+#: the modules whose compiled kernels take their state as records (haptic_sim.loop_state)
+KERNEL_MODULES = ("haptic_sim.cosim", "haptic_sim.loop_kernels", "haptic_sim.compiled_loop", "haptic_sim.mujoco_c",
+                  "haptic_sim.engine", "haptic_sim.controllers")
+
+
+def _kernels():
+    """Every compiled kernel defined in KERNEL_MODULES (and their packages' modules)."""
+    names = set()
+    for name in KERNEL_MODULES:
+        mod = importlib.import_module(name)
+        names.add(name)
+        if hasattr(mod, "__path__"):
+            names.update(m.name for m in pkgutil.walk_packages(mod.__path__, name + "."))
+    found = {}
+    for name in sorted(names):
+        mod = importlib.import_module(name)
+        for attr, obj in vars(mod).items():
+            py_func = getattr(obj, "py_func", None)
+            if py_func is not None and py_func.__module__ == name and hasattr(obj, "typeof_pyval"):
+                found[f"{name}.{attr}"] = py_func
+    return found
+
+
+def test_no_compiled_kernel_takes_more_than_12_arguments():
+    """The loop's state goes to its kernels as named records (haptic_sim.loop_state), not as
+    long positional lists: every kernel of the loop, engine/ and controllers/ takes at most 12
+    parameters, counted on its Python signature."""
+    kernels = _kernels()
+    assert {"haptic_sim.compiled_loop._samples", "haptic_sim.loop_kernels._record",
+            "haptic_sim.loop_kernels._physics_steps"} <= set(kernels)
+    long = {k: len(inspect.signature(f).parameters) for k, f in kernels.items()
+            if len(inspect.signature(f).parameters) > 12}
+    assert not long, long

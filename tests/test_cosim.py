@@ -1,5 +1,4 @@
 """The co-simulation loop (issue: multirate loop, contact, sampling, ZOH, divergence)."""
-import inspect
 import json
 
 import mujoco
@@ -8,6 +7,7 @@ import pytest
 import yaml
 
 from haptic_sim import cosim
+from haptic_sim.controllers.base import Controller
 from haptic_sim.paths import REPO_ROOT
 from haptic_sim.config.scenario import validate_scenario
 
@@ -52,7 +52,7 @@ def test_operator_contact_matches_eq_8_6():
     assert np.arctan2(b, a) == pytest.approx(np.angle(H), abs=0.03)
 
 
-class _Probe:
+class _Probe(Controller):
     """A controller that records what it was given and returns a ramp of currents."""
 
     signal_names = ()
@@ -89,25 +89,23 @@ def test_sampling_instants_and_zero_order_hold(monkeypatch, da, comp, shift):
 
     monkeypatch.setattr(cosim, "build_plant", build_plant)
     # a fresh probe per call: the loop builds its controller, then a spare for the warm-up
-    # (cosim.warm_up); the run's is the first
+    # (loop_parts.warm_up); the run's is the first
     controllers = []
     monkeypatch.setattr(cosim, "build_controller",
                         lambda *a: controllers.append(_Probe(probes[-1].d)) or controllers[-1])
     # the held references each physics step of the plant gets: the compiled steps
     # (_physics_steps, here one step per call) and the steps taken one at a time
     real_inputs, real_steps = cosim._physics_inputs, cosim._physics_steps
-    i_hold = list(inspect.signature(real_inputs.py_func).parameters).index("i_hold")
-    i_hold_steps = list(inspect.signature(real_steps.py_func).parameters).index("i_hold")
 
-    def physics_inputs(*a):
-        if np.shares_memory(a[-1], probes[-1].d.ctrl):  # not the kernel's warm-up (on a copy of ctrl)
-            seen.append(a[i_hold].copy())
-        return real_inputs(*a)
+    def physics_inputs(k, contact, motors, drive):
+        if np.shares_memory(motors.ctrl, probes[-1].d.ctrl):  # not a kernel's warm-up (on a copy of ctrl)
+            seen.append(motors.i_hold.copy())
+        return real_inputs(k, contact, motors, drive)
 
-    def physics_steps(k, stop, *a):
+    def physics_steps(k, stop, first, loop):
         while k < stop:
-            seen.append(a[i_hold_steps - 2].copy())
-            if real_steps(k, k + 1, *a) == k:  # a current loop saturated: the caller finishes the step
+            seen.append(loop.motors.i_hold.copy())
+            if real_steps(k, k + 1, first, loop) == k:  # a current loop saturated: the caller finishes the step
                 return k
             k += 1
         return k
@@ -290,10 +288,12 @@ def test_the_warm_up_leaves_a_stateful_environment_untouched():
 
 
 def test_a_controller_warmed_before_in_the_process_gets_no_spare(monkeypatch):
-    """cosim.warm_up steps a spare controller so its kernels load before the clock starts;
+    """loop_parts.warm_up steps a spare controller so its kernels load before the clock starts;
     a later run of the same controller kind (a sweep worker's next run) skips it, and runs
     to the same numbers."""
-    monkeypatch.setattr(cosim, "_WARMED", set())
+    from haptic_sim import loop_parts
+
+    monkeypatch.setattr(loop_parts, "_WARMED", set())
     real, built = cosim.build_controller, []
     monkeypatch.setattr(cosim, "build_controller", lambda *a: built.append(1) or real(*a))
     scn = scenario(duration=0.05, environment={"type": "spring", "K": 300.0})

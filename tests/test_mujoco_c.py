@@ -9,6 +9,7 @@ import pytest
 
 from haptic_sim import bench, cosim, mujoco_c, mujoco_log
 from haptic_sim.config.scenario import validate_scenario
+from haptic_sim.engine import actuators as act
 from haptic_sim.engine.jit import njit
 
 SCENARIO = {"name": "t", "duration": 0.05, "operator": {"trajectory": {"type": "traj1", "ramp_duration": 0.02}},
@@ -61,14 +62,28 @@ def test_replay_of_a_runs_inputs_reproduces_its_final_state():
     assert np.array_equal(pl.data.qpos, inputs["qpos_end"])
 
 
-@pytest.mark.parametrize("why", ["arena", "no C library"])
-def test_the_loop_steps_through_the_bindings_past_half_the_arena_or_without_the_library(monkeypatch, why):
+#: a stiff spring: the current loops saturate inside physics steps (Actuators.saturated_step)
+SATURATING = {**SCENARIO, "duration": 0.3, "environment": {"type": "spring", "K": 1e6}}
+
+
+@pytest.mark.parametrize("why,spec", [("arena", SCENARIO), ("no C library", SCENARIO),
+                                      ("arena", SATURATING), ("no C library", SATURATING)],
+                         ids=["arena", "no C library", "arena, saturating", "no C library, saturating"])
+def test_the_loop_steps_through_the_bindings_past_half_the_arena_or_without_the_library(monkeypatch, why, spec):
     """Once a run's arena high-water mark passes cosim.ARENA_COMPILED of MuJoCo's arena, the
     loop steps with mujoco.mj_step (a fatal error would raise mujoco.FatalError there, not
     end the process), and so it does where mujoco_c found no C library (MJ_STEP 0): no
-    compiled step is taken, and the run is the compiled one's bit for bit."""
-    scn = validate_scenario(SCENARIO)
+    compiled step is taken, and the run is the compiled one's bit for bit (the compiled
+    samples, and their compiled physics steps), with current loops saturating inside steps
+    too, which every path finishes with the NumPy Actuators.saturated_step."""
+    scn = validate_scenario(spec)
+    saturated = []
+    real_saturated = act.CurrentLoop.saturated_step
+    monkeypatch.setattr(act.CurrentLoop, "saturated_step",
+                        lambda self, dt, tau: saturated.append(1) or real_saturated(self, dt, tau))
     compiled = cosim.simulate(scn)
+    n_saturated = len(saturated)
+    assert (n_saturated > 0) == (spec is SATURATING)
     calls = []
     monkeypatch.setattr(cosim, "_physics_steps", lambda *a: calls.append(a) or a[0])
     if why == "arena":
@@ -77,7 +92,8 @@ def test_the_loop_steps_through_the_bindings_past_half_the_arena_or_without_the_
         monkeypatch.setattr(mujoco_c, "MJ_STEP", 0)
     bindings = cosim.simulate(scn)
     assert not [a for a in calls if a[0] < a[1]], "a compiled step was taken"  # (the kernel's warm-up call steps none)
-    assert bindings.status == "ok"
+    assert bindings.status == compiled.status and bindings.reason == compiled.reason
+    assert len(saturated) - n_saturated == n_saturated
     for c in compiled.log.columns:
         if c != "controller_step_us":
             assert np.array_equal(bindings.log.column(c), compiled.log.column(c), equal_nan=True), c

@@ -10,15 +10,17 @@ desired impedance carries the minus sign of eq. 7.8, Z_d(s) = -(M_d s + B_d + K_
 so a spring pulls the hand back towards its anchor and a damper opposes the motion
 (§7.3.1, §8.3 "Ambienti virtuali"; §8.3 writes Z_d = K/s and Z_d = B without the sign).
 
-Compiled form: every environment here keeps its parameters in one float vector ``par``
-(``par[0]`` its kind, the rest its parameters, set from the constructor's arguments) and
-its state in ``state`` (the time-ramp obstacle's |F_d|; empty for the others); its law is
-:func:`force_into` (par, state, x, v), written so that numba compiles it as it is: the
-impedance controller's compiled sample (controllers/impedance.py) calls the compiled
-form with the same arrays, ``desired_force`` the interpreted one (this module stays pure
-Python: the scenario schema imports it). The object is the one source of its parameters
-and state. An environment without ``par`` (the teleoperation couplings, a dm_env agent's
-commanded force) is called through ``desired_force``.
+Both forms of the laws are here: every environment keeps its parameters in one float
+vector ``par`` (``par[0]`` its kind, the rest its parameters, set from the constructor's
+arguments) and its state in ``state`` (the time-ramp obstacle's |F_d|; empty for the
+others); its law is :func:`force_into` (par, state, x, v), written so that numba compiles
+it as it is. ``desired_force`` runs it interpreted; :data:`environment_force` is the same
+function compiled, which the impedance controller's compiled sample
+(controllers/impedance.py) and the loop's true F_d (haptic_sim.loop_kernels) call with the
+same arrays. The compiled form is made on first use (module ``__getattr__``), so importing
+this module, as the scenario schema does, loads no numba. The object is the one source of
+its parameters and state. An environment without ``par`` (the teleoperation couplings, a
+dm_env agent's commanded force) is called through ``desired_force``.
 """
 
 from __future__ import annotations
@@ -76,6 +78,16 @@ def force_into(par, state, x, v, out):
                 out[i] = magnitude * par[4 + i]
     else:
         out[:] = 0.0
+
+
+def __getattr__(name: str):
+    """``environment_force``: :func:`force_into` compiled (engine.jit.njit), made on first use."""
+    if name == "environment_force":
+        from haptic_sim.engine.jit import njit
+
+        compiled = globals()["environment_force"] = njit(force_into)
+        return compiled
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class Law:
