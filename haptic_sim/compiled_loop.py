@@ -121,9 +121,9 @@ def _samples(pos, max_samples, hand_first, hand_stop, loop, fast):
     max_samples ran), SATURATED (pos.k_phys a step whose inputs are computed, not stepped),
     CHECK_FAILED / UNSTABLE (pos.code, pos.which: the failed check of sample pos.k) or
     CONTROLLER_FAILED (pos.code the controller's code)."""
-    p, r, c, dv = pos[0], loop.rates, loop.contact, loop.divergence
+    p, r, c, m, dv = pos[0], loop.rates, loop.contact, loop.motors, loop.divergence
     st_, se, ctl, va = fast.struct, fast.sensing, fast.control, fast.values
-    mj_d, qpos, i_hold = loop.mj.data, c.qpos, loop.motors.i_hold
+    mj_d, qpos, i_hold = loop.mj.data, c.qpos, m.i_hold
     ran = 0
     while True:
         k, k_phys = p.k, p.k_phys
@@ -144,12 +144,11 @@ def _samples(pos, max_samples, hand_first, hand_stop, loop, fast):
             return CHECK_FAILED
         if k > p.k_checked:
             p.k_checked = k
-            code = _sample_checks(k_phys - hand_first, t, loop)
+            code = _sample_checks(k_phys - hand_first, t, c, m, loop.truth, loop.monitor)
             if code != 0:
                 p.code = code
                 return UNSTABLE
         # sample: the resolvers and the force sensor (what the knob applies on the hand: -F_op)
-        m = loop.motors
         _quantise(qpos, m.q_adr, m.scale, se.lsb, se.theta)
         if se.has_sensor:
             for a in range(3):
@@ -168,14 +167,14 @@ def _samples(pos, max_samples, hand_first, hand_stop, loop, fast):
         if k % r.decimation == 0:
             for j in range(va.out.size):  # the device's columns: scaled joint positions (JointSignals)
                 va.out[j] = va.s[j] * qpos[va.q[j]]
-            _record(p.log_n, t, gap, p.step_us, ctl.signals, loop, se.force, va.out)
+            _record(p.log_n, t, gap, p.step_us, ctl.signals, loop.log, c, m, loop.drive, loop.truth, se.force, va.out)
             p.log_n += 1
             p.step_us = np.nan
         if k >= r.n_samples:
             return DONE
         # advance: the physics steps to (k + 1) Tc
         end = k_phys + r.n_sub
-        stop = _physics_steps(k_phys, end, hand_first, loop)
+        stop = _physics_steps(k_phys, end, hand_first, loop.mj, c, m, loop.drive)
         p.k_phys = stop
         if stop < end:
             return SATURATED

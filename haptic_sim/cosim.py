@@ -7,9 +7,9 @@ controller computes new current references, which are held (ZOH) from the same i
 or Tc/2 later (D/A delay) or one sample later (computation delay). The controller never
 sees MuJoCo's state, only the readings.
 
-Each of these is a compiled kernel (haptic_sim.loop_kernels); :class:`CoSimulation` calls
-them one at a time, and :func:`simulate` hands runs whose samples need no Python to
-haptic_sim.compiled_loop, which runs many samples of the same kernels per compiled call.
+Each of these is a compiled kernel (haptic_sim.loop_kernels) on the loop's records
+(haptic_sim.loop_state, owned by :class:`CoSimulation`), called one at a time, or many
+samples per compiled call (haptic_sim.compiled_loop) where a sample needs no Python.
 """
 from __future__ import annotations
 
@@ -31,11 +31,10 @@ from haptic_sim.engine.environments import environment_force
 from haptic_sim.engine.hand import BLOCK_STEPS, HandOnGrid
 from haptic_sim.engine.sensors import ForceSensor, Resolver
 from haptic_sim.engine.stability import StabilityMonitor
-from haptic_sim.loop_kernels import (NON_FINITE, VIOLATION, WARNING, _contact_force, _physics_inputs, _physics_steps,
-                                     _plant_check, _plant_values, _record, _sample_checks, load_kernels)
+from haptic_sim.loop_kernels import NON_FINITE, VIOLATION, WARNING, _plant_values, bind
 from haptic_sim.loop_parts import _built, _warm_up_key, build_actuators, build_controller, build_plant, warm_up
 from haptic_sim.loop_state import (POSITION, Contact, Divergence, Drive, LogTargets, Loop, Monitor, Motors, MuJoCo,
-                                   Rates, Truth)
+                                   Rates, Truth, vector)
 from haptic_sim.outputs.logstore import LogStorage
 from haptic_sim.outputs.runlog import RunLog
 from haptic_sim.phases import NoPhases, Phases
@@ -147,7 +146,7 @@ class CoSimulation:
         knob, mot = pl.knob_joints, pl.motor_joints
         self.P_now, self.V_now = knob.position, knob.velocity
         F_knob = d.xfrc_applied[pl.knob, :3] if scn.operator is not None else np.zeros(3)
-        self.F_op = np.zeros(3)  # F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5), the hand's part F_hand on the grid
+        self.F_op = np.zeros(3)  # F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5), K_T x_ref + R_T v_ref on the grid
         self.F_d_true = np.zeros(3)  # of sample 0 now, then by check() (_sample_checks)
         self.i_hold = np.zeros(n := len(self.motors))
         self._F_hand_side = np.zeros(3)  # -F_op, what the force sensor measures
@@ -179,7 +178,6 @@ class CoSimulation:
             self.reading = self._read(0.0)
         if hasattr(self.actuators, "reset"):
             self.actuators.reset()
-        load_kernels(self.loop, self.reading.force, self.pl.values(), self.pl.gap())
         self._pending: list[tuple[int, np.ndarray]] = []
         self.status, self.reason = "ok", ""
         self.gap, self.step_us, self.k, self.k_phys = 0.0, float("nan"), 0, 0
@@ -203,6 +201,7 @@ class CoSimulation:
             log.data, log.body_xpos, log.body_xquat, d.xpos, d.xquat, self._per_sample.start, log.index["eq_gap_m"],
             log.index["controller_step_us"], self.n_plant))
         self._no_signals = np.zeros(0)
+        self._kernels = bind(self.loop)  # they load (or compile) now
 
     @property
     def t(self) -> float:
@@ -218,7 +217,7 @@ class CoSimulation:
 
     def _contact_force(self, k, out):
         """F_op at physics step k into out (eq. 8.6)."""
-        _contact_force(k - self.hand.cover(k, k), self.loop.contact, out)
+        self._kernels.contact_force(k - self.hand.cover(k, k), self.loop.contact, out)
 
     def _read(self, t):
         # the force sensor measures -F_op, the knob's force on the hand (§8.1.5); the reading keeps copies
@@ -243,17 +242,17 @@ class CoSimulation:
         MuJoCo answers a bad state (NaN, huge qacc) by a warning and a reset of mjData, which
         sets its time back to zero: a time behind the schedule flags it at once, the warning
         counters name it."""
-        d, k, dv = self.data, self.k, self.loop.divergence
-        t = k * self.Tc
-        gap = self.gap = self.pl.gap()
-        code, which = _plant_check(k, self.n_samples, d.time, gap, self.k_phys * self.dt - 0.5 * self.dt, dv,
-                                   len(self.warnings) > dv.n_texts0, self.status == "ok")
+        d, k, lp, dv = self.data, self.k, self.loop, self.loop.divergence
+        t, gap = k * self.Tc, self.pl.gap()
+        self.gap = gap
+        code, which = self._kernels.plant_check(k, self.n_samples, d.time, gap, self.k_phys * self.dt - 0.5 * self.dt,
+                                                dv, len(self.warnings) > dv.n_texts0, self.status == "ok")
         if code:
             self.fail(self.plant_reason(code, which))
         if self.status == "ok" and k > self._k_checked:  # once per sample: the true F_d is stateful
             self._k_checked = self._k_contact = k
             row = self.k_phys - self.hand.cover(self.k_phys, self.k_phys)  # the step's row of the hand's block
-            code = _sample_checks(row, t, self.loop)  # F_op, F_d_true, the monitor's checks
+            code = self._kernels.sample_checks(row, t, lp.contact, lp.motors, lp.truth, lp.monitor)  # F_op, F_d_true
             if code:
                 self.fail(self.monitor.reason(code, t), "unstable")
         return self.status == "ok"
@@ -312,7 +311,8 @@ class CoSimulation:
         ``eq_gap_m`` (plant_columns): knob position, F_op, the force reading, the true F_d,
         the motors' torques, held references, currents, voltages, speeds, the device's joints."""
         out = np.empty(self._per_sample.stop - self._per_sample.start)
-        _plant_values(out, 0, self.loop, self.reading.force, self.pl.values())
+        lp = self.loop
+        _plant_values(out, 0, lp.contact, lp.motors, lp.drive, lp.truth, self.reading.force, self.pl.values())
         return out
 
     def record(self) -> None:
@@ -320,9 +320,10 @@ class CoSimulation:
         of a diverged run), with the signals of the loop's controller (log_signals_of)."""
         if self.k % self.loop.rates.decimation and self.status == "ok":
             return
-        log = self.log
-        sig = self._no_signals if self._signals is None else self._signals.signals()
-        _record(log.n, self.k * self.Tc, self.gap, self.step_us, sig, self.loop, self.reading.force, self.pl.values())
+        log, lp = self.log, self.loop
+        sig = self._no_signals if self._signals is None else vector(self._signals.signals())
+        self._kernels.record(log.n, self.k * self.Tc, self.gap, self.step_us, sig, lp.log, lp.contact, lp.motors,
+                             lp.drive, lp.truth, self.reading.force, vector(self.pl.values()))
         log.n += 1
         self.step_us = float("nan")
 
@@ -333,37 +334,36 @@ class CoSimulation:
         step whose current loop saturates (:meth:`finish_saturated_step`); one step at a
         time, :func:`_physics_inputs` then the bindings' mj_step, where the device runs a
         ``pre_step`` or past ARENA_COMPILED (a fatal error then raises mujoco.FatalError)."""
-        m, d, pre_step, lp = self.model, self.data, self.pl.pre_step, self.loop
-        pending, i_hold = self._pending, self.i_hold
+        m, d, pre_step, lp, kn = self.model, self.data, self.pl.pre_step, self.loop, self._kernels
+        pending, i_hold, k_phys = self._pending, self.i_hold, self.k_phys
         end = (self.k + 1) * self.n_sub  # k_phys there, or a step inside the period (compiled_loop's SATURATED)
-        first = self.hand.cover(self.k_phys, end - 1)  # the hand's rows of these steps
-        while self.k_phys < end:
-            while pending and pending[0][0] <= self.k_phys:
+        first = self.hand.cover(k_phys, end - 1)  # the hand's rows of these steps
+        while k_phys < end:
+            while pending and pending[0][0] <= k_phys:
                 i_hold[:] = pending.pop(0)[1]
             if pre_step is None and d.maxuse_arena < self.arena_compiled:
                 stop = min(end, pending[0][0]) if pending else end
-                self.k_phys = _physics_steps(self.k_phys, stop, first, lp)
-                if self.k_phys < stop:
-                    self.finish_saturated_step()
-                continue
-            if not _physics_inputs(self.k_phys - first, lp.contact, lp.motors, lp.drive):
+                k_phys = kn.physics_steps(k_phys, stop, first, lp.mj, lp.contact, lp.motors, lp.drive)
+                if k_phys == stop:
+                    continue
+                self.actuators.saturated_step(self.dt, d.ctrl)  # as finish_saturated_step
+            elif not kn.physics_inputs(k_phys - first, lp.contact, lp.motors, lp.drive):
                 self.actuators.saturated_step(self.dt, d.ctrl)
             if pre_step is not None:
                 pre_step()
             mujoco.mj_step(m, d)
-            self.k_phys += 1
+            k_phys += 1
+        self.k_phys = k_phys
         self.k += 1
 
     def finish_saturated_step(self) -> None:
-        """Physics step k_phys, where _physics_steps stopped on a saturating current loop:
-        the rest of its actuator step (Actuators.saturated_step), then MuJoCo's step."""
+        """Physics step k_phys, where a current loop saturates: Actuators.saturated_step, mj_step."""
         self.actuators.saturated_step(self.dt, self.data.ctrl)
         mujoco.mj_step(self.model, self.data)
         self.k_phys += 1
 
     def compile_samples(self) -> None:
-        """``fast``: this loop's compiled samples (CompiledSamples.of; None where a sample needs
-        Python), their kernel loaded (or compiled) now by a call of no sample."""
+        """``fast``: the compiled samples (CompiledSamples.of, or None), loaded by a call of none."""
         self.fast = CompiledSamples.of(self)
         if self.fast is not None:
             self.run_compiled(0)

@@ -6,6 +6,7 @@ them in one call). The thesis' equations are named in each docstring.
 from __future__ import annotations
 
 import math
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -14,6 +15,7 @@ from haptic_sim.engine import actuators as act
 from haptic_sim.engine.environments import environment_force
 from haptic_sim.engine.jit import njit
 from haptic_sim.engine.stability import _check as _stability_check
+from haptic_sim.loop_state import Loop, bound
 
 #: MuJoCo's warning counters are compared every 10 samples (a warning is reported within
 #: 10 ms of simulated time), and at once when MuJoCo has written a warning text
@@ -48,18 +50,18 @@ def _physics_inputs(k, contact, motors, drive):
 
 
 @njit
-def _sample_checks(k, t, loop):
+def _sample_checks(k, t, contact, motors, truth, monitor):
     """The numbers of sample k that :meth:`CoSimulation.check` needs, in one compiled call: the
     contact force F_op of physics step k (eq. 8.6, :func:`_contact_force`), the true F_d of the
     environment's compiled law at the knob's true P, V (engine.environments.environment_force,
     stateful: once per sample), and the instability checks on them (engine.stability._check on
     the monitor's record). Returns the check's code."""
-    c, tr, mo = loop.contact, loop.truth, loop.monitor
+    c, tr, mo = contact, truth, monitor
     _contact_force(k, c, c.F_op)
     for a in range(3):
         tr.P[a], tr.V[a] = c.knob_s[a] * c.qpos[c.knob_q[a]], c.knob_s[a] * c.qvel[c.knob_v[a]]
     environment_force(tr.par, tr.state, tr.P, tr.V, tr.F_d)
-    return _stability_check(t, loop.motors.i_hold, mo.i_clamp, mo.sat_since, c.qpos, mo.j_adr, mo.j_lo, mo.j_hi,
+    return _stability_check(t, motors.i_hold, mo.i_clamp, mo.sat_since, c.qpos, mo.j_adr, mo.j_lo, mo.j_hi,
                             c.F_op, mo.hist, mo.lim, mo.out)
 
 
@@ -92,13 +94,12 @@ def _plant_check(k, n, time, gap, time_due, divergence, new_text, ok):
 
 
 @njit
-def _physics_steps(k, stop, first, loop):
+def _physics_steps(k, stop, first, mj, contact, motors, drive):
     """Physics steps k, k + 1, ... up to stop (excluded) in one compiled call: each one
     :func:`_physics_inputs`, then MuJoCo's C mj_step (haptic_sim.mujoco_c.step, on the
-    addresses of loop.mj); the contact's F_hand holds the hand's block from step ``first``
-    (engine.hand.HandOnGrid). Returns the step it stopped at: stop, or a step whose current
-    loop saturates (its inputs computed, not stepped: the caller finishes it)."""
-    mj, contact, motors, drive = loop.mj, loop.contact, loop.motors, loop.drive
+    addresses of ``mj``, loop_state.MuJoCo); the contact's F_hand holds the hand's block
+    from step ``first`` (engine.hand.HandOnGrid). Returns the step it stopped at: stop, or a
+    step whose current loop saturates (its inputs computed, not stepped: the caller finishes it)."""
     while k < stop:
         if not _physics_inputs(k - first, contact, motors, drive):
             return k
@@ -108,11 +109,11 @@ def _physics_steps(k, stop, first, loop):
 
 
 @njit
-def _plant_values(out, i, loop, force, values):
+def _plant_values(out, i, contact, motors, drive, truth, force, values):
     """The block of :meth:`CoSimulation.plant_values` into out from index i, compiled: P,
     F_op, the force reading, the true F_d, the motors' torques, the held references, the
     currents and voltages (the actuators' state w), the motor speeds, the device's values."""
-    c, m, w, F_d_true = loop.contact, loop.motors, loop.drive.w, loop.truth.F_d
+    c, m, w, F_d_true = contact, motors, drive.w, truth.F_d
     qpos, qvel, knob_q, knob_s, F_op = c.qpos, c.qvel, c.knob_q, c.knob_s, c.F_op
     for a in range(3):
         out[i + a], out[i + 3 + a], out[i + 6 + a], out[i + 9 + a] = (knob_s[a] * qpos[knob_q[a]], F_op[a], force[a],
@@ -129,15 +130,14 @@ def _plant_values(out, i, loop, force, values):
 
 
 @njit
-def _record(n, t, gap, step_us, signals, loop, force, values):
-    """Log row n of one sample, compiled (:meth:`CoSimulation.record`), into loop.log: time,
-    the plant's block from column ``start`` (:func:`_plant_values`), the constraint gap, the
-    controller's step time and signals (from column n_plant); the body poses into their rows
-    n (RunLog's arrays)."""
-    log = loop.log
+def _record(n, t, gap, step_us, signals, log, contact, motors, drive, truth, force, values):
+    """Log row n of one sample, compiled (:meth:`CoSimulation.record`), into the arrays of
+    ``log`` (loop_state.LogTargets): time, the plant's block from column ``start``
+    (:func:`_plant_values`), the constraint gap, the controller's step time and signals
+    (from column n_plant); the body poses into their rows n (RunLog's arrays)."""
     row, xpos_row, xquat_row, xpos, xquat = log.rows[n], log.body_xpos[n], log.body_xquat[n], log.xpos, log.xquat
     row[0], row[log.i_gap], row[log.i_us] = t, gap, step_us
-    _plant_values(row, log.start, loop, force, values)
+    _plant_values(row, log.start, contact, motors, drive, truth, force, values)
     for j in range(signals.size):
         row[log.n_plant + j] = signals[j]
     for b in range(xpos.shape[0]):
@@ -147,21 +147,25 @@ def _record(n, t, gap, step_us, signals, loop, force, values):
             xquat_row[b, c] = xquat[b, c]
 
 
-def load_kernels(loop, force, values, gap: float) -> None:
-    """The kernels load (or compile, on a machine's first run) now, before a run's clock
-    starts, each called once on the loop's records (haptic_sim.loop_state) with copies of the
-    state it would change; ``force``, ``values``: a reading and the device's log values,
-    ``gap`` its constraint gap."""
-    c, mo, dr, tr, log = loop.contact, loop.motors, loop.drive, loop.truth, loop.log
-    spare = loop._replace(contact=c._replace(F_op=c.F_op.copy(), F_knob=c.F_knob.copy()),
-                          motors=mo._replace(omega=mo.omega.copy(), ctrl=mo.ctrl.copy()),
-                          drive=dr._replace(w=dr.w.copy()),
-                          truth=tr._replace(state=tr.state.copy(), P=tr.P.copy(), V=tr.V.copy(), F_d=tr.F_d.copy()),
-                          monitor=loop.monitor._make(a.copy() for a in loop.monitor),
-                          log=log._replace(rows=np.zeros_like(log.rows[:1]), body_xpos=np.zeros_like(log.body_xpos[:1]),
-                                           body_xquat=np.zeros_like(log.body_xquat[:1])))
-    _physics_inputs(0, spare.contact, spare.motors, spare.drive)
-    _physics_steps(0, 0, 0, spare)  # stops at once: loads, steps nothing
-    _sample_checks(0, 0.0, spare)
-    _record(0, 0.0, 0.0, 0.0, np.zeros(0), spare, force, values)
-    _plant_check(0, 1, 0.0, gap, 0.0, loop.divergence, False, True)
+
+class Kernels(NamedTuple):
+    """The kernels the interpreted loop calls per sample or step, as compiled entry points for
+    one loop's records (:func:`bind`)."""
+
+    physics_steps: Callable
+    physics_inputs: Callable
+    sample_checks: Callable
+    plant_check: Callable
+    record: Callable
+    contact_force: Callable
+
+
+def bind(loop: Loop) -> Kernels:
+    """The kernels bound to the types of ``loop``'s records (loop_state.bound), loaded (or
+    compiled, on a machine's first run) now, before a run's clock starts; their vector
+    arguments are plain float64 vectors (loop_state.vector)."""
+    c, mo, dr, tr, v = loop.contact, loop.motors, loop.drive, loop.truth, np.zeros(0)
+    return Kernels(bound(_physics_steps, 0, 0, 0, loop.mj, c, mo, dr), bound(_physics_inputs, 0, c, mo, dr),
+                   bound(_sample_checks, 0, 0.0, c, mo, tr, loop.monitor),
+                   bound(_plant_check, 0, 0, 0.0, 0.0, 0.0, loop.divergence, False, True),
+                   bound(_record, 0, 0.0, 0.0, 0.0, v, loop.log, c, mo, dr, tr, v, v), bound(_contact_force, 0, c, v))

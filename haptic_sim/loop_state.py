@@ -14,9 +14,11 @@ loop's position, the one state written by compiled code and read back by Python,
 one-record structured array (:data:`POSITION`), the Python loop's own counters copied in
 before and out after each compiled call.
 
-A call with a namedtuple argument types every field on each call (numba's dispatch of a
-plain array or scalar is cheaper): the loop calls its per-sample kernels through
-:func:`bound`, their compiled entry points for the records' types, resolved once.
+numba's dispatch types a namedtuple argument field by field in Python and hashes the
+nested type, on every call, which costs more than the kernels' own work: the interpreted
+loop calls its per-sample kernels through :func:`bound`, their compiled entry points for
+the records' types, resolved once when the loop is set up (the compiled samples call
+them from compiled code, with no dispatch at all).
 """
 from __future__ import annotations
 
@@ -156,10 +158,21 @@ POSITION = np.dtype([("k", np.int64), ("k_phys", np.int64), ("k_checked", np.int
 def bound(kernel, *args):
     """``kernel``'s compiled entry point for arguments of the types of ``args`` (loaded from
     numba's cache, or compiled, now): a call skips numba's dispatch on the argument types,
-    so it must only ever get arguments of exactly these types (the loop's records, fixed
-    when it is set up, and Python ints and floats). A kernel that is not a numba dispatcher
-    (a test's wrapper) is returned as it is."""
+    so it must only get arguments of exactly these types (the loop's records, fixed when it
+    is set up; plain float64 vectors; Python ints, floats and bools where ``args`` has
+    them). A kernel that is not a numba dispatcher (a test's wrapper) is returned as it is."""
     typeof = getattr(kernel, "typeof_pyval", None)
     if typeof is None:
         return kernel
     return kernel.compile(tuple(typeof(a) for a in args))
+
+
+_F64 = np.dtype(np.float64)
+
+
+def vector(a) -> np.ndarray:
+    """``a`` as a plain float64 vector (C-contiguous, 1-D), the type a :func:`bound` kernel's
+    vector arguments are bound to; ``a`` itself where it is one."""
+    if type(a) is np.ndarray and a.dtype is _F64 and a.ndim == 1 and a.flags.c_contiguous:
+        return a
+    return np.ascontiguousarray(a, dtype=np.float64).reshape(-1)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import yaml
 
-from haptic_sim import cosim
+from haptic_sim import cosim, loop_kernels
 from haptic_sim.controllers.base import Controller
 from haptic_sim.paths import REPO_ROOT
 from haptic_sim.config.scenario import validate_scenario
@@ -95,23 +95,22 @@ def test_sampling_instants_and_zero_order_hold(monkeypatch, da, comp, shift):
                         lambda *a: controllers.append(_Probe(probes[-1].d)) or controllers[-1])
     # the held references each physics step of the plant gets: the compiled steps
     # (_physics_steps, here one step per call) and the steps taken one at a time
-    real_inputs, real_steps = cosim._physics_inputs, cosim._physics_steps
+    real_inputs, real_steps = loop_kernels._physics_inputs, loop_kernels._physics_steps
 
     def physics_inputs(k, contact, motors, drive):
-        if np.shares_memory(motors.ctrl, probes[-1].d.ctrl):  # not a kernel's warm-up (on a copy of ctrl)
-            seen.append(motors.i_hold.copy())
+        seen.append(motors.i_hold.copy())
         return real_inputs(k, contact, motors, drive)
 
-    def physics_steps(k, stop, first, loop):
+    def physics_steps(k, stop, first, mj, contact, motors, drive):
         while k < stop:
-            seen.append(loop.motors.i_hold.copy())
-            if real_steps(k, k + 1, first, loop) == k:  # a current loop saturated: the caller finishes the step
+            seen.append(motors.i_hold.copy())
+            if real_steps(k, k + 1, first, mj, contact, motors, drive) == k:  # a current loop saturated: the caller finishes the step
                 return k
             k += 1
         return k
 
-    monkeypatch.setattr(cosim, "_physics_inputs", physics_inputs)
-    monkeypatch.setattr(cosim, "_physics_steps", physics_steps)
+    monkeypatch.setattr(loop_kernels, "_physics_inputs", physics_inputs)
+    monkeypatch.setattr(loop_kernels, "_physics_steps", physics_steps)
     cosim.simulate(scn)
     probe = controllers[0]
     k = np.arange(len(probe.t))

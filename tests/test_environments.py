@@ -121,7 +121,7 @@ def test_the_compiled_laws_are_the_interpreted_ones():
     """environments.force_into compiled (as the impedance controller runs it) and interpreted
     (desired_force) are the same IEEE operations: equal to the bit at random (x, v) for
     every kind, the time ramp's state stepped alike."""
-    from haptic_sim.controllers.impedance import environment_force
+    from haptic_sim.engine.environments import environment_force
 
     rng = np.random.default_rng(11)
     n = np.array([0.2, -0.3, 1.0])

@@ -1,12 +1,12 @@
 """The kernels' on-disk cache is stamped by every file a kernel can depend on
 (engine.kernel_cache): numba's own stamp covers the kernel's file only, so an edited callee
-in another file (cosim's physics steps call engine.actuators.drive) kept running its old
+in another file (the loop's physics steps call engine.actuators.drive) kept running its old
 compiled code from the cache."""
 import shutil
 
 import pytest
 
-from haptic_sim import cosim
+from haptic_sim import loop_kernels
 from haptic_sim.controllers import impedance
 from haptic_sim.engine import actuators
 from haptic_sim.engine.kernel_cache import PACKAGE, KernelCache, kernel_sources, sources_stamp
@@ -32,7 +32,7 @@ def _stamp_after_edit(root, relative: str) -> str:
 
 
 @pytest.mark.parametrize("relative", [
-    "engine/actuators.py",  # a kernel another file's kernel calls (cosim._physics_inputs -> drive)
+    "engine/actuators.py",  # a kernel another file's kernel calls (loop_kernels._physics_inputs -> drive)
     "devices/haptic_interface/kernels.py",  # the kinematics the controllers' kernels call
     "controllers/impedance.py",  # behind the controllers/ link
     "engine/motors.py",  # no kernel: numbers imported by a kernel file (engine.actuators)
@@ -53,7 +53,7 @@ def test_the_copy_stamps_as_the_package(package_copy):
     assert sources_stamp.__wrapped__(package_copy) == sources_stamp()
 
 
-@pytest.mark.parametrize("kernel", [cosim._physics_steps, actuators.drive, impedance._sample])
+@pytest.mark.parametrize("kernel", [loop_kernels._physics_steps, actuators.drive, impedance._sample])
 def test_kernels_are_cached_under_the_package_stamp(kernel):
     """Each kernel's cache index carries the package stamp beside numba's stamp of its own file:
     numba discards an index whose stamp differs from the source's (numba.core.caching)."""

@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from haptic_sim import bench, cosim, mujoco_c, mujoco_log
+from haptic_sim import bench, cosim, loop_kernels, mujoco_c, mujoco_log
 from haptic_sim.config.scenario import validate_scenario
 from haptic_sim.engine import actuators as act
 from haptic_sim.engine.jit import njit
@@ -85,13 +85,13 @@ def test_the_loop_steps_through_the_bindings_past_half_the_arena_or_without_the_
     n_saturated = len(saturated)
     assert (n_saturated > 0) == (spec is SATURATING)
     calls = []
-    monkeypatch.setattr(cosim, "_physics_steps", lambda *a: calls.append(a) or a[0])
+    monkeypatch.setattr(loop_kernels, "_physics_steps", lambda *a: calls.append(a) or a[0])
     if why == "arena":
         monkeypatch.setattr(cosim, "ARENA_COMPILED", 0.0)  # as if the arena were used up
     else:
         monkeypatch.setattr(mujoco_c, "MJ_STEP", 0)
     bindings = cosim.simulate(scn)
-    assert not [a for a in calls if a[0] < a[1]], "a compiled step was taken"  # (the kernel's warm-up call steps none)
+    assert not [a for a in calls if a[0] < a[1]], "a compiled step was taken"
     assert bindings.status == compiled.status and bindings.reason == compiled.reason
     assert len(saturated) - n_saturated == n_saturated
     for c in compiled.log.columns:
