@@ -138,7 +138,7 @@ class AccelerationSpectrum:
     ``centroids()`` the same from a fresh FFT (the window starts full of zeros). Preallocated.
     """
 
-    def __init__(self, n_p: int = 512, Tc: float = 1e-3, a_floor: float = 0.0):
+    def __init__(self, n_p: int, Tc: float, a_floor: float = 0.0):
         if n_p < 4 or n_p % 2:
             raise ValueError(f"n_p must be even and >= 4, got {n_p}")
         self.n_p, self.Tc, self.a_floor = int(n_p), float(Tc), float(a_floor)

@@ -5,7 +5,7 @@ Per sample, from the resolver angles theta_mot and the force-sensor reading F_m:
     q, P, J, Q_g           kernels.controller_state: q through the transmission
                            (eq. 3.30-3.38 inverted), P by the direct kinematics (eq. 3.26),
                            J (eq. 4.28), the gravity torques Q_g (eq. 5.19-5.21)
-    q_dot                  the second-order filter of eq. 8.30 (r = 0.7), Tustin (eq. 8.33)
+    q_dot                  the second-order filter of eq. 8.30 (r: lti.VELOCITY_FILTER_DAMPING), Tustin (eq. 8.33)
     v = J q_dot            the end-effector velocity (the virtual environment's input)
     q_ddot, dynamics       s^2 F(s) q from the same filter, and H, C q_dot, G, J, dJ/dt q_dot
                            at (q, q_dot) (kernels.dynamics_terms), only when a term needs them
@@ -91,8 +91,8 @@ class Estimator:
         self.p = params
         self.c = consts(params)  #: the device's constants (read-only, as every caller of the kernels has them)
         self.dynamics = dynamics
-        self.deriv = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin")
-        self.accel = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin", derivative=2)
+        self.deriv = DiscreteLTI.velocity_filter(velocity_filter_hz, Tc, n=4, method="tustin")
+        self.accel = DiscreteLTI.velocity_filter(velocity_filter_hz, Tc, n=4, method="tustin", derivative=2)
 
     def bind(self, s) -> None:
         s["dynamics"] = 1.0 if self.dynamics else 0.0

@@ -61,7 +61,7 @@ from .observers import TorqueDisturbanceObserver, observe
 from .terms import NAMES, TERMS
 
 if TYPE_CHECKING:
-    from haptic_sim.config.scenario import ImpedanceControllerSpec
+    from haptic_sim.config.controller import ImpedanceControllerSpec
 
 AXES = ("x", "y", "z")
 environment_force = njit(environments.force_into)  #: the environments' laws, compiled
@@ -158,7 +158,7 @@ class DisturbanceObserver:
         self.dob = TorqueDisturbanceObserver(T_f, Tc, n=4)
         self.aligned = balance == "aligned"
         # F(s) of eq. 8.30 itself, for the torques the aligned balance weighs against s^2 F(s) q
-        self.align = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin", derivative=0)
+        self.align = DiscreteLTI.velocity_filter(velocity_filter_hz, Tc, n=4, method="tustin", derivative=0)
 
     def bind(self, s) -> None:
         s["switches"][OSS_ON] = 1.0
@@ -361,7 +361,7 @@ def _sample(stage, words, c, theta_mot, force):
 # ----------------------------------------------------------------------------- the controller
 class ImpedanceController:
     """The controller of eq. 8.2 with the gains and switches of ``spec`` (a
-    ``haptic_sim.config.scenario.ImpedanceControllerSpec``: its fields, defaults and
+    ``haptic_sim.config.controller.ImpedanceControllerSpec``: its fields, defaults and
     reasons are the one place they are declared); ``Kt`` and ``i_max`` per motor, the
     motors' torque constants and current clamps (None: no clamp)."""
 

@@ -27,7 +27,7 @@ nu = n . H q_dot / n^T H n (the self-motion rate of theta_m), and
     tau_n = H n (s_0 - D_n nu).
 
 Choices where the thesis is silent or does not close (each a parameter, see
-``haptic_sim.config.scenario.InternalMotionSpec``, where each default has its reason):
+``haptic_sim.config.controller.InternalMotionSpec``, where each default has its reason):
 
 - projection of q_ddot_0: the gradients are projected as ch. 4's inverse kinematics does
   (eq. 4.54, Moore-Penrose P = I - J^+ J) before the controller's P_H acts (P_H leaves a
@@ -92,7 +92,7 @@ from haptic_sim.engine.jit import dot, matvec, njit, stack_empty
 from .acceleration_spectrum import AccelerationSpectrum, _centroids, push
 
 if TYPE_CHECKING:
-    from haptic_sim.config.scenario import InternalMotionSpec
+    from haptic_sim.config.controller import InternalMotionSpec
 
 
 
@@ -281,7 +281,7 @@ class InternalMotionControl:
               ("im_fbar", 3), ("im_Qn", 4), ("im_sig", len(signal_names)))
 
     def __init__(self, gains: InternalMotionSpec, Tc: float, params: HapticInterfaceParams = DEFAULT):
-        """``gains``: a validated ``haptic_sim.config.scenario.InternalMotionSpec`` (its
+        """``gains``: a validated ``haptic_sim.config.controller.InternalMotionSpec`` (its
         fields are the gains, its validation their ranges)."""
         g = gains
         self.g, self.Tc, self.p = g, Tc, params

@@ -32,7 +32,7 @@ class TorqueDisturbanceObserver:
     """Q(s) = 1/(1 + T_f s) discretised at Tc for n channels; ``step`` is :func:`observe` on
     its own arrays (the impedance controller calls it on its state record's, see ``Q.bind``)."""
 
-    def __init__(self, T_f: float = 1e-3, Tc: float = 1e-3, n: int = 4, method: str = "zoh"):
+    def __init__(self, T_f: float, Tc: float, n: int = 4, method: str = "zoh"):
         self.Q = DiscreteLTI.lowpass1(T_f, Tc, n, method)
         self._out = np.zeros(n)
 

@@ -9,7 +9,7 @@ from .base import Reading
 class Passive:
     signal_names: tuple[str, ...] = ()
 
-    def __init__(self, Tc: float = 1e-3, n: int = 4):
+    def __init__(self, Tc: float, n: int = 4):
         self.Tc = Tc
         self._zero = np.zeros(n)
 

@@ -17,7 +17,3 @@ def build_slave_controller(scn, environment, pl):
     if c.type == "pd_gravity":
         return PdGravity(Kp=c.Kp, Kd=c.Kd, **common)
     return CartesianImpedance(K=c.K, B=c.B, inverse_dynamics=c.inverse_dynamics, **common)
-
-
-#: the controller types build_slave_controller knows
-SLAVE_CONTROLLERS = ("computed_torque", "pd_gravity", "cartesian_impedance")

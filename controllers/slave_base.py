@@ -38,12 +38,12 @@ class SlaveController:
 
     extra_signals: tuple[str, ...] = ()
 
-    def __init__(self, reference, Tc: float = 1e-3, velocity_filter_hz: float = 200.0, environment=None,
+    def __init__(self, reference, Tc: float, velocity_filter_hz: float = 200.0, environment=None,
                  params: SlothParams = DEFAULT):
         self.reference_spec, self.Tc, self.env, self.p = reference, float(Tc), environment, params
         self.Kt, self.i_max = params.motor.Kt, params.motor.i_peak
         self.ratio, self.q_home = params.screw_ratio, K.home_q(params)
-        self.deriv = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=3, method="tustin")
+        self.deriv = DiscreteLTI.velocity_filter(velocity_filter_hz, Tc, n=3, method="tustin")
         self.t = Terms(params)  # at the measured state
         self.t_ref = Terms(params)  # at the reference
         self.trajectory = None

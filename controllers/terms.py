@@ -5,7 +5,7 @@
 One row per term: its name (the controller logs it per motor as ``<name>_<k>_Nm``), the
 label the figures and the results page give it, the section of the thesis it comes from,
 and the switch of ``controller`` in a scenario file that turns it on (a field of
-``haptic_sim.config.scenario.ImpedanceControllerSpec``). The controller, the scenario
+``haptic_sim.config.controller.ImpedanceControllerSpec``). The controller, the scenario
 schema, the recording, report.png and ``haptic-sim report`` all read this table. Pure
 Python: importing it loads nothing else.
 """

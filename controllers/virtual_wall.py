@@ -26,7 +26,7 @@ AXES = ("x", "y", "z")
 class VirtualWall:
     signal_names = (*(f"F_d_{a}_N" for a in AXES), *(f"P_est_{a}_m" for a in AXES), "v_est_m_s", "tau_cmd_1_Nm")
 
-    def __init__(self, environment, Kt: float, Tc: float = 1e-3, i_max: float | None = None,
+    def __init__(self, environment, Kt: float, Tc: float, i_max: float | None = None,
                  params: OneDofParams = DEFAULT):
         self.env, self.Kt, self.Tc, self.i_max = environment, float(Kt), float(Tc), i_max
         self.r = params.capstan_radius_m

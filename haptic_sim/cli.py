@@ -81,7 +81,7 @@ def cmd_bench(args) -> int:
                                   against=args.against, served=args.served)
         print(json.dumps(res, indent=2) if args.json else bench_e2e.format_e2e(res))
         return EXIT_OK
-    from haptic_sim.config.scenario import full_controller_overrides
+    from haptic_sim.config.controller import full_controller_overrides
 
     if args.cpu is not None:
         cpus = sorted(os.sched_getaffinity(0))
@@ -136,7 +136,8 @@ def cmd_run(args) -> int:
 
 def cmd_converge(args) -> int:
     from haptic_sim.batch.converge import REL_FLOOR, format_table, run_converge
-    from haptic_sim.config.scenario import ScenarioError, full_controller_overrides, load_scenario
+    from haptic_sim.config.controller import full_controller_overrides
+    from haptic_sim.config.scenario import ScenarioError, load_scenario
 
     overrides = [*(full_controller_overrides() if args.full_controller else ()), *(args.set or ())]
     try:

@@ -23,7 +23,7 @@ import numpy as np
 from haptic_sim.controllers.base import Reading
 from haptic_sim.controllers.impedance import ImpedanceController, environment_force
 from haptic_sim.controllers.passive import Passive
-from haptic_sim.controllers.slave import SLAVE_CONTROLLERS, build_slave_controller
+from haptic_sim.controllers.slave import build_slave_controller
 from haptic_sim.controllers.virtual_wall import VirtualWall
 
 from haptic_sim import mujoco_log
@@ -35,6 +35,7 @@ from .devices import KinematicsError, simulated_device
 from .devices.simulated import DeviceModelError, SimulatedDevice
 from haptic_sim.outputs.logstore import LogStorage
 from haptic_sim.outputs.runlog import RunLog
+from haptic_sim.config.controller import PassiveSpec, SlaveControllerSpec, VirtualWallSpec
 from haptic_sim.config.scenario import Scenario, ScenarioError
 from haptic_sim.phases import NoPhases, Phases
 from haptic_sim.engine.sensors import ForceSensor, Resolver
@@ -73,11 +74,11 @@ def build_controller(scn: Scenario, environment, pl: SimulatedDevice):
     """The scenario's controller, built from its spec (haptic_sim.config.scenario) and the
     device's motors (torque constants, current clamps) and parameters."""
     c, motors = scn.controller, pl.motors
-    if c.type == "passive":
+    if isinstance(c, PassiveSpec):
         return Passive(scn.rates.Tc, n=len(motors))
-    if c.type in SLAVE_CONTROLLERS:
+    if isinstance(c, SlaveControllerSpec):
         return build_slave_controller(scn, environment, pl)
-    if c.type == "virtual_wall":
+    if isinstance(c, VirtualWallSpec):
         return VirtualWall(environment, Kt=motors[0].Kt, Tc=scn.rates.Tc, i_max=motors[0].i_peak, params=pl.params)
     return ImpedanceController(c, environment, Kt=[m.Kt for m in motors], Tc=scn.rates.Tc,
                                i_max=[m.i_peak for m in motors], params=pl.params)

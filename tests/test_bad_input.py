@@ -99,12 +99,13 @@ def test_numbers_a_run_cannot_use_are_refused_naming_the_field(tmp_path, overrid
 
 
 def test_the_size_limits_can_be_raised(tmp_path):
+    from haptic_sim.config.limits import LOG_BYTES_PER_SAMPLE
     from haptic_sim.config.scenario import load_scenario
 
     f = _write(tmp_path, "s.yaml", SCENARIO)
     scn = load_scenario(f, ["duration=5000", "limits.max_memory_MB=40000"])
     steps, mb = scn.size_estimate()
-    assert steps == pytest.approx(5000 / 5e-4) and mb == pytest.approx(5000 / 1e-3 * 3040 / 1e6, rel=1e-3)
+    assert steps == pytest.approx(5000 / 5e-4) and mb == pytest.approx(5000 / 1e-3 * LOG_BYTES_PER_SAMPLE / 1e6)
 
 
 def test_a_normal_that_underflows_is_refused(tmp_path):

@@ -123,7 +123,7 @@ def test_velocity_filter_is_eq_8_30_by_tustin():
     alpha = 4 + 2 * Tc * k1 + k1 * k2 * Tc**2
     beta = 2 * k1 * k2 * Tc**2 - 8
     gamma = 4 - 2 * k1 * Tc + k1 * k2 * Tc**2
-    blk = DiscreteLTI.velocity_filter(fn, r, Tc)
+    blk = DiscreteLTI.velocity_filter(fn, Tc, r=r)
     rng = np.random.default_rng(1)
     u = rng.normal(size=200)
     y = np.array([blk.step(np.array([x]))[0] for x in u])
@@ -133,7 +133,7 @@ def test_velocity_filter_is_eq_8_30_by_tustin():
         yp = lambda j: ref[j] if j >= 0 else 0.0
         ref[k] = (2 * k1 * k2 * Tc * (up(k) - up(k - 2)) - beta * yp(k - 1) - gamma * yp(k - 2)) / alpha
     np.testing.assert_allclose(y, ref, atol=1e-9)
-    ramp = DiscreteLTI.velocity_filter(fn, r, Tc)
+    ramp = DiscreteLTI.velocity_filter(fn, Tc, r=r)
     v = [ramp.step(np.array([0.3 * k * Tc]))[0] for k in range(400)]
     assert v[-1] == pytest.approx(0.3, rel=1e-9)
 

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from haptic_sim import compiled_loop, cosim, mujoco_c, mujoco_log
-from haptic_sim.config.scenario import full_controller_overrides, load_scenario
+from haptic_sim.config.controller import full_controller_overrides
+from haptic_sim.config.scenario import load_scenario
 from haptic_sim.devices.haptic_interface import constants
 from haptic_sim.engine import clock
 from haptic_sim.paths import SCENARIOS_DIR

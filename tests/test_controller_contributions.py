@@ -10,7 +10,8 @@ from haptic_sim.engine import environments
 from haptic_sim.cosim import simulate
 from haptic_sim.devices.haptic_interface import kinematics as K
 from haptic_sim.devices.haptic_interface import transmission as tr
-from haptic_sim.config.scenario import ImpedanceControllerSpec, validate_scenario
+from haptic_sim.config.controller import ImpedanceControllerSpec
+from haptic_sim.config.scenario import validate_scenario
 
 Q0 = np.array([0.8, 0.82, 0.78, 1.35])
 

@@ -6,7 +6,8 @@ import sys
 import pytest
 
 from haptic_sim.batch.converge import Row, run_converge
-from haptic_sim.config.scenario import full_controller_overrides, load_scenario
+from haptic_sim.config.controller import full_controller_overrides
+from haptic_sim.config.scenario import load_scenario
 from haptic_sim.paths import REPO_ROOT, SCENARIOS_DIR
 
 THESIS = sorted((SCENARIOS_DIR / "thesis").glob("*.yaml"))

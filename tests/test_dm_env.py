@@ -9,7 +9,8 @@ import pytest
 from absl.testing import absltest
 from dm_env import test_utils
 
-from haptic_sim.config.scenario import full_controller_overrides, load_scenario
+from haptic_sim.config.controller import full_controller_overrides
+from haptic_sim.config.scenario import load_scenario
 from haptic_sim.cosim import simulate
 from haptic_sim.interfaces.dm_env import ControllerPolicy, HapticSimEnv
 from haptic_sim.outputs import metrics

@@ -77,7 +77,7 @@ def test_obstacle_force_along_outward_normal():
 def test_obstacle_rejects_bad_parameters():
     for kwargs in ({"normal": [0, 0, 0]}, {"stiffness": 0.0}, {"F_max": -1.0}):
         with pytest.raises(ValueError):
-            env.Obstacle(**{"point": [0, 0, 0], "normal": [0, 0, 1], **kwargs})
+            env.Obstacle(**{"point": [0, 0, 0], "normal": [0, 0, 1], "F_max": 40.0, "stiffness": 2000.0, **kwargs})
 
 
 def test_wall_is_a_unilateral_spring_damper():
@@ -126,14 +126,14 @@ def test_the_compiled_laws_are_the_interpreted_ones():
     rng = np.random.default_rng(11)
     n = np.array([0.2, -0.3, 1.0])
     made = [env.NoEnvironment(), env.Spring(300.0, [0.01, -0.02, 0.5]), env.Damper(40.0),
-            env.Obstacle([0.0, 0.0, 0.5], n), env.Wall(2000.0, 5.0, [0.0, 0.0, 0.5], n)]
+            env.Obstacle([0.0, 0.0, 0.5], n, 40.0, 2000.0), env.Wall(2000.0, 5.0, [0.0, 0.0, 0.5], n)]
     for e in made:
         for _ in range(200):
             x, v = np.array([0.0, 0.0, 0.5]) + 0.03 * rng.normal(size=3), rng.normal(size=3)
             out = np.empty(3)
             environment_force(e.par, e.state, x, v, out)
             np.testing.assert_array_equal(out, e.desired_force(x, v), err_msg=type(e).__name__)
-    a, b = (env.ObstacleTimeRamp([0.0, 0.0, 0.5], n, Tc=1e-3) for _ in range(2))
+    a, b = (env.ObstacleTimeRamp([0.0, 0.0, 0.5], n, 40.0, 2000.0, 0.1, 1e-3) for _ in range(2))
     for k in range(400):
         x = np.array([0.0, 0.0, 0.53 - 0.02 * np.sin(0.01 * k)])
         out = np.empty(3)

@@ -80,7 +80,7 @@ def closed_loop(path, scn, parameters=None):
     out; returns the sampled outputs {name: (n + 1,)} and F_d."""
     plant = Plant(path, scn.duration, parameters)
     pl = build_plant(scn)  # the controller's side: the environment at P0 and the device parameters
-    ctrl = build_controller(scn, scn.environment.build(pl.P().copy()), pl)
+    ctrl = build_controller(scn, scn.environment.build(pl.P().copy(), scn.rates.Tc), pl)
     theta = [f"theta_mot_{k}_rad" for k in range(1, 5)]
     force = [f"F_m_{a}_N" for a in "xyz"]
     names = [f"P_{a}_m" for a in "xyz"] + force + [f"tau_m_{k}_Nm" for k in range(1, 5)] + \

@@ -4,7 +4,7 @@ import numba
 import numpy as np
 import pytest
 
-from haptic_sim.config.scenario import ImpedanceControllerSpec
+from haptic_sim.config.controller import ImpedanceControllerSpec
 from haptic_sim.controllers.impedance import (PARTS, RECORD_WORDS, ImpedanceController, ImpedancePID,
                                               InternalMotion, part, state_words)
 from haptic_sim.devices.haptic_interface import kinematics as K

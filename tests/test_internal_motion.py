@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from haptic_sim.controllers.acceleration_spectrum import AccelerationSpectrum
-from haptic_sim.config.scenario import InternalMotionSpec
+from haptic_sim.config.controller import InternalMotionSpec
 from haptic_sim.controllers.internal_motion import G1_of, G2_of, InternalMotionControl
 from haptic_sim.devices.haptic_interface import dynamics as D
 from haptic_sim.devices.haptic_interface import kinematics as K

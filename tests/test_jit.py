@@ -50,7 +50,7 @@ import numba, numpy as np
 from numba.core.runtime import rtsys
 from haptic_sim.controllers.base import Reading
 from haptic_sim.controllers.impedance import WHOLE, ImpedanceController, _sample
-from haptic_sim.config.scenario import ImpedanceControllerSpec
+from haptic_sim.config.controller import ImpedanceControllerSpec
 from haptic_sim.devices.haptic_interface import kinematics as K, transmission as tr
 from haptic_sim.engine import environments
 

@@ -50,7 +50,8 @@ def test_report_with_missing_columns(tmp_path):
 
 
 def test_default_ratings_are_fig_2_10():
-    assert DEFAULT_RATINGS == {"C_nom": [0.311, 0.311, 0.311, 0.386], "C_max": [1.99, 1.99, 1.99, 2.85]}
+    assert DEFAULT_RATINGS["C_nom"] == [0.311, 0.311, 0.311, 0.386]
+    assert DEFAULT_RATINGS["C_max"] == [1.99, 1.99, 1.99, 2.85]
 
 
 def test_terms_of_the_control_law_have_a_panel_per_motor():

@@ -1,6 +1,6 @@
 """``haptic-sim report``: the full controller and its ablations on the six thesis scenarios."""
 from haptic_sim.batch import thesis_report as results
-from haptic_sim.config.scenario import CONTROLLER_BLOCKS
+from haptic_sim.config.controller import CONTROLLER_BLOCKS
 
 
 def test_each_configuration_switches_exactly_its_blocks():

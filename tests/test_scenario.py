@@ -9,7 +9,7 @@ import yaml
 
 from haptic_sim.engine import environments, trajectories
 from haptic_sim.config.scenario import (Scenario, ScenarioError, apply_overrides, load_scenario, scenario_json_schema,
-                                 validate_scenario)
+                                        validate_scenario)
 
 FULL_YAML = """\
 name: traj3_obstacle
@@ -102,7 +102,7 @@ def test_full_scenario_loads_and_builds(full_file):
     for _ in range(250):
         F = obstacle.desired_force([0, 0, 0.56], [0, 0, 0])
     np.testing.assert_allclose(F, [0, 0, -40.0])
-    distance = load_scenario(full_file, ["environment.law=distance"]).environment.build(P0)
+    distance = load_scenario(full_file, ["environment.law=distance"]).environment.build(P0, 1e-3)
     np.testing.assert_allclose(distance.desired_force([0, 0, 0.56], [0, 0, 0]), [0, 0, -40.0])
 
 
@@ -116,7 +116,7 @@ def test_defaults():
 
 
 def test_spring_anchor_defaults_to_P0():
-    spring = validate_scenario(with_change("environment", {"type": "spring", "K": 300.0})).environment.build(P0)
+    spring = validate_scenario(with_change("environment", {"type": "spring", "K": 300.0})).environment.build(P0, 1e-3)
     np.testing.assert_array_equal(spring.desired_force(P0, np.zeros(3)), 0.0, err_msg="anchor = P0")
 
 

@@ -44,7 +44,7 @@ def test_resolver_is_exact_on_grid_points():
 
 def test_force_sensor_ideal_by_default():
     # Defaults: no noise, no bias, no filter: f_meas = f_true.
-    fs = ForceSensor()
+    fs = ForceSensor(Tc=TC)
     f = np.random.default_rng(8).normal(size=(10, 3))
     np.testing.assert_array_equal(read_all(fs, f), f)
 
@@ -65,7 +65,7 @@ def test_force_sensor_filter_is_scipy_first_order(method):
 def test_force_sensor_dc_gain_is_one_plus_bias():
     # Unit DC gain of the low-pass, then the constant bias.
     bias = np.array([0.3, -0.1, 2.0])
-    fs = ForceSensor(bias=bias, bandwidth_hz=50.0)
+    fs = ForceSensor(bias=bias, bandwidth_hz=50.0, Tc=TC)
     f = np.array([1.0, -20.0, 40.0])
     y = read_all(fs, np.tile(f, (300, 1)))  # 300 ms = 94 time constants of the 50 Hz pole
     np.testing.assert_allclose(y[-1], f + bias, rtol=1e-12)
@@ -73,7 +73,7 @@ def test_force_sensor_dc_gain_is_one_plus_bias():
 
 def test_force_sensor_reset_at_steady_state():
     # reset(f0): the filter starts at the steady state of f0, so the first reading is f0 + bias.
-    fs = ForceSensor(bias=0.5, bandwidth_hz=30.0)
+    fs = ForceSensor(bias=0.5, bandwidth_hz=30.0, Tc=TC)
     f0 = np.array([5.0, -3.0, 10.0])
     fs.reset(f0)
     y = read_all(fs, np.tile(f0, (5, 1)))
@@ -86,7 +86,7 @@ def test_force_sensor_noise_statistics():
     # the bounds below are about 5 standard errors.
     N = 100_000
     std = np.array([0.05, 0.2, 1.0])
-    fs = ForceSensor(noise_std=std, seed=11)
+    fs = ForceSensor(noise_std=std, seed=11, Tc=TC)
     y = read_all(fs, np.zeros((N, 3)))
     np.testing.assert_allclose(y.std(axis=0), std, rtol=5 / np.sqrt(2 * N))
     assert np.all(np.abs(y.mean(axis=0)) < 5 * std / np.sqrt(N))
@@ -99,9 +99,9 @@ def test_force_sensor_seed_determinism():
     # reset() restarts the sequence.
     f = np.ones((200, 3))
     kw = dict(noise_std=0.1, bias=0.2, bandwidth_hz=100.0)
-    a = read_all(ForceSensor(seed=1, **kw), f)
-    b_sensor = ForceSensor(seed=1, **kw)
+    a = read_all(ForceSensor(seed=1, Tc=TC, **kw), f)
+    b_sensor = ForceSensor(seed=1, Tc=TC, **kw)
     np.testing.assert_array_equal(read_all(b_sensor, f), a)
     b_sensor.reset()
     np.testing.assert_array_equal(read_all(b_sensor, f), a)
-    assert not np.allclose(read_all(ForceSensor(seed=2, **kw), f), a)
+    assert not np.allclose(read_all(ForceSensor(seed=2, Tc=TC, **kw), f), a)

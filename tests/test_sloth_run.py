@@ -128,7 +128,7 @@ def test_reference_can_be_set_at_run_time():
     its trajectory, without an operator's hand on the device."""
     scn = load_scenario(SCENARIOS_DIR / "sloth" / "pick_place.yaml", ["controller.reference={type: hold}"])
     pl = build_plant(scn)
-    ctl = build_slave_controller(scn, scn.environment.build(pl.P().copy()), pl)
+    ctl = build_slave_controller(scn, scn.environment.build(pl.P().copy(), scn.rates.Tc), pl)
     ctl.reset(Reading(0.0, pl.motor_q().copy(), np.full(3, np.nan)))
     target = np.asarray(p.home_P) + [0.03, -0.02, 0.01]
     ctl.set_reference(target)

@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from haptic_sim.config.scenario import Divergence
+from haptic_sim.config.limits import Divergence
 from haptic_sim.engine.stability import Signal, SignalMonitor, StabilityMonitor
 from haptic_sim.paths import MODELS_DIR, REPO_ROOT
 

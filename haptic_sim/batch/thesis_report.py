@@ -22,7 +22,8 @@ import yaml
 
 from haptic_sim.outputs.files import write_text_atomic
 from haptic_sim.paths import REPO_ROOT, SCENARIOS_DIR
-from haptic_sim.config.scenario import CONTROLLER_BLOCKS, ScenarioError, apply_overrides
+from haptic_sim.config.controller import CONTROLLER_BLOCKS
+from haptic_sim.config.scenario import ScenarioError, apply_overrides
 from haptic_sim.controllers.terms import ADDED_TERMS, NAMES as TERM_NAMES
 
 THESIS_SAYS = {
@@ -128,7 +129,8 @@ def _margin_of(task) -> dict:
     from haptic_sim.batch.worker import limit_threads
 
     limit_threads()
-    from haptic_sim.config.scenario import full_controller_overrides, load_scenario
+    from haptic_sim.config.controller import full_controller_overrides
+    from haptic_sim.config.scenario import load_scenario
     from haptic_sim.cosim import simulate
     from haptic_sim.outputs import metrics as metrics_mod
 

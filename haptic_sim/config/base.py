@@ -2,7 +2,7 @@
 errors, models are immutable, and every number must be one a simulation can use.
 
 - floats: finite everywhere (``.inf``, ``1e999``, ``.nan`` are refused: JSON cannot even
-  write them back, and every crash or silent ``ok`` of issue 12 started from one); a field
+  write them back, and a crash or a silent ``ok`` follows from one); a field
   that means "no limit" says so with null, never with infinity;
 - integers: within int64, the range NumPy, the results table (Parquet) and the random
   generators take; a seed of 10^30 used to finish a sweep and then break its table.
@@ -32,6 +32,8 @@ def _out_of_int64(value) -> bool:
 
 
 class StrictModel(BaseModel):
+    """Unknown keys refused, immutable, finite floats, int64 integers."""
+
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     @field_validator("*", mode="after")

@@ -16,11 +16,7 @@ from pydantic import Field, create_model, model_validator
 from haptic_sim.config.base import StrictModel
 
 
-class _Model(StrictModel):
-    """Unknown keys refused, immutable, finite floats, int64 integers (config/base.py)."""
-
-
-class PinFrictionSpec(_Model):
+class PinFrictionSpec(StrictModel):
     """Load-dependent journal friction at the twelve parallelogram pins that the model has as
     hinges (pin_ij_a, pin_ij_b at B_i): tau = mu(omega) r |F_radial| (eq. D.2 at the pin
     radius, F_radial the reaction MuJoCo's constraint forces give), added to the pins'
@@ -42,7 +38,7 @@ class PinFrictionSpec(_Model):
         return self
 
 
-class StageFrictionSpec(_Model):
+class StageFrictionSpec(StrictModel):
     """Friction of one transmission stage on its mesh coordinate: Coulomb + viscous with a
     Stribeck breakaway (Fig. D.2). model 'constraint': MuJoCo's friction constraint whose
     limit follows the Stribeck curve every physics step; 'lugre': MuJoCo's dcmotor actuator
@@ -100,7 +96,7 @@ BeltFrictionSpec = _stage(
     8e-3, 12e-3, 0.1, 1e-5)
 
 
-class FrictionSpec(_Model):
+class FrictionSpec(StrictModel):
     """Friction elements of the haptic interface (models/haptic_interface/README.md, "Friction").
     The defaults of each stage are a 2 % mesh loss at a typical working torque, tau_s/tau_c =
     1.5 (lubricated steel: 1.2-1.5) and a Stribeck speed of about 1 mm/s at the pitch circle (gears of

@@ -1,4 +1,4 @@
-"""The ``teleop`` section of a scenario (issue 11): the master (the scenario's device, operator
+"""The ``teleop`` section of a scenario: the master (the scenario's device, operator
 and controller) drives the S.L.O.T.H. slave over a delayed channel. docs/teleop.md explains
 each choice; the defaults below give their reasons.
 
@@ -12,15 +12,10 @@ from typing import Literal
 from pydantic import Field
 
 from haptic_sim.config.base import StrictModel
-
-Vec3 = tuple[float, float, float]
-
-
-class _Model(StrictModel):
-    """Unknown keys refused, immutable, finite floats, int64 integers (config/base.py)."""
+from haptic_sim.config.vectors import Vec3
 
 
-class ChannelSpec(_Model):
+class ChannelSpec(StrictModel):
     """Both directions of the channel (haptic_sim/teleop/channel.py, eq. C.1), sampled at the
     controllers' rate Tc: each direction has its own seeded random stream."""
 
@@ -35,7 +30,7 @@ class ChannelSpec(_Model):
                         "the last packet it got)")
 
 
-class MappingSpec(_Model):
+class MappingSpec(StrictModel):
     """Master -> slave coordinates: x_s = offset + scale x_m (frame O of each device, m); the
     slave's forces reach the master multiplied by force_scale."""
 
@@ -47,7 +42,7 @@ class MappingSpec(_Model):
     force_scale: float = Field(1.0, gt=0, description="master force per slave force (position-force)")
 
 
-class CouplingSpec(_Model):
+class CouplingSpec(StrictModel):
     """Gains of the coupling law L.1 (haptic_sim/teleop/coupling.py),
     F = K (x_r - x) + B (v_r - v) - B_local v, with (x_r, v_r) the other side's received
     position and velocity and B_local = B_master or B_slave. Position-position: both sides
@@ -71,7 +66,7 @@ class CouplingSpec(_Model):
     B_slave: float = Field(150.0, ge=0, description="damping on the slave's own velocity, N s/m")
 
 
-class StabiliserSpec(_Model):
+class StabiliserSpec(StrictModel):
     """The stabiliser of the delayed channel (haptic_sim/teleop/stabiliser.py): the time-domain
     passivity observer and controller (Ryu, Artigas & Preusche 2010) at both ports."""
 
@@ -89,7 +84,7 @@ class StabiliserSpec(_Model):
                                           "is what the energy received allows; Artigas et al. 2011); 0: off")
 
 
-class BlockSpec(_Model):
+class BlockSpec(StrictModel):
     """The rigid block the slave's probe touches (MuJoCo box geom, frictionless contact)."""
 
     center: Vec3 = Field((0.0, 0.0, 0.242), description="centre of the box, slave frame O, m")
@@ -103,7 +98,7 @@ class BlockSpec(_Model):
         "penetration (a stiff contact)")
 
 
-class SlaveSpec(_Model):
+class SlaveSpec(StrictModel):
     """The S.L.O.T.H. with a probe under its platform, a force sensor at the wrist (where the probe
     meets the platform) and the block (haptic_sim/teleop/slave.py)."""
 
@@ -119,7 +114,7 @@ class SlaveSpec(_Model):
                                       "that both sides estimate velocity with the same lag)")
 
 
-class TeleopSpec(_Model):
+class TeleopSpec(StrictModel):
     """Master-slave teleoperation: the scenario's device is the master, this section the rest."""
 
     architecture: Literal["position_force", "position_position"] = Field(

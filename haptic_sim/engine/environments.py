@@ -162,7 +162,7 @@ class Obstacle(Law):
 
     _kind = OBSTACLE
 
-    def __init__(self, point, normal, F_max: float = 40.0, stiffness: float = 2000.0):
+    def __init__(self, point, normal, F_max: float, stiffness: float):
         if F_max <= 0.0 or stiffness <= 0.0:
             raise ValueError("F_max and stiffness must be > 0")
         n = _vec3(normal)
@@ -201,8 +201,7 @@ class ObstacleTimeRamp(Obstacle):
 
     _kind = OBSTACLE_TIME_RAMP
 
-    def __init__(self, point, normal, F_max: float = 40.0, stiffness: float = 2000.0,
-                 approach_speed: float = 0.1, Tc: float = 1e-3):
+    def __init__(self, point, normal, F_max: float, stiffness: float, approach_speed: float, Tc: float):
         super().__init__(point, normal, F_max, stiffness)
         if approach_speed <= 0.0 or Tc <= 0.0:
             raise ValueError("approach_speed and Tc must be > 0")

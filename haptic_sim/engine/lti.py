@@ -98,6 +98,10 @@ def advance(M, z, w, u):
 
 _METHODS = ("zoh", "tustin", "bilinear")
 
+VELOCITY_FILTER_DAMPING = 0.7
+"""Damping r of the second-order velocity filter of eq. 8.30 (thesis §8.1.8) in every
+controller that estimates velocities from sampled positions."""
+
 
 def _discretise(A, B, C, D, Tc, method):
     """(Ad, Bd, Cd, Dd) of x' = A x + B u, y = C x + D u sampled at Tc: the formulas of
@@ -177,7 +181,7 @@ class DiscreteLTI:
         return cls.from_ss(*tf2ss(num, den), Tc, n, method)
 
     @classmethod
-    def velocity_filter(cls, f_n, r, Tc, n=1, method="tustin", derivative=1):
+    def velocity_filter(cls, f_n, Tc, n=1, method="tustin", derivative=1, r=VELOCITY_FILTER_DAMPING):
         """Velocity (derivative=1) or acceleration (2) estimate from sampled positions:
         s^d F(s) with F(s) = k1 k2 / (s^2 + k1 s + k1 k2), the second-order filter of
         eq. 8.30, natural frequency w_n = 2 pi f_n = sqrt(k1 k2) and damping

@@ -108,6 +108,10 @@ The machine is modelled as its DC equivalent (torque = Kt i, i in A_rms). Our ch
   older SGMP-04A lists 8.5 ms).
 """
 
+HAPTIC_INTERFACE_MOTORS = (KOLLMORGEN_1214,) * 3 + (KOLLMORGEN_1514,)
+"""The haptic interface's motors 1-4 (§2.2): three 1214 at the Delta arms, a 1514 at the
+median base."""
+
 BANDWIDTH_HZ = 500.0
 """Default closed-loop current bandwidth [Hz].  The amplifier pole 1/(2 pi tau_v) = 637 Hz
 caps it: with the PI design of :func:`design_pi` the loop is a second-order system with

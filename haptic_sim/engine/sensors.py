@@ -85,7 +85,7 @@ class ForceSensor:
     set measured or assumed values in the scenario.
     """
 
-    def __init__(self, n_axes=3, noise_std=0.0, bias=0.0, bandwidth_hz=None, Tc=1e-3,
+    def __init__(self, n_axes=3, noise_std=0.0, bias=0.0, bandwidth_hz=None, *, Tc,
                  seed=0, method="tustin"):
         self.n_axes = int(n_axes)
         self.noise_std = np.broadcast_to(np.asarray(noise_std, float), (self.n_axes,)).copy()

@@ -36,7 +36,7 @@ error), fed to :class:`SignalMonitor` by the loop that has them, once per sample
 
 Each check's verdict is a reason naming the signal, its value and the time; a loop ends as
 ``unstable`` on the first one. The thresholds are the scenario's ``divergence`` fields
-(haptic_sim/config/scenario.py).
+(haptic_sim/config/limits.py).
 """
 from __future__ import annotations
 

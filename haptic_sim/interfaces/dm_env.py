@@ -38,12 +38,11 @@ import numpy as np
 from dm_env import specs
 
 from haptic_sim.controllers.base import Reading
+from haptic_sim.config.controller import FORCE_CONTROLLERS
 from haptic_sim.config.scenario import Scenario, ScenarioError
 from haptic_sim.cosim import CoSimulation, RunResult, build_controller, warm_up
 
 ACTIONS = ("current", "force")
-FORCE_CONTROLLERS = ("impedance", "virtual_wall")
-"""The controllers that render a virtual environment's force F_d (action "force" replaces it)."""
 REWARDS = ("force_error", "none")
 
 

@@ -13,18 +13,15 @@ from pathlib import Path
 import numpy as np
 
 from haptic_sim.controllers.terms import TERMS
-from haptic_sim.engine.motors import KOLLMORGEN_1214, KOLLMORGEN_1514
+from haptic_sim.engine.motors import HAPTIC_INTERFACE_MOTORS, ratings_of
 from haptic_sim.outputs import tracking_figure
 from haptic_sim.outputs.files import atomic_output
 from haptic_sim.outputs.panels import finish, series
 from haptic_sim.outputs.raster import Figure, grid
 from haptic_sim.outputs.runlog import RunLog
 
-DEFAULT_RATINGS = {
-    "C_nom": [KOLLMORGEN_1214.C_nom] * 3 + [KOLLMORGEN_1514.C_nom],
-    "C_max": [KOLLMORGEN_1214.C_max] * 3 + [KOLLMORGEN_1514.C_max],
-}
-"""Motor torque ratings [N·m] of Fig. 2.10: 1214 for motors 1-3, 1514 for motor 4."""
+DEFAULT_RATINGS = ratings_of(HAPTIC_INTERFACE_MOTORS)
+"""The haptic interface's motor ratings (Fig. 2.10), the report's default."""
 
 _AXES = ("x", "y", "z")
 
