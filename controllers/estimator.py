@@ -8,7 +8,7 @@ Per sample, from the resolver angles theta_mot and the force-sensor reading F_m:
     q_dot                  the second-order filter of eq. 8.30 (r: lti.VELOCITY_FILTER_DAMPING), Tustin (eq. 8.33)
     v = J q_dot            the end-effector velocity (the virtual environment's input)
     q_ddot, dynamics       s^2 F(s) q from the same filter, and H, C q_dot, G, J, dJ/dt q_dot
-                           at (q, q_dot) (kernels.dynamics_terms), only when a term needs them
+                           at (q, q_dot) (dynamics_kernels.dynamics_terms), only when a term needs them
 
 The estimate lives in the controller's state record (controllers/impedance.py), in the
 fields of :data:`FIELDS`; :func:`estimate` is the compiled step, called by the controller's
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from haptic_sim.devices.haptic_interface import dynamics_kernels as dyn_kern
 from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface import kinematics as K
 from haptic_sim.devices.haptic_interface.constants import consts
@@ -31,7 +32,7 @@ FIELDS = (
     ("q", 4), ("P", 3), ("p_rel", 3), ("J", (3, 4)), ("Qg", 4),  # q [rad, m], P, P - O', dP/dq, Q_g
     ("v", 3), ("qdd", 4),  # J q_dot [m/s]; q_ddot = s^2 F(s) q
     # the dynamics terms at (q, q_dot): q and q_dot as given, H, C q_dot, G, J, dJ/dt q_dot, T_v,
-    # the lower mechanism's rates (kernels.dynamics_terms)
+    # the lower mechanism's rates (dynamics_kernels.dynamics_terms)
     ("dq", 4), ("dqd", 4), ("H", (4, 4)), ("cv", 4), ("G", 4), ("dJ", (3, 4)), ("Jdot_qd", 3), ("Tv", (4, 4)),
     ("rates", 3),
     # the velocity and acceleration filters (DiscreteLTI's [[Ad, Bd], [Cd, Dd]], [x; u], [x+; y])
@@ -62,8 +63,8 @@ def estimate(s, c, theta_mot) -> int:
         dq, dqd = s.dq[:], s.dqd[:]
         for j in range(4):
             dq[j], dqd[j] = q[j], qd[j]
-        st = kern.dynamics_terms(dq, dqd, p_rel[0], p_rel[1], p_rel[2], 0.0, c, s.H[:], s.cv[:], s.G[:], s.dJ[:],
-                                 s.Jdot_qd[:], s.Tv[:], s.rates[:])
+        st = dyn_kern.dynamics_terms(dq, dqd, p_rel[0], p_rel[1], p_rel[2], 0.0, c, s.H[:], s.cv[:], s.G[:], s.dJ[:],
+                                     s.Jdot_qd[:], s.Tv[:], s.rates[:])
         if st != kern.OK:
             return DYNAMICS + st
         advance(s.accel_M[:], s.accel_z[:], s.accel_w[:], q)
@@ -108,8 +109,8 @@ class Estimator:
         if self.dynamics:
             s["dq"], s["dqd"] = q, 0.0
             px, py, pz = s["p_rel"].tolist()
-            st = kern.dynamics_terms(s["dq"], s["dqd"], px, py, pz, 0.0, self.c, s["H"], s["cv"], s["G"], s["dJ"],
-                                     s["Jdot_qd"], s["Tv"], s["rates"])
+            st = dyn_kern.dynamics_terms(s["dq"], s["dqd"], px, py, pz, 0.0, self.c, s["H"], s["cv"], s["G"], s["dJ"],
+                                         s["Jdot_qd"], s["Tv"], s["rates"])
             if st != kern.OK:
                 raise K.KinematicsError(f"dynamics at q = {q.tolist()}: {kern.STATUS_TEXT[st]}")
             s["qdd"] = 0.0

@@ -47,6 +47,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from haptic_sim.devices.haptic_interface import dynamics_kernels as dyn_kern
 from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface.kinematics import KinematicsError
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
@@ -302,7 +303,7 @@ def _sample(stage, words, c, theta_mot, force):
     if on[D_MODE] == INVERSE_DYNAMICS:  # tau_d = T^-1 (alpha H q_ddot + C q_dot + G)   (§8.1.1)
         for j in range(4):
             term[j] = s.id_alpha * qdd[j]
-        kern.inverse_dynamics(H, cv, G, dJ, term, stack_empty(0), Q)  # no external force
+        dyn_kern.inverse_dynamics(H, cv, G, dJ, term, stack_empty(0), Q)  # no external force
         kern.motor_torques(Q, q3, c, term)
         _add(term, 1, tau, sig)
     elif on[D_MODE] == GRAVITY:  # tau_d = T^-1 Q_g(q)   (eq. 5.19-5.21)
@@ -314,13 +315,13 @@ def _sample(stage, words, c, theta_mot, force):
             F_op[j] = -force[j]  # the operator's force on the end-effector
         if s.dob_aligned != 0.0:
             tau_inert, tau_rest = s.tau_inert[:], s.tau_rest[:]
-            kern.motor_side_split(q3, H, qdd, cv, G, dJ, F_op, c, tau_inert, tau_rest)
+            dyn_kern.motor_side_split(q3, H, qdd, cv, G, dJ, F_op, c, tau_inert, tau_rest)
             for j in range(4):
                 term[j] = tau_prev[j] - tau_rest[j]
             advance(s.align_M[:], s.align_z[:], s.align_w[:], term)
             observe(s.dob_M[:], s.dob_z[:], s.dob_w[:], tau_inert, s.align_w[:][2], term)
         else:
-            kern.inverse_dynamics(H, cv, G, dJ, qdd, F_op, term)
+            dyn_kern.inverse_dynamics(H, cv, G, dJ, qdd, F_op, term)
             kern.motor_torques(term, q3, c, Q)
             observe(s.dob_M[:], s.dob_z[:], s.dob_w[:], Q, tau_prev, term)
         _add(term, 2, tau, sig)

@@ -83,7 +83,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from haptic_sim.devices.haptic_interface import dynamics_kernels as dyn_kern
 from haptic_sim.devices.haptic_interface import kernels as kern
+from haptic_sim.devices.haptic_interface import redundancy_kernels as red_kern
 from haptic_sim.devices.haptic_interface.constants import consts
 from haptic_sim.devices.haptic_interface import kinematics as K
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
@@ -171,10 +173,10 @@ def _tau_n_core(q, qd, J, H, F_ext, fbar, gv, c, s011_acc, n, Qn, sig):
         G1 = max(G1_of(fbar[0], gv[0]), max(G1_of(fbar[1], gv[0]), G1_of(fbar[2], gv[0])))
     else:
         G1 = gv[1]
-    w4 = kern.ict(J)
+    w4 = red_kern.ict(J)
     G2 = G2_of(w4, gv[2], gv[3])
     G3 = G1 * G2
-    if not kern.null_vector(J, n):
+    if not red_kern.null_vector(J, n):
         return kern.SINGULAR
     nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3]
     Hn = stack_empty(4)
@@ -188,7 +190,7 @@ def _tau_n_core(q, qd, J, H, F_ext, fbar, gv, c, s011_acc, n, Qn, sig):
     ict_slope = 0.0
     w1_slope = 0.0
     if w02 != 0.0 or (torque_on and configuration):
-        st, ict_slope, w1_slope = kern.self_motion_slopes(q, n, F_ext, gv[22], c)
+        st, ict_slope, w1_slope = red_kern.self_motion_slopes(q, n, F_ext, gv[22], c)
         if st != kern.OK:
             return st
     s = 0.0
@@ -220,7 +222,7 @@ def _acceleration_gradient(q, qdd, H, cv, G, J, F_ext, gv, c, n):
     """(status, -k01 n . grad_qdd w_1) of eq. 4.63-4.64 at the task part of q_ddot
     (J_H^+ J q_ddot, eq. 4.61): n . H T_v^-1 C_m / w_1 = (T_v^-T H n) . C_m / w_1, with C_m the
     motor torques of the inverse dynamics against the operator's force (redundancy.motor_torque_norm)."""
-    if not kern.null_vector(J, n):
+    if not red_kern.null_vector(J, n):
         return kern.SINGULAR, math.nan
     Hn = matvec(H, n, stack_empty(4))
     r = dot(Hn, qdd) / dot(n, Hn)
@@ -228,7 +230,7 @@ def _acceleration_gradient(q, qdd, H, cv, G, J, F_ext, gv, c, n):
     for j in range(4):
         qdd_task[j] = qdd[j] - n[j] * r
     Q = stack_empty(4)
-    kern.inverse_dynamics(H, cv, G, J, qdd_task, F_ext, Q)
+    dyn_kern.inverse_dynamics(H, cv, G, J, qdd_task, F_ext, Q)
     C_m = stack_empty(4)
     kern.motor_torques(Q, q[3], c, C_m)
     w1 = math.sqrt(dot(C_m, C_m))
@@ -243,7 +245,7 @@ def tau_n(q, qd, qdd, H, cv, G, J, Jdot_qd, force, buf, k, X, tw, f_ext, spectru
           sig):
     """Q_n of eq. 8.27 (joint side) into Qn, the signals into sig; returns a status code.
 
-    q, qd, H, cv, G, J, Jdot_qd: the dynamics terms at (q, q_dot) (kernels.dynamics_terms), qdd
+    q, qd, H, cv, G, J, Jdot_qd: the dynamics terms at (q, q_dot) (dynamics_kernels.dynamics_terms), qdd
     the estimated q_ddot, force the force-sensor reading [N] (on the operator's hand); buf, k,
     X, tw, f_ext, spectrum_par = (a_floor, ms_scale): the acceleration spectrum's arrays
     (AccelerationSpectrum); gv the gains (_GAINS), c the device's constants; a, F_ext, n,

@@ -60,7 +60,7 @@ open loop by these torques for 0.2 s follows q(t) to 1e-5 rad (RK4; soft constra
 (Fig. 5.3) to round-off.
 
 Cost on this machine (Python 3.11, one core, per call): :func:`terms` about 12 us (the
-model compiled in :func:`.kernels.dynamics_terms`, 6 us given the pose; ``kinematics.dk``
+model compiled in :func:`.dynamics_kernels.dynamics_terms`, 6 us given the pose; ``kinematics.dk``
 3 us), :func:`inverse_dynamics` about 17 us, :func:`motor_torques` about 20 us,
 :func:`forward_dynamics` about 16 us; the thesis-form :func:`inverse_dynamics_multipliers`
 and :func:`coriolis_matrix` are interpreted (checks; not needed in the loop).
@@ -70,6 +70,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import dynamics_kernels as dyn_kern
 from . import kernels as kern
 from .constants import consts
 from . import kinematics as K
@@ -126,10 +127,10 @@ class DynamicsTerms:
 
     def inverse_dynamics(self, qdd, F_ext=None, f_base: float = 0.0) -> np.ndarray:
         """Q = H q_ddot + C q_dot + G - J^T F_ext - (dp_z'/dtheta_m) f_z' e_4 (eq. 5.26-5.29;
-        :func:`.kernels.inverse_dynamics`)."""
+        :func:`.dynamics_kernels.inverse_dynamics`)."""
         Q = np.empty(4)
-        kern.inverse_dynamics(self.H, self.c, self.G, self.J, np.ascontiguousarray(qdd, dtype=float),
-                              _NO_FORCE if F_ext is None else np.ascontiguousarray(F_ext, dtype=float), Q)
+        dyn_kern.inverse_dynamics(self.H, self.c, self.G, self.J, np.ascontiguousarray(qdd, dtype=float),
+                                  _NO_FORCE if F_ext is None else np.ascontiguousarray(F_ext, dtype=float), Q)
         if f_base:
             Q[3] -= self.J[2, 3] * f_base
         return Q
@@ -138,7 +139,7 @@ class DynamicsTerms:
 def terms(q, qd=None, p: HapticInterfaceParams = DEFAULT, payload_kg: float = 0.0,
           pose: K.Pose | None = None) -> DynamicsTerms:
     """H(q), C(q, q_dot) q_dot, G(q) and the Jacobians at (q, q_dot) (eq. 5.6-5.25;
-    compiled in :func:`.kernels.dynamics_terms`).
+    compiled in :func:`.dynamics_kernels.dynamics_terms`).
 
     ``payload_kg`` is a point mass carried by P (it enters m_P of H, c and G alike).
     """
@@ -156,8 +157,8 @@ def terms_at(q, qd, p_rel, p: HapticInterfaceParams = DEFAULT, payload_kg: float
     t.q[:] = q
     t.qd[:] = qd
     px, py, pz = p_rel.tolist() if isinstance(p_rel, np.ndarray) else p_rel
-    st = kern.dynamics_terms(t.q, t.qd, px, py, pz, float(payload_kg), consts(p), t.H, t.c, t.G, t.J,
-                             t.Jdot_qd, t.Tv, t.lower_rates)
+    st = dyn_kern.dynamics_terms(t.q, t.qd, px, py, pz, float(payload_kg), consts(p), t.H, t.c, t.G, t.J,
+                                 t.Jdot_qd, t.Tv, t.lower_rates)
     if st != kern.OK:
         raise K.KinematicsError(f"dynamics at q = {t.q.tolist()}: {kern.STATUS_TEXT[st]}")
     t.Tv_dot_qd[:3] = t.lower_rates[2] * t.qd[3] * t.qd[3]

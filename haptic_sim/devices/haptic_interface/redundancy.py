@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from . import kernels as kern
+from . import redundancy_kernels as red_kern
 from .constants import consts
 from . import kinematics as K
 from . import transmission as tr
@@ -54,13 +55,13 @@ def null_projector(J: np.ndarray, J_pinv: np.ndarray) -> np.ndarray:
 
 # --------------------------------------------------------------------------- null vector
 def null_vector(J_rows) -> list[float]:
-    """n with J n = 0 and n_4 = 1 (J as 3x4 rows or array; :func:`.kernels.null_vector`).
+    """n with J n = 0 and n_4 = 1 (J as 3x4 rows or array; :func:`.redundancy_kernels.null_vector`).
 
     J = [J_delta, J_base e_z] (eq. 4.28), so n_1..3 = -J_base J_delta^-1 e_z: the arm rates
     that keep P still while theta_m turns at 1 rad/s.
     """
     out = np.empty(4)
-    if not kern.null_vector(np.asarray(J_rows, dtype=float), out):
+    if not red_kern.null_vector(np.asarray(J_rows, dtype=float), out):
         raise K.KinematicsError("J_delta is singular: no null vector with n_4 = 1")
     return out.tolist()
 
@@ -79,10 +80,10 @@ def projector_along(n, H: np.ndarray | None = None) -> np.ndarray:
 # --------------------------------------------------------------------------- ICT
 def ict_floats(J_rows) -> float:
     """ICT = sigma_min/sigma_max of J (eq. 4.34, A.27), from the eigenvalues of the symmetric
-    3x3 J J^T in closed form (:func:`.kernels.ict`); the same value as :func:`kinematics.ict`
+    3x3 J J^T in closed form (:func:`.redundancy_kernels.ict`); the same value as :func:`kinematics.ict`
     without an SVD (the controller calls it at 1 kHz), to 1e-9 where two singular values
     are equal (the double root of the cubic costs digits) and to round-off elsewhere."""
-    return kern.ict(np.asarray(J_rows, dtype=float))
+    return red_kern.ict(np.asarray(J_rows, dtype=float))
 
 
 def ict_at(q, p: HapticInterfaceParams = DEFAULT) -> float:
@@ -93,9 +94,9 @@ def ict_at(q, p: HapticInterfaceParams = DEFAULT) -> float:
 def rest_torque_norm(q, J_rows, F_ext=None, p: HapticInterfaceParams = DEFAULT) -> float:
     """w_1 of eq. 4.62 at rest (q_dot = q_ddot = 0): |T^-1 (G(q) - J^T F_ext)|, the motor torques
     that hold the interface at q against gravity (5.19-5.21) and the force F_ext on P
-    (:func:`.kernels.rest_torque_norm`)."""
+    (:func:`.redundancy_kernels.rest_torque_norm`)."""
     F = np.zeros(3) if F_ext is None else np.asarray(F_ext, dtype=float)
-    return kern.rest_torque_norm(np.asarray(q, dtype=float), np.asarray(J_rows, dtype=float), F, consts(p))
+    return red_kern.rest_torque_norm(np.asarray(q, dtype=float), np.asarray(J_rows, dtype=float), F, consts(p))
 
 
 def self_motion_slopes(q, n, F_ext=None, p: HapticInterfaceParams = DEFAULT,
@@ -105,10 +106,10 @@ def self_motion_slopes(q, n, F_ext=None, p: HapticInterfaceParams = DEFAULT,
     torque (:func:`rest_torque_norm`) along the self-motion, per rad of theta_m (n_4 = 1).
     They are all that the Moore-Penrose projection P grad w = n (n . grad w) / n^T n needs:
     two evaluations of the analytic kinematics instead of the eight of a full gradient
-    (:func:`.kernels.self_motion_slopes`)."""
+    (:func:`.redundancy_kernels.self_motion_slopes`)."""
     F = np.zeros(3) if F_ext is None else np.asarray(F_ext, dtype=float)
-    st, s_ict, s_w1 = kern.self_motion_slopes(np.asarray(q, dtype=float), np.asarray(n, dtype=float), F, float(h),
-                                              consts(p))
+    st, s_ict, s_w1 = red_kern.self_motion_slopes(np.asarray(q, dtype=float), np.asarray(n, dtype=float), F, float(h),
+                                                  consts(p))
     if st != kern.OK:
         raise K.KinematicsError(f"self-motion slopes at q = {list(q)}: {kern.STATUS_TEXT[st]}")
     return s_ict, s_w1

@@ -14,7 +14,7 @@ from haptic_sim.devices.simulated import JointSignals, SimulatedDevice, bandwidt
 from haptic_sim.engine import motors
 
 from . import friction as hi_friction
-from . import kernels as kern
+from . import redundancy_kernels as red_kern
 from . import plant as hi_plant
 from .constants import consts
 from .params import DEFAULT as HI_PARAMS
@@ -81,10 +81,10 @@ class HapticInterface(SimulatedDevice):
 
 def ict_series(log) -> np.ndarray:
     """ICT (eq. 4.34) along the plant's logged q (NaN where the kinematics fail), in one
-    compiled pass (kernels.ict_along)."""
+    compiled pass (redundancy_kernels.ict_along)."""
     Q = np.stack([log.column(c) for c in HapticInterface.columns], axis=1)
     out = np.empty(len(Q))
-    kern.ict_along(Q, consts(HI_PARAMS), out)
+    red_kern.ict_along(Q, consts(HI_PARAMS), out)
     return out
 
 
