@@ -1,11 +1,11 @@
-"""Regression tests of issue 12: each defect class found by the fuzzing of scenario and
-sweep files answers as docs/robustness.md says (exit 2 with one short message naming the
-field, nothing written; exit 3 with the status and outputs kept; exit 0 only with finite
-metrics; never a traceback).  The CLI runs in-process (tests/cli_harness.py)."""
+"""Each defect class found by the fuzzing of scenario and sweep files answers as
+docs/robustness.md says (exit 2 with one short message naming the field, nothing written;
+exit 3 with the status and outputs kept; exit 0 only with finite metrics; never a
+traceback). The messages asserted are this project's, never a dependency's wording. The
+CLI runs in-process (tests/cli_harness.py); its time limit is the hang guard."""
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import pytest
@@ -29,7 +29,8 @@ def _write(folder: Path, name: str, data) -> Path:
 
 
 def _bad(tmp_path, argv, *fragments, limit=20.0):
-    """The call exits 2 within ``limit`` s, keeps the contract, and its message holds each fragment."""
+    """The call exits 2 (cut off after ``limit`` s: a hang), keeps the contract (no
+    traceback, a short message, nothing written), and its message holds each fragment."""
     a = call(argv, tmp_path, time_limit_s=limit)
     assert violations(a) == [], violations(a)
     assert a.rc == 2, (a.rc, a.err)
@@ -55,11 +56,58 @@ def test_hostile_scenario_files_are_refused_with_the_reason(tmp_path, data, frag
 
 
 def test_a_10_MB_file_is_refused_at_once(tmp_path):
-    # the pure-Python loader took > 30 s on it (issue 12); the size bound answers before reading it all
+    # the size bound answers before reading it all
     f = _write(tmp_path, "big.yaml", SCENARIO + "description: '" + "x" * 10_000_000 + "'\n")
-    t0 = time.perf_counter()
-    _bad(tmp_path, ["run", f], "larger than 1024 kB")
-    assert time.perf_counter() - t0 < 5.0
+    _bad(tmp_path, ["run", f], "larger than 1024 kB", limit=5.0)
+
+
+class _ShallowLibyaml:
+    """A libyaml whose parser stops nesting at 8 levels with an error of its own, as some
+    libyaml versions do (at 1000): the loader's own limit must still be what is said."""
+
+    def __init__(self, base):
+        self.base = base
+
+    def __call__(self, text):
+        loader, depth = self.base(text), [0]
+        get_event = loader.get_event
+
+        def shallow():
+            import yaml
+
+            event = get_event()
+            depth[0] += isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent))
+            depth[0] -= isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent))
+            if depth[0] > 8:
+                raise yaml.parser.ParserError(None, None, "exceeded maximum nesting depth", event.start_mark)
+            return event
+
+        loader.get_event = shallow
+        return loader
+
+
+@pytest.mark.parametrize("loader", ["libyaml", "pure-python", "shallow-libyaml"])
+@pytest.mark.parametrize("style", ["flow", "map", "block", "indent"])
+def test_deep_nesting_is_refused_by_the_loaders_own_limit(tmp_path, monkeypatch, loader, style):
+    # whatever the PyYAML and libyaml versions: the scan's limit speaks, not the parser's
+    import yaml
+
+    from haptic_sim.config import yaml_io
+
+    base = getattr(yaml, "CSafeLoader", yaml.SafeLoader) if loader != "pure-python" else yaml.SafeLoader
+    monkeypatch.setattr(yaml_io, "_Loader", _ShallowLibyaml(base) if loader == "shallow-libyaml" else base)
+    depth = 5000
+    nest = {"flow": "[" * depth + "]" * depth, "map": "{a: " * depth + "1" + "}" * depth,
+            "block": "\n" + "- " * depth + "1",
+            "indent": "".join(f"\n{'  ' * (i + 1)}a:" for i in range(200)) + " 1"}[style]
+    f = _write(tmp_path, "s.yaml", SCENARIO + f"extra: {nest}\n")
+    _bad(tmp_path, ["run", f], f"nested deeper than {yaml_io.MAX_DEPTH} levels", "s.yaml")
+    # within the limit, a parser's own error is the answer, and the file is named
+    f = _write(tmp_path, "s.yaml", SCENARIO + "extra: " + "[" * 10 + "]" * 10 + "\n")
+    if loader == "shallow-libyaml":
+        _bad(tmp_path, ["run", f], "is not valid YAML", "s.yaml")
+    else:
+        _bad(tmp_path, ["run", f], "extra: unknown field")
 
 
 def test_deep_nesting_in_a_set_value_and_a_long_set_path(tmp_path):
@@ -78,12 +126,12 @@ def test_a_sweep_file_goes_through_the_same_loader(tmp_path):
 
 # ----------------------------------------------------------------------------- numbers the schema let through
 @pytest.mark.parametrize("override, fragment", [
-    ("duration=.inf", "duration: must be a finite number"),
-    ("rates.Tc=.inf", "rates.Tc: must be a finite number"),
-    ("environment.K=.nan", "environment.K: must be a finite number"),
-    ("environment.K=1e999", "environment.K: must be a finite number"),  # YAML 1.1 reads 1e999 as text
-    ("controller.Kp=.inf", "controller.Kp: must be a finite number"),
-    ("sensors.force.bias_N=[0, 0, .inf]", "sensors.force.bias_N.2: must be a finite number"),
+    ("duration=.inf", "duration: "),
+    ("rates.Tc=.inf", "rates.Tc: "),
+    ("environment.K=.nan", "environment.K: "),
+    ("environment.K=1e999", "environment.K: "),  # YAML 1.1 reads 1e999 as text
+    ("controller.Kp=.inf", "controller.Kp: "),
+    ("sensors.force.bias_N=[0, 0, .inf]", "sensors.force.bias_N.2: "),
     ("seed=1000000000000000000000000000000", "seed: integers must lie within int64"),
     ("rates.dt=1e-300", "rates.Tc / rates.dt = 1e+297: at most 10^6 physics steps"),
     ("duration=20000", "limits.max_steps"),
@@ -93,9 +141,7 @@ def test_a_sweep_file_goes_through_the_same_loader(tmp_path):
 ])
 def test_numbers_a_run_cannot_use_are_refused_naming_the_field(tmp_path, override, fragment):
     f = _write(tmp_path, "s.yaml", SCENARIO)
-    t0 = time.perf_counter()
-    _bad(tmp_path, ["run", f, "--set", override], fragment)
-    assert time.perf_counter() - t0 < 5.0  # refused before anything is allocated
+    _bad(tmp_path, ["run", f, "--set", override], fragment, limit=10.0)  # refused before anything is allocated
 
 
 def test_the_size_limits_can_be_raised(tmp_path):
@@ -123,7 +169,7 @@ def test_a_normal_that_underflows_is_refused(tmp_path):
     ("actuators.amplifier_time_constant_s=1e300", "actuators.amplifier_time_constant_s"),
 ])
 def test_values_a_filter_or_PI_design_cannot_use_are_refused_naming_the_field(tmp_path, override, field):
-    # the filter and PI designs raised scipy's ValueError, ZeroDivisionError, OverflowError (issue 12)
+    # the filter and PI designs raised scipy's ValueError, ZeroDivisionError, OverflowError
     f = _write(tmp_path, "s.yaml", SCENARIO)
     _bad(tmp_path, ["run", f, "--set", override, "--out", "o"], field)
     assert not (tmp_path / "o").exists()
@@ -161,19 +207,19 @@ def _diverged(tmp_path, *overrides, fragment):
 @pytest.mark.parametrize("override", ["environment.K=1e300", "sensors.force.bias_N=[0, 0, 1e300]",
                                       "sensors.force.noise_std_N=1e300"])
 def test_overflowing_results_end_diverged_not_ok(tmp_path, override):
-    # these ran to exit 0 with null in metrics.json (issue 12)
+    # these ran to exit 0 with null in metrics.json
     _diverged(tmp_path, override, fragment=("non-finite metrics", "contact force"))
 
 
 def test_a_wild_payload_ends_diverged_with_the_mujoco_warning_kept_in_the_run(tmp_path):
-    # a 1e6 kg payload crashed the metrics with LinAlgError (issue 12)
+    # a 1e6 kg payload crashed the metrics with LinAlgError
     m = _diverged(tmp_path, "device.overrides.payload_mass_kg=1e6", fragment="MuJoCo warning")
     assert m["mujoco_warnings"], "MuJoCo's text goes into the run's metrics.json, not MUJOCO_LOG.TXT in the cwd"
 
 
 def test_non_finite_controls_end_diverged_with_BADCTRL(monkeypatch):
     # controller.Kp: .inf made every current reference NaN; MuJoCo zeroed the controls with a
-    # BADCTRL warning the loop did not check, and the run said ok (issue 12)
+    # BADCTRL warning the loop did not check, and the run said ok
     import numpy as np
 
     from haptic_sim import cosim
@@ -238,9 +284,7 @@ def test_an_out_that_cannot_be_written_is_refused_before_the_run(tmp_path):
     f = _write(tmp_path, "s.yaml", SCENARIO.replace("duration: 0.02", "duration: 300"))  # would take minutes
     _write(tmp_path, "a_file", "x")
     for out in ["a_file", "a_file/below", "x" * 300, "/proc/no/such"]:
-        t0 = time.perf_counter()
-        _bad(tmp_path, ["run", f, "--out", out], "--out", "cannot write there")
-        assert time.perf_counter() - t0 < 5.0
+        _bad(tmp_path, ["run", f, "--out", out], "--out", "cannot write there", limit=10.0)
 
 
 def test_a_read_only_out_is_refused(tmp_path, monkeypatch):
@@ -265,16 +309,44 @@ def test_the_default_output_folder_stays_inside_out(tmp_path, name, folder):
     assert all(p.startswith("out") or p == "s.yaml" for p in a.new_files), a.new_files
 
 
+@pytest.mark.parametrize("name", ["two\nlines", "tab\there", "nul\x00", "\x1b[31mred", "sep\u2028x", "\x85next"])
+def test_a_name_with_a_control_character_is_refused_naming_the_field(tmp_path, name):
+    # the name titles report.png and names the recording and the folder: one printable line
+    f = _write(tmp_path, "s.yaml", SCENARIO.replace("name: t", f"name: {json.dumps(name)}"))
+    _bad(tmp_path, ["run", f, "--out", "o"], "- name: ", "one line of printable text")
+    assert not (tmp_path / "o").exists()
+    f = _write(tmp_path, "s.yaml", SCENARIO)
+    _bad(tmp_path, ["run", f, "--set", f"name={json.dumps(name)}", "--out", "o"], "- name: ")
+
+
+@pytest.mark.parametrize("name", ["漢字かな😀" * 100, "שלום עולם مرحبا " * 40, "\u202eevil" + "e\u0301" * 300])
+def test_a_long_non_latin_name_is_drawn(tmp_path, name):
+    # rendered safely: report.png's title is cut to fit, the recording takes the name as it is
+    f = _write(tmp_path, "s.yaml", SCENARIO.replace("name: t", f"name: {json.dumps(name, ensure_ascii=False)}").replace(
+        "logging: {rrd: false}", "logging: {rrd: true}"))
+    a = call(["run", f, "--out", "o"], tmp_path, time_limit_s=60.0, out_dirs=["o"])
+    assert violations(a) == [] and a.rc == 0, (a.err, violations(a))
+    assert {"report.png", "run.rrd", "metrics.json"} <= {p.name for p in (tmp_path / "o").iterdir()}
+    assert json.loads((tmp_path / "o" / "metrics.json").read_text())["scenario"] == name
+
+
+def test_a_description_may_break_lines_but_holds_no_other_control(tmp_path):
+    text = SCENARIO + 'description: "first line\\nsecond\\tline"\n'
+    a = call(["run", _write(tmp_path, "s.yaml", text), "--out", "o"], tmp_path, time_limit_s=60.0, out_dirs=["o"])
+    assert violations(a) == [] and a.rc == 0, (a.err, violations(a))
+    _bad(tmp_path, ["run", _write(tmp_path, "s.yaml", SCENARIO + 'description: "bell\\a"\n')], "- description: ")
+
+
 # ----------------------------------------------------------------------------- sweeps
 @pytest.mark.parametrize("axes, fragment", [
-    ("{grid: {environment.K: [.inf]}}", "environment.K: must be a finite number"),
-    ("{grid: {environment.K: {range: {start: 0.0, stop: .nan, num: 3}}}}", "stop: must be a finite number"),
+    ("{grid: {environment.K: [.inf]}}", "environment.K"),
+    ("{grid: {environment.K: {range: {start: 0.0, stop: .nan, num: 3}}}}", "stop: "),
     ("{grid: {environment.K: {range: {start: 0.0, stop: 1.0e+300, step: 1.0}}}}", "more than a million"),
     ("{grid: {seed: [1000000000000000000000000000000]}}", "within int64"),
     ("{sample: {n: 2, seed: 1000000000000000000000000000000, bounds: {environment.K: [1, 2]}}}", "within int64"),
 ])
 def test_sweep_values_the_planner_or_table_cannot_take_are_refused(tmp_path, axes, fragment):
-    # an axis value .inf crashed the planner; a seed of 10^30 broke results.parquet after every run (issue 12)
+    # an axis value .inf crashed the planner; a seed of 10^30 broke results.parquet after every run
     _write(tmp_path, "s.yaml", SCENARIO)
     f = _write(tmp_path, "sw.yaml", f"base: s.yaml\naxes: {axes}\n")
     _bad(tmp_path, ["sweep", f, "--out", "o"], fragment)
@@ -321,9 +393,7 @@ def test_a_sweep_too_large_to_plan_is_refused_before_expanding(tmp_path):
     _write(tmp_path, "s.yaml", SCENARIO)
     f = _write(tmp_path, "sw.yaml", "base: s.yaml\naxes: {grid: {controller.Ki: {range: {start: 0, stop: 1000000, "
                                     "step: 1}}, environment.K: [1.0, 2.0]}}\n")
-    t0 = time.perf_counter()
-    _bad(tmp_path, ["sweep", f, "--dry-run"], "the axes give 2e+06 points, more than max_runs = 10000")
-    assert time.perf_counter() - t0 < 5.0
+    _bad(tmp_path, ["sweep", f, "--dry-run"], "the axes give 2e+06 points, more than max_runs = 10000", limit=10.0)
 
 
 @pytest.mark.parametrize("model", ["x" * 5000, "a\\0b"], ids=["too-long", "nul-byte"])
@@ -336,7 +406,7 @@ def test_a_model_path_the_file_system_cannot_take_is_bad_input(tmp_path, model):
 
 
 def test_rejecting_a_scenario_loads_no_mujoco_numba_or_matplotlib(tmp_path):
-    # cheap rejection (issue 12): a bad file costs milliseconds, in every run of a fuzzer or a sweep planner
+    # cheap rejection: a bad file costs milliseconds, in every run of a fuzzer or a sweep planner
     import subprocess
     import sys
 

@@ -13,7 +13,8 @@ run for real with a short duration), ``numbers`` (a shipped scenario with one nu
 set to a non-finite, extreme or ill-typed value, in the file or by ``--set``), ``encoding``,
 ``nesting``, ``aliases``, ``duplicates``, ``size``, ``model_path``, ``out_path``,
 ``set_syntax``, ``sweep`` (sweep files, planned with --dry-run), ``options`` (the other
-commands' options).
+commands' options), ``text`` (names and descriptions with line breaks, controls, long,
+non-Latin and right-to-left text, in runs that draw every output).
 
     python -m pytest tests/test_fuzz.py                      # the fast subset (default suite)
     python -m pytest -m slow tests/test_fuzz.py -s           # >= 1000 cases, prints the counts
@@ -28,6 +29,7 @@ import json
 import os
 import shutil
 import tempfile
+import unicodedata
 from pathlib import Path
 
 import pytest
@@ -304,6 +306,54 @@ def out_path_cases(draw):
             "out_dirs": [f"out/{safe_name(name)}"]}
 
 
+#: strings a name or a description may hold: line breaks, controls, a lone surrogate, long,
+#: non-Latin and right-to-left text, combining marks, bidirectional controls
+ODD_TEXT = ("a\nb", "line\r\nbreak", "tab\there", "nul\x00", "esc\x1b[31m", "del\x7f", "\x85next", "sep\u2028x",
+            "\ud800", "\ufeffbom", "漢字かな" * 125, "😀👩‍🔬" * 170, "שלום עולם " * 50, "مرحبا بالعالم " * 40,
+            "\u202eevil.exe", "e\u0301" * 250, " ", "x" * 5000, "..", "a/b\\c")
+#: the Unicode categories a name refuses (a description allows newline and tab)
+UNPRINTABLE = ("Cc", "Cs", "Zl", "Zp")
+
+
+def _yaml_string(value: str) -> str:
+    """``value`` as a double-quoted YAML scalar that reads back exactly (every character
+    outside printable ASCII, quote and backslash escaped)."""
+    return '"' + "".join(c if " " <= c <= "~" and c not in '"\\' else
+                         (f"\\u{ord(c):04x}" if ord(c) <= 0xFFFF else f"\\U{ord(c):08x}") for c in value) + '"'
+
+
+@st.composite
+def text_cases(draw):
+    """A name or a description from :data:`ODD_TEXT` or any text, in the file or by --set, in a
+    run that writes every output (the name titles report.png and names the recording). A
+    name with a control character, a line break or a lone surrogate exits 2 naming the field;
+    any other text runs (exit 0) and the report is drawn."""
+    key = draw(st.sampled_from(["name", "description"]))
+    value = draw(st.sampled_from(ODD_TEXT) | st.text(max_size=300))
+    allowed = "\n\t" if key == "description" else ""
+    refused = (key == "name" and not value) or any(
+        c not in allowed and unicodedata.category(c) in UNPRINTABLE for c in value)
+    doc = _short(BASES["default.yaml"], SHORT_DURATIONS[0])
+    doc["logging"] = {**doc["logging"], "rrd": True}
+    argv = ["run", "s.yaml", "--out", "o"]
+    if draw(st.booleans()):
+        doc[key] = "__FUZZ_TEXT__"
+    else:
+        argv += ["--set", f"{key}={_yaml_string(value)}"]
+    text = _dump(doc).replace(b"__FUZZ_TEXT__", _yaml_string(value).encode())
+
+    def check(answer, folder: Path) -> list[str]:
+        if refused:  # libyaml refuses a lone surrogate's escape itself: the file's line is named
+            return [] if answer.rc == 2 and (f"{key}:" in answer.err or "not valid YAML (line" in answer.err) else [
+                f"{key}={value[:40]!r}: exit {answer.rc}, expected 2 naming {key}: {answer.err[:200]}"]
+        written = {p.name for p in (folder / "o").iterdir()} if (folder / "o").is_dir() else set()
+        return [] if answer.rc == 0 and {"report.png", "run.rrd"} <= written else [
+            f"{key}={value[:40]!r}: exit {answer.rc} with {sorted(written)}, expected 0 with report.png and "
+            f"run.rrd: {answer.err[:200]}"]
+
+    return {"files": {"s.yaml": text}, "argv": argv, "out_dirs": ["o"], "check": check}
+
+
 SET_ITEMS = ("controller.Kp", "=1", ".=1", "a..b=1", "controller.Kp=", "controller.Kp=[", "controller.Kp=1=2",
              "controller.Kp=!!python/object/apply:os.system ['echo']", "sensors.force.bias_N.5=1",
              "sensors.force.bias_N.-1=1", "sensors.force.bias_N.0.x=1", "environment=3", "operator=null",
@@ -391,7 +441,8 @@ def option_cases(draw):
 CLASSES = {"schema": schema_cases(), "numbers": number_cases(), "encoding": encoding_cases(),
            "nesting": nesting_cases(), "aliases": alias_cases(), "duplicates": duplicate_cases(),
            "size": size_cases(), "model_path": model_path_cases(), "out_path": out_path_cases(),
-           "set_syntax": set_syntax_cases(), "sweep": sweep_cases(), "options": option_cases()}
+           "set_syntax": set_syntax_cases(), "sweep": sweep_cases(), "options": option_cases(),
+           "text": text_cases()}
 CASES = st.one_of([s.map(lambda case, k=k: (k, case)) for k, s in CLASSES.items()])
 
 OUTCOMES = {0: "ok", 1: "check failed", 2: "rejected", 3: "diverged"}
@@ -415,6 +466,8 @@ def _fuzz(n_cases: int, root: Path, seed_value: int) -> dict:
                                                                                           str(folder).encode()))
             answer = call(argv, folder, time_limit_s=TIME_LIMIT_S, out_dirs=case["out_dirs"])
             bad = violations(answer)
+            if not bad and not answer.hung and "check" in case:
+                bad = case["check"](answer, folder)
             outcome = "violation" if bad else ("hung" if answer.hung else OUTCOMES.get(answer.rc, f"exit {answer.rc}"))
             counts[klass][outcome] += 1
             if bad:  # kept for a rerun: python -m haptic_sim.cli --debug ARGV in that folder
@@ -471,10 +524,11 @@ def _report(result: dict) -> None:
 
 def test_fuzz_fast_subset(tmp_path):
     """Four cases of every class, in the default suite."""
-    result = _fuzz(48, tmp_path, SEED)
+    n = 4 * len(CLASSES)
+    result = _fuzz(n, tmp_path, SEED)
     _report(result)
     assert result["violations"] == [], "\n".join(result["violations"][:20])
-    assert result["cases"] >= 48 and len(result["by_class"]) == len(CLASSES)
+    assert result["cases"] >= n and len(result["by_class"]) == len(CLASSES)
 
 
 @pytest.mark.slow

@@ -27,9 +27,10 @@ from typing import Iterable
 from pydantic import Field, ValidationError, model_validator
 
 from haptic_sim.config import yaml_io
-from haptic_sim.config.base import InputError, StrictModel
+from haptic_sim.config.base import InputError, Line, StrictModel, Text
 from haptic_sim.config.controller import (CONTROLLER_DEVICE, DEFAULT_CONTROLLER, ControllerSpec,
                                           ImpedanceControllerSpec)
+from haptic_sim.config.controller import full_controller_overrides  # noqa: F401  (scripts read it here)
 from haptic_sim.config.device import Actuators, DeviceSpec, HapticInterfaceSpec, Sensors, device_tag
 from haptic_sim.config.environment import EnvironmentSpec
 from haptic_sim.config.errors import describe_errors
@@ -46,8 +47,8 @@ class ScenarioError(InputError):
 class Scenario(StrictModel):
     """One co-simulation run."""
 
-    name: str = Field(min_length=1)
-    description: str = ""
+    name: Line = Field(min_length=1)
+    description: Text = ""
     duration: float = Field(gt=0, description="simulated time, s")
     seed: int = Field(0, ge=0, description="seed of every random generator (sensor noise)")
     device: DeviceSpec = Field(default_factory=HapticInterfaceSpec)

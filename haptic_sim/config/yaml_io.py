@@ -11,7 +11,8 @@ pure Python.  Here a file is
   offset of the first bad byte in the message;
 - scanned event by event (libyaml, no recursion) for anchors and aliases (refused: a
   scenario has no use for them and they are how alias bombs are built), for nesting
-  deeper than ``MAX_DEPTH`` and for more than ``MAX_NODES`` nodes;
+  deeper than ``MAX_DEPTH`` and for more than ``MAX_NODES`` nodes (where libyaml stops
+  first, PyYAML's pure-Python parser scans again, so that these limits speak);
 - only then built into Python objects, refusing a key given twice in one mapping.
 
 Every failure is a ``YamlInputError`` whose text names the file (or the ``--set`` item),
@@ -81,10 +82,10 @@ def decode(raw: bytes, what: str) -> str:
                              f"(line {line}); save it as UTF-8") from None
 
 
-def _check_events(text: str, what: str) -> None:
-    """Refuse anchors, aliases, deep nesting and too many nodes, reading libyaml's event
-    stream (iterative: no recursion, no construction)."""
-    loader = _Loader(text)
+def _scan_events(loader_class, text: str, what: str) -> None:
+    """Refuse anchors, aliases, deep nesting and too many nodes, reading the event stream
+    of ``loader_class`` (iterative: no recursion, no construction)."""
+    loader = loader_class(text)
     depth = nodes = 0
     try:
         while True:
@@ -108,6 +109,23 @@ def _check_events(text: str, what: str) -> None:
                 depth -= 1
     finally:
         loader.dispose()
+
+
+def _check_events(text: str, what: str) -> None:
+    """:func:`_scan_events` with libyaml where there is one. libyaml stops some documents
+    with limits of its own (a nesting depth, in some versions, well beyond MAX_DEPTH) that
+    it can reach before this scan has counted to MAX_DEPTH: its parser reads ahead. On any
+    libyaml error the document is scanned again by PyYAML's pure-Python parser, which has
+    no such limit and stops within a few kB of a deep nesting, so that the reason given is
+    this module's, whatever the PyYAML and libyaml versions; a document it finds no
+    reason in keeps libyaml's error."""
+    try:
+        _scan_events(_Loader, text, what)
+    except yaml.YAMLError:
+        if _Loader is yaml.SafeLoader:
+            raise
+        _scan_events(yaml.SafeLoader, text, what)
+        raise
 
 
 def load_text(text: str, what: str) -> Any:

@@ -1,12 +1,11 @@
 """A small raster plotter on Pillow: the panels of report.png (time traces, horizontal
-reference lines, a grid at "nice" ticks, titles, axis labels, legends), drawn in about a
-tenth of a second.
+reference lines, a grid at "nice" ticks, titles, axis labels, legends).
 
-Why not matplotlib: report.png is the last output of ``haptic-sim run`` to be finished, and
-matplotlib took about 3 s of CPU for it (0.8 s to import, 0.5 s to build the 16 panels,
-1.4 s to draw, most of it laying out some 430 texts; issue 14), against 0.3 s of physics.
-Pillow (a dependency of matplotlib, so nothing new is installed) imports in 40 ms and draws
-the same panels directly. The look follows matplotlib's defaults: its colour cycle
+Why not matplotlib: report.png is the last output of ``haptic-sim run`` to be finished,
+and matplotlib spends most of its time importing and laying out the report's texts;
+Pillow (a dependency of matplotlib, so nothing new is installed) draws the same panels
+directly. Titles are drawn as one line that fits the figure (:func:`one_line`): a
+scenario's name may be long or in any script. The look follows matplotlib's defaults: its colour cycle
 (:data:`CYCLE`), 5 % margins around the data, at most 5 intervals of 1, 2, 2.5 or 5 × 10^k
 between ticks (MaxNLocator(5)), DejaVu Sans (matplotlib's font, read from its package data;
 Pillow's own font where that is missing), sizes in points at 100 dpi. Lines are drawn at
@@ -23,6 +22,7 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
+import unicodedata
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -83,6 +83,29 @@ def font(points: float) -> ImageFont.FreeTypeFont:
     size = max(1, int(round(_px(points))))
     path = _font_file()
     return ImageFont.truetype(path, size) if path else ImageFont.load_default(size)
+
+
+def one_line(text: str, fnt: ImageFont.FreeTypeFont, max_width: float, keep_end: int = 24) -> str:
+    """``text`` as one line at most ``max_width`` pixels long in ``fnt``: control characters,
+    line breaks and lone surrogates become spaces, runs of white space one space, and a line
+    too long is cut in the middle, an ellipsis in place of what is left out, keeping its last
+    ``keep_end`` characters (a title's status). A character the font lacks is drawn as its
+    missing-glyph box."""
+    clean = " ".join("".join(" " if unicodedata.category(c) in ("Cc", "Cs", "Zl", "Zp") else c
+                             for c in text).split())
+    if fnt.getlength(clean) <= max_width:
+        return clean
+    end = clean[len(clean) - keep_end:] if 0 < keep_end < len(clean) else ""
+    if fnt.getlength(end) > max_width / 3:
+        end = ""
+    lo, hi = 0, len(clean) - len(end)  # the longest start that fits with the ellipsis and the end
+    while lo < hi:
+        mid = (lo + hi + 1) // 2
+        if fnt.getlength(clean[:mid] + "\u2026" + end) <= max_width:
+            lo = mid
+        else:
+            hi = mid - 1
+    return clean[:lo].rstrip() + "\u2026" + end
 
 
 def nice_step(span: float) -> float:
@@ -222,7 +245,8 @@ class Figure:
         for ax in self.axes:
             _draw_panel(img, draw, ax)
         if self.title:
-            draw.text((img.width / 2, 0.02 * img.height), self.title, fill=_TEXT, font=font(12), anchor="mt")
+            title = one_line(self.title, font(12), 0.96 * img.width)
+            draw.text((img.width / 2, 0.02 * img.height), title, fill=_TEXT, font=font(12), anchor="mt")
         return img.reduce(s)
 
     def save_png(self, path_or_file, compress_level: int = 1) -> None:

@@ -9,7 +9,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BeforeValidator, Field, model_validator
 
 from haptic_sim.config import yaml_io
-from haptic_sim.config.base import InputError, StrictModel
+from haptic_sim.config.base import InputError, Line, StrictModel, Text
 
 
 #: columns of results.parquet that are not swept values nor metrics
@@ -220,8 +220,8 @@ def _set_mapping(v):
 class SweepSpec(_Model):
     """A sweep file."""
 
-    name: str | None = Field(None, min_length=1, description="default: the file's stem")
-    description: str = ""
+    name: Line | None = Field(None, min_length=1, description="default: the file's stem")
+    description: Text = ""
     base: str | dict[str, Any] = Field(description="scenario file (relative to the sweep file, else to the "
                                        "repository root) or an inline scenario mapping")
     set: Annotated[dict[DottedPath, Any], BeforeValidator(_set_mapping)] = Field(
