@@ -10,6 +10,14 @@ from pydantic import Field
 from haptic_sim.config.base import StrictModel
 from haptic_sim.config.vectors import Axis, Direction, Vec3
 
+
+def _environments():
+    """The engine's environments, imported when a run builds one: validating a file loads no NumPy."""
+    from haptic_sim.engine import environments
+
+    return environments
+
+
 class SpringSpec(StrictModel):
     """Z_d = K/s: F_d = -K (x - anchor)."""
 
@@ -18,9 +26,7 @@ class SpringSpec(StrictModel):
     anchor: Vec3 | None = Field(None, description="spring rest point in frame O, m; null: P0")
 
     def build(self, P0, Tc: float) -> environments.Spring:
-        from haptic_sim.engine import environments
-
-        return environments.Spring(self.K, P0 if self.anchor is None else self.anchor)
+        return _environments().Spring(self.K, P0 if self.anchor is None else self.anchor)
 
 
 class DamperSpec(StrictModel):
@@ -30,9 +36,7 @@ class DamperSpec(StrictModel):
     B: float = Field(ge=0, description="N·s/m")
 
     def build(self, P0, Tc: float) -> environments.Damper:
-        from haptic_sim.engine import environments
-
-        return environments.Damper(self.B)
+        return _environments().Damper(self.B)
 
 
 class ObstacleSpec(StrictModel):
@@ -57,12 +61,10 @@ class ObstacleSpec(StrictModel):
                                   "approach_speed) s)")
 
     def build(self, P0, Tc: float) -> environments.Obstacle:
-        from haptic_sim.engine import environments
-
         if self.law == "distance":
-            return environments.Obstacle(self.point, self.normal, self.F_max, self.stiffness)
-        return environments.ObstacleTimeRamp(self.point, self.normal, self.F_max, self.stiffness,
-                                             self.approach_speed, Tc)
+            return _environments().Obstacle(self.point, self.normal, self.F_max, self.stiffness)
+        return _environments().ObstacleTimeRamp(self.point, self.normal, self.F_max, self.stiffness,
+                                                self.approach_speed, Tc)
 
 
 class WallSpec(StrictModel):
@@ -77,9 +79,7 @@ class WallSpec(StrictModel):
     normal: Axis = Field(description='outward normal (towards free space): "x", "y", "z" or a 3-vector')
 
     def build(self, P0, Tc: float) -> environments.Wall:
-        from haptic_sim.engine import environments
-
-        return environments.Wall(self.K, self.B, P0 if self.point is None else self.point, self.normal)
+        return _environments().Wall(self.K, self.B, P0 if self.point is None else self.point, self.normal)
 
 
 class NoEnvironmentSpec(StrictModel):
@@ -88,9 +88,7 @@ class NoEnvironmentSpec(StrictModel):
     type: Literal["none"]
 
     def build(self, P0, Tc: float) -> environments.NoEnvironment:
-        from haptic_sim.engine import environments
-
-        return environments.NoEnvironment()
+        return _environments().NoEnvironment()
 
 
 EnvironmentSpec = Annotated[Union[SpringSpec, DamperSpec, ObstacleSpec, WallSpec, NoEnvironmentSpec],

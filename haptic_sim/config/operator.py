@@ -12,6 +12,14 @@ from haptic_sim.config.base import StrictModel
 from haptic_sim.config.vectors import Axis, Vec3
 
 
+
+def _trajectories():
+    """The engine's trajectories, imported when a run builds one: validating a file loads no NumPy."""
+    from haptic_sim.engine import trajectories
+
+    return trajectories
+
+
 class _Trajectory(StrictModel):
     """Fields shared by the hand trajectories: where the trajectory starts and how the
     hand gets there from P0 (the 3-4-5 positioning segment of §4.7, Table 4.1)."""
@@ -34,14 +42,13 @@ class _Trajectory(StrictModel):
     def build(self, P0) -> trajectories.Trajectory:
         """The hand reference x_ref(t), starting at P0 at t = 0."""
         import numpy as np
-        from haptic_sim.engine import trajectories
 
         P0 = np.asarray(P0, dtype=float).reshape(3)
         trajectory = self._build(P0 + np.asarray(self.start_offset))
         if self.ramp_duration:
-            trajectory = trajectories.RampIn(trajectory, self.ramp_duration)
+            trajectory = _trajectories().RampIn(trajectory, self.ramp_duration)
         if self.approach_duration:
-            return trajectories.ApproachThen(P0, trajectory, self.approach_duration)
+            return _trajectories().ApproachThen(P0, trajectory, self.approach_duration)
         return trajectory
 
     def _build(self, start: np.ndarray) -> trajectories.Trajectory:
@@ -57,10 +64,9 @@ class ApproachSpec(StrictModel):
 
     def build(self, P0) -> trajectories.Trajectory:
         import numpy as np
-        from haptic_sim.engine import trajectories
 
         P0 = np.asarray(P0, dtype=float).reshape(3)
-        return trajectories.Polynomial345(P0, P0 + np.asarray(self.target_offset), self.duration)
+        return _trajectories().Polynomial345(P0, P0 + np.asarray(self.target_offset), self.duration)
 
 
 class Traj1Spec(_Trajectory):
@@ -69,9 +75,7 @@ class Traj1Spec(_Trajectory):
     type: Literal["traj1"]
 
     def _build(self, start):
-        from haptic_sim.engine import trajectories
-
-        return trajectories.trajectory_1(start)
+        return _trajectories().trajectory_1(start)
 
 
 class Traj2Spec(_Trajectory):
@@ -80,9 +84,7 @@ class Traj2Spec(_Trajectory):
     type: Literal["traj2"]
 
     def _build(self, start):
-        from haptic_sim.engine import trajectories
-
-        return trajectories.trajectory_2(start)
+        return _trajectories().trajectory_2(start)
 
 
 class Traj3Spec(_Trajectory):
@@ -94,9 +96,7 @@ class Traj3Spec(_Trajectory):
     rise_time: float = Field(0.5, gt=0, description="s")
 
     def _build(self, start):
-        from haptic_sim.engine import trajectories
-
-        return trajectories.CycloidalRise(start, self.displacement, self.rise_time)
+        return _trajectories().CycloidalRise(start, self.displacement, self.rise_time)
 
 
 class Traj4Spec(_Trajectory):
@@ -109,9 +109,7 @@ class Traj4Spec(_Trajectory):
     turns: float | None = Field(2.0, gt=0, description="turns before holding (§4.7: 2); null: never stop")
 
     def _build(self, start):
-        from haptic_sim.engine import trajectories
-
-        return trajectories.Spiral(start, self.turns_per_second, self.radius_per_turn, self.pitch, self.turns)
+        return _trajectories().Spiral(start, self.turns_per_second, self.radius_per_turn, self.pitch, self.turns)
 
 
 class SineSpec(_Trajectory):
@@ -124,9 +122,7 @@ class SineSpec(_Trajectory):
     axis: Axis = Field((0.0, 0.0, 1.0), description='direction: "x", "y", "z" or a 3-vector')
 
     def _build(self, start):
-        from haptic_sim.engine import trajectories
-
-        return trajectories.Sine(start, self.amplitude, self.frequency, self.phase, self.axis)
+        return _trajectories().Sine(start, self.amplitude, self.frequency, self.phase, self.axis)
 
 
 class HoldSpec(_Trajectory):
@@ -135,9 +131,7 @@ class HoldSpec(_Trajectory):
     type: Literal["hold"]
 
     def _build(self, start):
-        from haptic_sim.engine import trajectories
-
-        return trajectories.Hold(start)
+        return _trajectories().Hold(start)
 
 
 class WaypointsSpec(_Trajectory):
@@ -156,9 +150,8 @@ class WaypointsSpec(_Trajectory):
 
     def _build(self, start):
         import numpy as np
-        from haptic_sim.engine import trajectories
 
-        return trajectories.Waypoints([start, *(start + np.asarray(self.points))], self.durations)
+        return _trajectories().Waypoints([start, *(start + np.asarray(self.points))], self.durations)
 
 
 class PickPlaceSpec(_Trajectory):
@@ -181,10 +174,8 @@ class PickPlaceSpec(_Trajectory):
         return self
 
     def _build(self, start):
-        from haptic_sim.engine import trajectories
-
-        return trajectories.PickPlace(start, self.stroke, self.lift, self.frequency, self.pause, self.axis,
-                                      self.cycles)
+        return _trajectories().PickPlace(start, self.stroke, self.lift, self.frequency, self.pause, self.axis,
+                                         self.cycles)
 
 
 TrajectorySpec = Annotated[
