@@ -316,6 +316,26 @@ def cmd_zwidth_report(args) -> int:
     return EXIT_OK
 
 
+def cmd_redundancy(args) -> int:
+    from haptic_sim.batch.redundancy.run import check_selection, run_study
+
+    if args.workers is not None and args.workers < 1:
+        return _bad_input(f"--workers {args.workers}: give 1 or more worker processes")
+    methods = _floats(args.methods, "--methods") if args.methods else list(range(1, 10))
+    if not all(float(m).is_integer() for m in methods):
+        return _bad_input(f"--methods {args.methods!r}: give whole method numbers among 1..9, e.g. --methods 1,7,9")
+    methods = [int(m) for m in methods]
+    names = [v.strip() for v in args.trajectories.split(",") if v.strip()] if args.trajectories else None
+    try:
+        check_selection(methods, names or ())
+    except ValueError as e:
+        return _bad_input(str(e))
+    rows = run_study(Path(args.out), methods, *([names] if names else []), workers=args.workers,
+                     log=lambda msg: print(msg, file=sys.stderr))
+    print(f"{len(rows)} rows; wrote {args.out}/summary.json and summary.parquet")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="haptic-sim", description=__doc__)
     ap.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
@@ -444,6 +464,15 @@ def build_parser() -> argparse.ArgumentParser:
     sv.add_argument("--idle", type=float, default=900.0, metavar="SECONDS",
                     help="stop after this many seconds without a run (default 900)")
     sv.set_defaults(func=cmd_serve)
+
+    rd = sub.add_parser("redundancy", help="the nine redundancy methods of thesis ch. 4 on its trajectories "
+                        "(offline, prescribed end-effector motion): one row of indices per method and trajectory")
+    rd.add_argument("--methods", help="comma-separated methods 1..9 (default all)")
+    rd.add_argument("--trajectories", help="comma-separated names: sine_1hz, sine_fast, sine_fast_5hz, hold, helix "
+                    "(default all)")
+    rd.add_argument("--out", default="out/redundancy", help="folder for rows/, summary.json and summary.parquet")
+    rd.add_argument("--workers", type=int, metavar="N", help="worker processes (default: all cores)")
+    rd.set_defaults(func=cmd_redundancy)
 
     ss = sub.add_parser("sweep-summary", help="print a sweep's table and plot its headline metrics")
     ss.add_argument("dir", help="the --out folder of a sweep")

@@ -128,7 +128,7 @@ def test_method_9_switches_with_the_spectral_centroid():
 # ------------------------------------------------------------------ the indices
 @pytest.fixture(scope="module")
 def moving():
-    traj = T.Trajectory("sine_5hz_short", "sine", 0.6, amplitude=0.01, frequency=5.0, ramp=0.2)
+    traj = T.Trajectory("sine_5hz_short", "sine", 0.4, amplitude=0.01, frequency=5.0, ramp=0.2)
     mo = S.integrate(7, traj, DT)
     return mo, I.indices(mo)
 
@@ -181,3 +181,39 @@ def test_row_has_the_contract_fields():
         S.row(1, "nope")
     with pytest.raises(ValueError, match="method"):
         S.integrate(10, T.still(P48, 0.01))
+
+
+# ------------------------------------------------------------------ the step
+def _rows(method, traj, dt):
+    return I.indices(S.integrate(method, traj, dt))
+
+
+@pytest.mark.parametrize("method", [1, 7])
+def test_halving_the_step_moves_each_index_less_than_2_percent(method):
+    traj = T.Trajectory("sine_5hz_short", "sine", 0.8, amplitude=0.01, frequency=5.0, ramp=0.3)
+    change = I.relative_change(_rows(method, traj, 1e-3), _rows(method, traj, 5e-4))
+    assert max(change.values()) < 0.02, change
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("method", range(1, 10))
+def test_the_step_converges_on_the_fastest_trajectory(method):
+    """At dt = 1 ms every index of every method on sine_fast (10 Hz, 0.01 m) moves by less than
+    2 % at 0.5 ms (the largest change over the nine methods and five trajectories is 1.4 %, WMAX
+    of method 8 here), except method 4-5's CMAX on sine_1hz (next test)."""
+    traj = T.TRAJECTORIES["sine_fast"]
+    change = I.relative_change(_rows(method, traj, 1e-3), _rows(method, traj, 5e-4))
+    assert max(change.values()) < 0.02, change
+
+
+@pytest.mark.slow
+def test_the_position_level_self_motion_jumps_where_two_singular_values_cross():
+    """Methods 4-5 on sine_1hz: the ICT's gradient is discontinuous where the two largest
+    singular values of J cross (t = 3.96 s here), so the position-level rate k0 grad w jumps
+    there by ~0.2 rad/s in one step; the acceleration of the difference, and with it CMAX of
+    motor 4, then doubles when dt halves: no step converges it (REDUNDANCY.md §4.2's warning
+    about differentiating the C^0 methods)."""
+    traj = T.TRAJECTORIES["sine_1hz"]
+    a, b = _rows(4, traj, 1e-3), _rows(4, traj, 5e-4)
+    assert b["cmax_Nm"][3] > 1.5 * a["cmax_Nm"][3]
+    assert a["crms_Nm"][3] == pytest.approx(b["crms_Nm"][3], rel=0.02)

@@ -33,6 +33,16 @@ C_MAX_NM = (1.99, 1.99, 1.99, 2.85)
 W_MAX_RPM = (6230.0, 6230.0, 6230.0, 3570.0)
 
 
+#: the indices of a row that the step convergence is judged on
+INDEX_KEYS = ("ict_mean", "ict_std", "crms_Nm", "cmax_Nm", "wmax_rpm", "theta_m_range_deg")
+
+
+def relative_change(row: dict, finer: dict) -> dict[str, float]:
+    """The largest relative change |a - b| / |b| of each index (over its components) from ``row``
+    to ``finer`` (the same method and trajectory at half the step)."""
+    return {k: float(np.max(np.abs(np.subtract(row[k], finer[k])) / np.abs(finer[k]))) for k in INDEX_KEYS}
+
+
 def joint_rates(q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(q, q_dot, q_ddot) at the interior samples by the centred differences."""
     return q[1:-1], (q[2:] - q[:-2]) / (2 * dt), (q[2:] - 2 * q[1:-1] + q[:-2]) / dt**2
