@@ -16,8 +16,8 @@ projected, P grad w = n sigma_g (n: J n = 0, n_4 = 1), and the integrator's stat
 projected rate sigma (explicit Euler), clamped to |sigma| <= y_max so that it does not wind up
 (A-11). The saturation acts on the projected rate, not per component before the projection
 as A-11 reads 4.46: per component, the clamp turns the direction of the vector, and at the §4.8
-start (grad w = [-0.15, -0.15, -0.15, -1.76]) any clamp below 0.15 gives a vector whose
-projection raises theta_m, down the ICT (tests/test_redundancy_methods.py). The same holds
+start (grad w = [-0.15, -0.15, -0.15, -1.76], n = [-0.92, -0.92, -0.92, 1]) any clamp below
+0.4 gives a vector whose projection raises theta_m, down the ICT (tests/test_redundancy_methods.py). The same holds
 for the position level and is what the in-loop law does for s_0 (methods 7-9).
 
 Position level (§4.5, 4.49): Newton-Raphson on the end-effector position from a seed that
@@ -75,7 +75,7 @@ METHODS = {1: ("velocity", "ict"), 2: ("velocity", "ict_delta"), 3: ("velocity",
 class VelocityLevelParams:
     """Methods 1-3 (§4.4, eq. 4.40-4.46). The thesis gives no value of any of these."""
 
-    #: gain k0 of the integrated gradient (4.45), 1/s^2 per unit of w per rad: with y_max below,
+    #: gain k0 of the integrated gradient (4.45), rad^2/s^2 per unit of w: with y_max below,
     #: the §4.8 test reaches theta_m = 25 deg from 29.2 deg (ICT 0.70 -> 0.92) in about 1 s
     k0: float = 1.0
     #: clamp of the integrator state q_dot_0 per component (4.46), rad/s: the self-motion's
@@ -95,7 +95,7 @@ class VelocityLevelParams:
 class PositionLevelParams:
     """Methods 4-6 (§4.5, eq. 4.49, reading B). The thesis gives no value of any of these."""
 
-    #: gain k0 of the gradient (4.49), rad/s per unit of w per rad: the null-space rate before
+    #: gain k0 of the gradient (4.49), rad^2/s per unit of w: the null-space rate before
     #: the clamp; on the §4.8 test the ICT slope along the self-motion is ~0.4 per rad at the
     #: start and grows towards 25 deg, so the clamp sets the speed
     k0: float = 1.0
@@ -106,7 +106,9 @@ class PositionLevelParams:
     eps: float = 1e-9
     #: most Newton-Raphson iterations per step (2-3 are needed at 1 ms)
     max_iter: int = 20
+    #: step of the centred difference of eq. 4.44, rad (as method 1's)
     delta: float = 1e-4
+    #: rate gain [1/s] pulling theta_m back beyond an end of its range (as method 1's)
     k_range: float = 50.0
 
 
@@ -182,10 +184,15 @@ class Method9Params:
     the self-motion at 3.3 mrad/s so that a moving base does not load the operator, which an
     offline comparison of the methods' kinematics has no reason to do."""
 
-    G1: float | None = None  #: None: from the spectrum (4.70-4.72); §4.8 imposes 0 or 1
+    #: None: from the spectrum (4.70-4.72); §4.8 imposes 0 or 1
+    G1: float | None = None
+    #: torque gradient (4.63) and ICT gradient (4.77) gains, the theta_m spring (4.65): 5x the
+    #: in-loop defaults, as scenarios/method9_*.yaml
     k01: float = 75.0
     k03: float = 20.0
     k_molla: float = 50.0
+    #: self-motion damping and saturation: a top self-motion rate of qdd0_max/D_n = 0.1 rad/s,
+    #: as methods 1, 4 and 7
     D_n: float = 100.0
     qdd0_max: float = 10.0
     #: spectrum window, s (n_p samples at the step dt: 1024 at 1 ms, one period of trajectory 1)

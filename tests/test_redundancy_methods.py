@@ -23,8 +23,8 @@ ICT_BEST = 0.923
 
 @pytest.fixture(scope="module")
 def held():
-    """Each method on the §4.8 test: the end-effector held at P48 from Q48 for 1.2 s."""
-    return {m: S.integrate(m, T.still(P48, 1.2), DT, q0=Q48) for m in range(1, 10)}
+    """Each method on the §4.8 test: the end-effector held at P48 from Q48 for 1.12 s."""
+    return {m: S.integrate(m, T.still(P48, 1.12), DT, q0=Q48) for m in range(1, 10)}
 
 
 @pytest.mark.parametrize("method", range(1, 10))
@@ -144,19 +144,21 @@ def test_ict_index_against_an_svd(moving):
     assert row["ict_std"] == pytest.approx(np.std(ict), abs=1e-9)
 
 
-def test_torque_indices_against_the_multiplier_route_and_simpson(moving):
-    """CRMS and CMAX from the thesis' own route to the joint torques (Tsai's multipliers,
-    5.26-5.29, independent of H, C q_dot, G) and (5.33-5.36), and the mean square by Simpson's
-    rule on the samples: agreement to 5e-3 relative (the rectangle rule's mean over N samples and
-    Simpson's integral over (N - 1) dt differ by the end samples' weight, ~1/N)."""
+def test_torque_indices_against_the_multiplier_route_and_the_trapezoid(moving):
+    """The motor torques of the index against the thesis' own route to the joint torques (Tsai's
+    multipliers, 5.26-5.29, independent of H, C q_dot, G) and (5.33-5.36) at every 10th sample,
+    to round-off; CRMS against the mean square by the trapezoidal rule, to 5e-3 (the rectangle
+    rule's mean over N samples and the trapezoid's integral over (N - 1) dt differ by the end
+    samples' weight, ~1/N); CMAX as the largest |C_m|."""
     mo, row = moving
     q, qd, qdd = I.joint_rates(mo.q, mo.dt)
-    tau = np.array([tr.motor_torques(D.inverse_dynamics_multipliers(a, b, c)[0], a) for a, b, c in zip(q, qd, qdd)])
-    from scipy.integrate import simpson
+    tau, _ = I.motor_series(q, qd, qdd)
+    for k in range(0, q.shape[0], 10):
+        Q, _ = D.inverse_dynamics_multipliers(q[k], qd[k], qdd[k])
+        np.testing.assert_allclose(tau[k], tr.motor_torques(Q, q[k]), rtol=1e-9, atol=1e-12)
     T_len = (tau.shape[0] - 1) * mo.dt
-    crms = np.sqrt(simpson(tau**2, dx=mo.dt, axis=0) / T_len)
-    np.testing.assert_allclose(row["crms_Nm"], crms, rtol=5e-3)
-    np.testing.assert_allclose(row["cmax_Nm"], np.abs(tau).max(axis=0), rtol=1e-9)
+    np.testing.assert_allclose(row["crms_Nm"], np.sqrt(np.trapezoid(tau**2, dx=mo.dt, axis=0) / T_len), rtol=5e-3)
+    np.testing.assert_allclose(row["cmax_Nm"], np.abs(tau).max(axis=0), rtol=1e-12)
 
 
 def test_speed_and_range_indices_against_the_motor_angles(moving):
@@ -217,3 +219,18 @@ def test_the_position_level_self_motion_jumps_where_two_singular_values_cross():
     a, b = _rows(4, traj, 1e-3), _rows(4, traj, 5e-4)
     assert b["cmax_Nm"][3] > 1.5 * a["cmax_Nm"][3]
     assert a["crms_Nm"][3] == pytest.approx(b["crms_Nm"][3], rel=0.02)
+
+
+@pytest.mark.slow
+def test_the_position_level_needs_a_lower_saturation_than_the_velocity_level():
+    """§4.7.1: methods 4-6 "need much lower saturation thresholds". On sine_1hz a position-level
+    rate clamp of 1 rad/s makes the self-motion's rate jumps (where the gradient turns or two
+    singular values cross) a CMAX of motor 4 above its 2.85 N m peak, while the velocity level
+    with the same clamp stays below 0.4 N m: the C^1 integrator smooths the rate, the C^0 step
+    does not."""
+    traj = T.TRAJECTORIES["sine_1hz"]
+    c0 = I.indices(S.integrate(4, traj, DT, params=RM.PositionLevelParams(k0=10.0, y_max=1.0)))
+    c1 = I.indices(S.integrate(1, traj, DT, params=RM.VelocityLevelParams(k0=10.0, y_max=1.0)))
+    assert c0["status"] == c1["status"] == "ok"
+    assert c0["cmax_Nm"][3] > I.C_MAX_NM[3]
+    assert c1["cmax_Nm"][3] < 0.4
