@@ -17,8 +17,9 @@ projected rate sigma (explicit Euler), clamped to |sigma| <= y_max so that it do
 (A-11). The saturation acts on the projected rate, not per component before the projection
 as A-11 reads 4.46: per component, the clamp turns the direction of the vector, and at the §4.8
 start (grad w = [-0.15, -0.15, -0.15, -1.76], n = [-0.92, -0.92, -0.92, 1]) any clamp below
-0.4 gives a vector whose projection raises theta_m, down the ICT (tests/test_redundancy_methods.py). The same holds
-for the position level and is what the in-loop law does for s_0 (methods 7-9).
+0.4 gives a vector whose projection raises theta_m, down the ICT
+(tests/test_redundancy_methods.py). The same holds for the position level and is what the
+in-loop law does for s_0 (methods 7-9).
 
 Position level (§4.5, 4.49): Newton-Raphson on the end-effector position from a seed that
 carries the null-space step. The thesis does not write how q_0 enters (REDUNDANCY.md A-14);

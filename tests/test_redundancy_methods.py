@@ -12,6 +12,7 @@ from haptic_sim.controllers.internal_motion import G1_of
 from haptic_sim.devices.haptic_interface import dexterity as X
 from haptic_sim.devices.haptic_interface import dynamics as D
 from haptic_sim.devices.haptic_interface import kinematics as K
+from haptic_sim.devices.haptic_interface import redundancy as R
 from haptic_sim.devices.haptic_interface import transmission as tr
 
 Q48 = np.array([1.18, 1.18, 1.18, 0.509])
@@ -234,3 +235,24 @@ def test_the_position_level_needs_a_lower_saturation_than_the_velocity_level():
     assert c0["status"] == c1["status"] == "ok"
     assert c0["cmax_Nm"][3] > I.C_MAX_NM[3]
     assert c1["cmax_Nm"][3] < 0.4
+
+
+@pytest.mark.slow
+def test_48_method_9_with_G1_1_lowers_the_torque_and_settles():
+    """§4.8 with G1 = 1 (G3 = G2: the torque branch where the ICT is high): from the start pose
+    the base moves towards the holding-torque minimum near 36 deg (tests/test_redundancy.py),
+    the ICT falls from 0.704 and, after 7 s, moves by less than 1e-3 to 12 s (the thesis: "settles
+    after about 7 s"; here without its oscillation, which the damping D_n removes), and the
+    motor-torque norm at the end, 0.109 N m, is more than 7 % below the 0.123 N m that hold the
+    start pose (eq. 4.62 at rest, gravity only), as in the loop (tests/test_method9_experiment.py)."""
+    mo = S.integrate(9, T.still(P48, 12.0), DT, q0=Q48, params=RM.Method9Params(G1=1.0))
+    assert mo.status == "ok"
+    ict = I.ict_series(mo.q)
+    k7 = int(round(7.0 / DT))
+    assert np.all(np.diff(ict[::100]) < 1e-9)
+    assert abs(ict[k7] - ict[-1]) < 1e-3
+    assert 35.0 < np.degrees(mo.q[-1, 3]) < 40.0
+    hold = R.rest_torque_norm(list(Q48), K.jacobian_rows(K.dk(Q48)))
+    assert hold == pytest.approx(0.123, abs=1e-3)
+    assert _torque_norm(mo)[-1] < 0.93 * hold
+    assert np.linalg.norm(mo.P - P48, axis=1).max() < 1e-6
