@@ -78,5 +78,6 @@ def indices(motion, p: HapticInterfaceParams = DEFAULT) -> dict:
     th = np.degrees(q[:, 3])
     return {**row, "reason": "", "ict_mean": float(ict.mean()), "ict_std": float(ict.std()),
             "crms_Nm": np.sqrt(np.mean(tau**2, axis=0)).tolist(), "cmax_Nm": np.abs(tau).max(axis=0).tolist(),
-            "wmax_rpm": (np.abs(omega).max(axis=0) * RPM).tolist(), "theta_m_range_deg": [float(th.min()), float(th.max())],
+            "wmax_rpm": (np.abs(omega).max(axis=0) * RPM).tolist(),
+            "theta_m_range_deg": [float(th.min()), float(th.max())],
             "ee_error_max_m": float(np.linalg.norm(motion.P - motion.s, axis=1).max())}
