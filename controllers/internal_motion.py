@@ -130,7 +130,7 @@ _GAINS = ("f_cambio", "G1", "w4_min", "w4_max", "k1", "k2", "alpha", "k01", "k02
           "theta_1_hi", "theta_1_band", "k_range", "ict_h", "configuration")
 
 
-def _gain_vector(g: InternalMotionSpec) -> np.ndarray:
+def gain_vector(g: InternalMotionSpec) -> np.ndarray:
     values = {**{f: getattr(g, f) for f in _GAINS if hasattr(g, f)},
               "G1": -1.0 if g.G1 is None else g.G1, "theta_m_lo": g.theta_m_range[0], "theta_m_hi": g.theta_m_range[1],
               "theta_1_lo": g.theta_1_range[0], "theta_1_hi": g.theta_1_range[1],
@@ -139,7 +139,7 @@ def _gain_vector(g: InternalMotionSpec) -> np.ndarray:
 
 
 @njit
-def _keep_in_range(s, q, n, gv):
+def keep_in_range(s, q, n, gv):
     """The working ranges on s_0. The self-motion moves joint j at the rate n_j s_0: where
     that drives a joint towards an end of its range, s_0 fades linearly to 0 over the
     joint's band inside that end (so an ascent that ends there comes to rest at the end,
@@ -203,7 +203,7 @@ def _tau_n_core(q, qd, J, H, F_ext, fbar, gv, c, s011_acc, n, Qn, sig):
     if w02 != 0.0:
         s += w02 * gv[12] * ict_slope
     s /= nn  # P q_ddot_0 = n (n . q_ddot_0) / n^T n
-    s = _keep_in_range(s, q, n, gv)
+    s = keep_in_range(s, q, n, gv)
     s = max(-gv[14], min(gv[14], s))
     # null-space controller (8.25, q_dot_0 = 0, K_n = D_n H) and tau_n = H q_ddot_n (8.27)
     nu = (Hn[0] * qd[0] + Hn[1] * qd[1] + Hn[2] * qd[2] + Hn[3] * qd[3]) / mn
@@ -287,7 +287,7 @@ class InternalMotionControl:
         self.g, self.Tc, self.p = g, Tc, params
         self.spectrum = sp = AccelerationSpectrum(g.n_p, Tc, g.a_floor)
         self._c = consts(params)
-        self._arrays = {"im_gv": _gain_vector(g), "im_spectrum_par": np.array([sp.a_floor, sp.ms_scale]),
+        self._arrays = {"im_gv": gain_vector(g), "im_spectrum_par": np.array([sp.a_floor, sp.ms_scale]),
                         **{f: np.zeros(shape) for f, shape in self.FIELDS[2:]}}
 
     def bind(self, s) -> None:

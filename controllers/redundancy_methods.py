@@ -46,7 +46,7 @@ projected reference, rather than per component before the projection.
 
 Working range: every method keeps theta_m in 25-130 deg and the arms in -25-110 deg (the
 ranges of the in-loop law, ``theta_m_range`` and ``theta_1_range`` of its gains): its null-space
-motion fades to zero over a band inside an end it heads for (``internal_motion._keep_in_range``);
+motion fades to zero over a band inside an end it heads for (``internal_motion.keep_in_range``);
 beyond an end of theta_m's range a spring pulls it back, ``k_range`` [1/s for the velocity
 and position levels, 1/s^2 at the acceleration level].
 """
@@ -63,7 +63,7 @@ from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface.kinematics import KinematicsError
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
 
-from .internal_motion import InternalMotionControl, _gain_vector, _keep_in_range
+from .internal_motion import InternalMotionControl, gain_vector, keep_in_range
 
 #: method number -> (level, index or objective)
 METHODS = {1: ("velocity", "ict"), 2: ("velocity", "ict_delta"), 3: ("velocity", "kim_khosla"),
@@ -240,7 +240,7 @@ class _GuardedGradient:
         self.kind = X.INDEX[index]
         self.par, self.p = params, p
         # the in-loop law's gain vector, for its working ranges (k_range as a rate here)
-        self._gv = _gain_vector(SimpleNamespace(**{**law_gains, "k_range": params.k_range}))
+        self._gv = gain_vector(SimpleNamespace(**{**law_gains, "k_range": params.k_range}))
 
     def projected_slope(self, q: np.ndarray, J: np.ndarray) -> tuple[float, np.ndarray]:
         """(sigma_g, n): P grad w = n sigma_g."""
@@ -249,7 +249,7 @@ class _GuardedGradient:
 
     def guarded(self, sigma: float, q: np.ndarray, n: np.ndarray) -> np.ndarray:
         """n sigma with the working ranges applied to sigma."""
-        return n * _keep_in_range(sigma, q, n, self._gv)
+        return n * keep_in_range(sigma, q, n, self._gv)
 
 
 class VelocityLevel(_GuardedGradient):
