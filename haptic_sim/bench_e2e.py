@@ -1,10 +1,9 @@
-"""``haptic-sim bench e2e``: time to result (issue 14). Each command in a fresh interpreter,
-phase by phase: a full run (every output), a run of an invalid file (to its exit 2) and
-``haptic-sim schema``; optionally another checkout (before/after ratios) and the same
-commands answered by a ``haptic-sim serve``.
+"""``haptic-sim bench e2e``: time to result. Each command in a fresh interpreter, phase by
+phase: a full run (every output), a run of an invalid file (to its exit 2) and ``haptic-sim
+schema``; optionally another checkout, interleaved (ratios between the two).
 
 Kept apart from haptic_sim.bench, whose replay kernel makes every module it imports part of
-the kernels' cache stamp (engine.kernel_cache): this module imports the server's.
+the kernels' cache stamp (engine.kernel_cache).
 """
 from __future__ import annotations
 
@@ -18,16 +17,14 @@ E2E_COMMANDS = ("run", "invalid file", "schema")
 _INVALID = "name: invalid\nduration: -1.0\n"
 
 
-def _child_times(argv: list[str], cwd: Path, pythonpath: str | None, extra_env: dict | None = None
-                 ) -> tuple[float, float, int]:
-    """(wall s, CPU s of the child, exit code) of one ``python -m haptic_sim.cli ...`` call
-    (``extra_env`` added to its environment)."""
+def _child_times(argv: list[str], cwd: Path, pythonpath: str | None) -> tuple[float, float, int]:
+    """(wall s, CPU s of the child, exit code) of one ``python -m haptic_sim.cli ...`` call."""
     import os
     import resource
     import subprocess
     import sys
 
-    env = dict(os.environ, **(extra_env or {}))
+    env = dict(os.environ)
     if pythonpath is not None:
         env["PYTHONPATH"] = pythonpath
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -40,39 +37,7 @@ def _child_times(argv: list[str], cwd: Path, pythonpath: str | None, extra_env: 
     return wall, cpu, p.returncode
 
 
-def _start_server(socket: Path, pythonpath: str | None):
-    """A ``haptic-sim serve`` of this checkout on ``socket``, listening when this returns."""
-    import os
-    import subprocess
-    import sys
-
-    from .server import SOCKET_ENV
-
-    env = dict(os.environ, **{SOCKET_ENV: str(socket)})
-    if pythonpath is not None:
-        env["PYTHONPATH"] = pythonpath
-    proc = subprocess.Popen([sys.executable, "-m", "haptic_sim.cli", "serve", "--idle", "3600"], env=env,
-                            stderr=subprocess.DEVNULL)
-    _await_ready(socket, proc, 300.0)
-    return proc
-
-
-def _await_ready(socket: Path, proc, timeout_s: float = 60.0) -> None:
-    """Until the server on ``socket`` is idle with its spare writer loaded (haptic_sim.server.ready):
-    each command of the benchmark starts on a quiet machine, as a user's next run after an
-    edit does, not while the server loads the spare that the last run took."""
-    from .server import ready
-
-    deadline = time.monotonic() + timeout_s
-    while not ready(socket):
-        if proc.poll() is not None or time.monotonic() > deadline:
-            proc.kill()
-            raise RuntimeError("haptic-sim serve did not get ready")
-        time.sleep(0.02)
-
-
-def bench_e2e(scenario: str | Path, repeats: int = 5, against: str | Path | None = None,
-              served: bool = False) -> dict:
+def bench_e2e(scenario: str | Path, repeats: int = 5, against: str | Path | None = None) -> dict:
     """End-to-end time of ``haptic-sim run SCENARIO --out DIR`` (every output), of a run of an
     invalid file and of ``haptic-sim schema``, each in a fresh interpreter (the imports are
     part of the cost), after one warm-up call (the numba cache warm): process wall and CPU
@@ -80,76 +45,56 @@ def bench_e2e(scenario: str | Path, repeats: int = 5, against: str | Path | None
     records them (imports, validation, plant build, simulation, metrics, each output file).
 
     ``against``: another checkout of haptic-sim (e.g. a git worktree of main), timed in the
-    same repeats, interleaved, for before/after ratios (its phases are not read: it may
-    predate ``--timings``). ``served``: also the same commands answered by a ``haptic-sim
-    serve`` of this checkout started for the benchmark (version "served"; its CPU is the
-    client's alone, the worker being the server's child; its phases apart). Every command
-    then starts once the server is idle and ready (:func:`_await_ready`). A server the user
-    runs is never used: "this" runs in its own process."""
+    same repeats, interleaved, for the ratios between the two (its phases are not read: its
+    ``--timings`` may differ)."""
     import json
     import os
     import shutil
-    import signal
     import tempfile
 
     from .paths import REPO_ROOT
 
-    from .server import SOCKET_ENV
-
-    here = os.environ.get("PYTHONPATH")
     tmp = tempfile.mkdtemp(prefix="bench-e2e-")
-    alone = {SOCKET_ENV: str(Path(tmp) / "no-server.sock")}
-    versions = {"this": (REPO_ROOT, here, alone)}
-    if served:
-        versions["served"] = (REPO_ROOT, here, {SOCKET_ENV: str(Path(tmp) / "server" / "s.sock")})
+    versions = {"this": (REPO_ROOT, os.environ.get("PYTHONPATH"))}
     if against is not None:
-        versions["against"] = (Path(against).resolve(), str(Path(against).resolve()), alone)
+        versions["against"] = (Path(against).resolve(), str(Path(against).resolve()))
     scenario = Path(scenario).resolve()
     samples = {v: {c: [] for c in E2E_COMMANDS} for v in versions}
-    phases: dict[str, dict[str, list[tuple[float, float]]]] = {v: {} for v in versions if v != "against"}
-    sock = Path(tmp) / "server" / "s.sock"
-    server = _start_server(sock, here) if served else None
+    phases: dict[str, list[tuple[float, float]]] = {}
     try:
         bad = Path(tmp) / "invalid.yaml"
         bad.write_text(_INVALID)
         argv = {"run": ["run", str(scenario), "--out", str(Path(tmp) / "out")],
                 "invalid file": ["run", str(bad), "--out", str(Path(tmp) / "bad")], "schema": ["schema"]}
-        for v, (cwd, pp, env) in versions.items():  # warm-up: the numba cache of each checkout
-            _child_times(argv["run"], cwd, pp, env)
+        for cwd, pp in versions.values():  # warm-up: the numba cache of each checkout
+            _child_times(argv["run"], cwd, pp)
         timings = Path(tmp) / "timings.json"
         for _ in range(repeats):
             for command in E2E_COMMANDS:
-                for v, (cwd, pp, env) in versions.items():  # interleaved: all see the same machine
-                    extra = ["--timings", str(timings)] if command == "run" and v in phases else []
-                    if server is not None:
-                        _await_ready(sock, server)
+                for v, (cwd, pp) in versions.items():  # interleaved: both see the same machine
+                    extra = ["--timings", str(timings)] if command == "run" and v == "this" else []
                     t_spawn = time.time()
-                    wall, cpu, rc = _child_times(argv[command] + extra, cwd, pp, env)
+                    wall, cpu, rc = _child_times(argv[command] + extra, cwd, pp)
                     samples[v][command].append((wall, cpu, rc))
                     if extra:
                         rec = json.loads(timings.read_text())
-                        start = "interpreter start-up" if v == "this" else "client start-up, to the worker's start"
-                        phases[v].setdefault(start, []).append((rec["started_epoch_s"] - t_spawn, float("nan")))
+                        phases.setdefault("interpreter start-up", []).append(
+                            (rec["started_epoch_s"] - t_spawn, float("nan")))
                         for name, (w, c) in rec["phases"].items():
-                            phases[v].setdefault(name, []).append((w, c))
+                            phases.setdefault(name, []).append((w, c))
     finally:
-        if server is not None:
-            server.send_signal(signal.SIGTERM)  # it removes its socket and waits for its workers (SIGINT
-            # may be ignored: a background job of a shell without job control ignores it)
-            server.wait()
         shutil.rmtree(tmp, ignore_errors=True)
 
     def stats(xs):
         return {"median": statistics.median(xs), "best": min(xs)}
 
-    out = {"scenario": str(scenario), "repeats": repeats, "commands": {}, "phases": {v: {} for v in phases}}
+    out = {"scenario": str(scenario), "repeats": repeats, "commands": {}, "phases": {}}
     for v in versions:
         out["commands"][v] = {c: {"wall_s": stats([s[0] for s in samples[v][c]]),
                                   "cpu_s": stats([s[1] for s in samples[v][c]]),
                                   "exit_codes": sorted({s[2] for s in samples[v][c]})} for c in E2E_COMMANDS}
-    for v, by_name in phases.items():
-        for name, xs in by_name.items():
-            out["phases"][v][name] = {"wall_s": stats([x[0] for x in xs]), "cpu_s": stats([x[1] for x in xs])}
+    for name, xs in phases.items():
+        out["phases"][name] = {"wall_s": stats([x[0] for x in xs]), "cpu_s": stats([x[1] for x in xs])}
     if against is not None:
         out["against"] = str(versions["against"][0])
         out["ratio_this_over_against"] = {
@@ -173,10 +118,9 @@ def format_e2e(res: dict) -> str:
         for c, r in res["ratio_this_over_against"].items():
             lines.append(f"  {c:<14} wall {r['wall_s_median']:.2f} (best {r['wall_s_best']:.2f}), "
                          f"CPU {r['cpu_s_median']:.2f} (best {r['cpu_s_best']:.2f})")
-    for v, by_name in res["phases"].items():
-        lines.append(f"phases of '{res['scenario']}', {v} (run --timings; median, best)")
-        lines.append(f"{'phase':<38}{'wall s':>16}{'CPU s':>16}")
-        for name, r in by_name.items():
-            cpu = "" if r["cpu_s"]["median"] != r["cpu_s"]["median"] else fmt(r["cpu_s"])
-            lines.append(f"{name:<38}{fmt(r['wall_s']):>16}{cpu:>16}")
+    lines.append(f"phases of '{res['scenario']}', this checkout (run --timings; median, best)")
+    lines.append(f"{'phase':<38}{'wall s':>16}{'CPU s':>16}")
+    for name, r in res["phases"].items():
+        cpu = "" if r["cpu_s"]["median"] != r["cpu_s"]["median"] else fmt(r["cpu_s"])
+        lines.append(f"{name:<38}{fmt(r['wall_s']):>16}{cpu:>16}")
     return "\n".join(lines)

@@ -78,7 +78,7 @@ def cmd_bench(args) -> int:
         from haptic_sim import bench_e2e
 
         res = bench_e2e.bench_e2e(_existing_file(args.scenario, "scenario"), repeats=args.repeats,
-                                  against=args.against, served=args.served)
+                                  against=args.against)
         print(json.dumps(res, indent=2) if args.json else bench_e2e.format_e2e(res))
         return EXIT_OK
     from haptic_sim.config.scenario import full_controller_overrides
@@ -392,8 +392,6 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--set", action="append", metavar="PATH=VALUE", help="scenario override, e.g. rates.dt=2.5e-4")
     b.add_argument("--against", metavar="CHECKOUT", help="e2e: also time another haptic-sim checkout (e.g. a "
                    "git worktree of main), interleaved, and print the ratios")
-    b.add_argument("--served", action="store_true", help="e2e: also time the commands answered by a 'haptic-sim "
-                   "serve' of this checkout, started for the benchmark")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)
     sw = sub.add_parser("sweep", help="run a sweep file: many scenarios on all cores or a Dask cluster, "
@@ -439,12 +437,6 @@ def build_parser() -> argparse.ArgumentParser:
     zr.add_argument("--workers", type=int, metavar="N", help="worker processes (default: all cores)")
     zr.set_defaults(func=cmd_zwidth_report)
 
-    sv = sub.add_parser("serve", help="keep a warm process that answers 'haptic-sim run' of this checkout (its "
-                        "imports and compiled kernels loaded once): a run then takes half the time")
-    sv.add_argument("--idle", type=float, default=900.0, metavar="SECONDS",
-                    help="stop after this many seconds without a run (default 900)")
-    sv.set_defaults(func=cmd_serve)
-
     ss = sub.add_parser("sweep-summary", help="print a sweep's table and plot its headline metrics")
     ss.add_argument("dir", help="the --out folder of a sweep")
     ss.add_argument("--metric", action="append", metavar="COLUMN", help="metric column to show and plot "
@@ -457,7 +449,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    if argv is None and args.func in (cmd_run, cmd_sweep, cmd_serve):  # the program itself, headless
+    if argv is None and args.func in (cmd_run, cmd_sweep):  # the program itself, headless
         # MuJoCo's own switch: no OpenGL context class, so no GLFW loaded at its import (0.1 s
         # of every run and sweep worker; none of them renders). A value the user set is kept.
         os.environ.setdefault("MUJOCO_GL", "disable")
@@ -466,26 +458,8 @@ def main(argv=None) -> int:
         # workers need (0.13-0.16 s of CPU per run)
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     if argv is None and args.func is cmd_run and args.live is None:  # the program itself, not a caller
-        from haptic_sim import server
-
-        code = server.forward(sys.argv[1:])  # a warm server of this checkout runs it (haptic-sim serve)
-        if code is None:  # none: run here, then start one for the next run where a user types them
-            code = _main(args)
-            server.autostart()
-        _exit_now(code)
+        _exit_now(_main(args))
     return _main(args)
-
-
-def run_here(argv: list[str]) -> int:
-    """``haptic-sim ARGV`` in this process, as the program runs it, to its exit code: for the
-    worker of ``haptic-sim serve`` (haptic_sim.server), which forwards nothing and exits
-    itself. The phases of ``run --timings`` count from this call."""
-    global _STARTED
-    _STARTED = (time.time(), time.perf_counter(), time.process_time())
-    try:
-        return _main(build_parser().parse_args(argv))
-    except SystemExit as exc:  # argparse and the bad-input paths exit
-        return exc.code if isinstance(exc.code, int) else 1
 
 
 def _exit_now(code: int) -> None:
@@ -496,16 +470,6 @@ def _exit_now(code: int) -> None:
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)
-
-
-def cmd_serve(args) -> int:
-    from haptic_sim import server
-
-    if not server.available():
-        return _bad_input("serve needs fork and UNIX sockets (POSIX)")
-    if not args.idle > 0:
-        return _bad_input(f"--idle {args.idle}: give a number of seconds > 0")
-    return server.serve(run_here, args.idle)
 
 
 def _main(args) -> int:

@@ -1,16 +1,11 @@
 """Shared test helpers."""
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import pytest
 
-from haptic_sim import cli, server
-
-# the CLI processes the tests start run in their own process, never in a `haptic-sim serve`
-# a developer left running, and start none (tests/test_server.py starts its own)
-os.environ[server.SOCKET_ENV] = server.OFF
+from haptic_sim import cli
 
 
 @dataclass

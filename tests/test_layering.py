@@ -21,8 +21,8 @@ SOURCES = {"haptic_sim": ROOT / "haptic_sim", "haptic_sim.controllers": ROOT / "
 
 #: the loop's modules (haptic_sim/cosim.py and its kernels)
 LOOP = ("haptic_sim.cosim", "haptic_sim.loop_kernels", "haptic_sim.compiled_loop")
-#: the entry points: the command line, the benchmarks, the warm server
-ENTRY = ("haptic_sim.cli", "haptic_sim.bench", "haptic_sim.bench_e2e", "haptic_sim.server")
+#: the entry points: the command line, the benchmarks
+ENTRY = ("haptic_sim.cli", "haptic_sim.bench", "haptic_sim.bench_e2e")
 #: ``haptic-sim run`` and the entry points
 TOP = ("haptic_sim.run", *ENTRY)
 #: layer -> the packages/modules it may not import (prefixes of module names)
