@@ -1,4 +1,4 @@
-"""Scaling as the work grows (issue 14, item 4): wall time and peak memory of `haptic-sim run`
+"""Scaling as the work grows: wall time and peak memory of `haptic-sim run`
 against the simulated duration (1, 10, 100 s) and against the logging decimation, beside the
 size of the log the run keeps. Prints the figures; asserts nothing.
 
@@ -12,33 +12,16 @@ per logged sample, every column (float64) and the pose of every body (xpos 3 + x
 float64): bytes per logged sample = 8 (columns + 7 bodies), 2504 B for the default run.
 
 Memory is the peak, over the run, of the memory the run allocates, summed over its process
-and its children (the report.png and run.rrd writers it forks), sampled every 20 ms: the
-proportional set size of its anonymous and shared-memory pages (Pss_Anon + Pss_Shmem,
-/proc/PID/smaps_rollup; heap, arrays, the log), a page shared by a parent and a forked
-child counted once. The libraries' file pages are left out: they are the same in every run,
-and their Pss depends on the other processes of the machine that map the same files
-(another user's Python). Not ru_maxrss: that is the largest of the processes, not their
-sum, it counts a child's copy-on-write pages it shares with its parent as its own, and it
-starts at the launcher's own resident size (exec records the high-water mark of the memory
-it replaces: vfork's, the launcher's); it is printed beside ("maxrss"), with the figures
-computed in a subprocess so that this launcher stays small. "growth" is the peak above that
-of a 0.05 s run of the same scenario (the libraries and the model; the largest of
---floor-repeats such runs: how far the parent and its two writers overlap varies from run
-to run by up to 80 MB, and a long run has them all at once), to set against the log's
-bytes: a run whose memory grows faster than its log keeps something per physics step.
-
-"log file" is printed apart: the peak, over the run's processes, of the proportional set
-size of their mappings of the removed file that ``haptic-sim run`` keeps its log in
-(outputs.logstore; "(deleted)" files of the output folder in /proc/PID/smaps, read every
-0.2 s). Those are the log's resident pages, file-backed page cache: the kernel writes them
-to the disk and may drop them when memory is wanted (how long they stay resident and dirty
-is the kernel's writeback policy, vm.dirty_*), so they are not memory the run needs, and
-"peak" (anonymous and shared memory) does not count them. They are resident only where the
-output folder is on a disk: the runs write into a temporary folder (TMPDIR), which on a
-tmpfs would hold the file in shared memory ("peak" would count it). A tree whose log is
-in memory shows 0 there. The processes are read one after another, so a page the report
-child maps between two reads can count 1.5 times: an upper bound, by up to half the rows
-(the 100 s default run: 255 MB against its 250 MB log).
+and any children, sampled every 20 ms: the proportional set size of its anonymous and
+shared-memory pages (Pss_Anon + Pss_Shmem, /proc/PID/smaps_rollup; heap, arrays, the log).
+The libraries' file pages are left out: they are the same in every run, and their Pss
+depends on the other processes of the machine that map the same files (another user's
+Python). Not ru_maxrss: it starts at the launcher's own resident size (exec records the
+high-water mark of the memory it replaces: vfork's, the launcher's); it is printed beside
+("maxrss"), with the figures computed in a subprocess so that this launcher stays small.
+"growth" is the peak above that of a 0.05 s run of the same scenario (the libraries and the
+model; the largest of --floor-repeats such runs), to set against the log's bytes: a run
+whose memory grows faster than its log keeps something per physics step.
 """
 from __future__ import annotations
 
@@ -82,51 +65,24 @@ def tree_pss(pid: int) -> int:
     return total
 
 
-def tree_log_file_pss(pid: int, out: Path) -> int:
-    """Pss of the mappings of removed files of the folder ``out`` (the run's log file,
-    outputs.logstore, "(deleted)" in smaps) in process ``pid`` and its descendants [B]: the
-    log's resident pages, page cache the kernel may write back and drop, each page counted once."""
-    total, prefix = 0, f" {out.resolve()}/"
-    for p in _tree(pid):
-        try:
-            with open(f"/proc/{p}/smaps") as f:
-                inside = False
-                for line in f:
-                    if line.endswith("(deleted)\n") and prefix in line:
-                        inside = True
-                    elif inside and line.startswith("Pss:"):
-                        total += int(line.split()[1]) * 1024
-                        inside = False
-        except (OSError, ValueError):
-            continue
-    return total
-
-
 class PeakPss:
-    """The peaks of :func:`tree_pss` of ``pid`` (writing into ``out``), sampled every ``interval`` s in a thread until
-    stop(), and of :func:`tree_log_file_pss`, every ``file_every``-th sample (smaps lists every
-    mapping: slower to read than smaps_rollup; the log's pages only grow during a run)."""
+    """The peak of :func:`tree_pss` of ``pid``, sampled every ``interval`` s in a thread until stop()."""
 
-    def __init__(self, pid: int, out: Path, interval: float = 0.02, file_every: int = 10):
-        self.peak, self.peak_file, self._pid, self._out = 0, 0, pid, out
-        self._interval, self._every = interval, file_every
+    def __init__(self, pid: int, interval: float = 0.02):
+        self.peak, self._pid, self._interval = 0, pid, interval
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
 
     def _run(self):
-        k = 0
         while not self._stop.is_set():
             self.peak = max(self.peak, tree_pss(self._pid))
-            if k % self._every == 0:
-                self.peak_file = max(self.peak_file, tree_log_file_pss(self._pid, self._out))
-            k += 1
             self._stop.wait(self._interval)
 
-    def stop(self) -> tuple[int, int]:
+    def stop(self) -> int:
         self._stop.set()
         self._thread.join()
-        return self.peak, self.peak_file
+        return self.peak
 
 
 def one_run(scenario: Path, out: Path, overrides: list[str], outputs: bool) -> dict:
@@ -137,17 +93,17 @@ def one_run(scenario: Path, out: Path, overrides: list[str], outputs: bool) -> d
         argv.append("--no-rrd")
     t0 = time.perf_counter()
     p = subprocess.Popen(argv, cwd=REPO_ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    sampler = PeakPss(p.pid, out)
+    sampler = PeakPss(p.pid)
     err = p.stderr.read().decode()  # until the run closes it (exits), so that a long traceback cannot block it
     _, status, ru = os.wait4(p.pid, 0)
     wall = time.perf_counter() - t0
-    peak, peak_file = sampler.stop()
+    peak = sampler.stop()
     p.returncode = os.waitstatus_to_exitcode(status)
     if p.returncode not in (0, 3):
         raise RuntimeError(f"{argv}: exit {p.returncode}\n{err}")
     m = json.loads((out / "metrics.json").read_text())
     files = {f.name: f.stat().st_size for f in out.iterdir() if f.is_file()}
-    return {"wall_s": wall, "cpu_s": ru.ru_utime + ru.ru_stime, "peak_pss_B": peak, "peak_log_file_B": peak_file,
+    return {"wall_s": wall, "cpu_s": ru.ru_utime + ru.ru_stime, "peak_pss_B": peak,
             "maxrss_B": ru.ru_maxrss * 1024,
             "loop_s": m["wall_time_s"], "samples": m["samples"], "status": m["status"], "files_B": files}
 
@@ -206,13 +162,13 @@ def main(argv=None) -> int:
           f"(the largest of {', '.join(f'{v / mb:.0f}' for v in floor['peaks_pss_B'])}) "
           f"({'every output' if outputs else 'no run.rrd'})")
     print(f"{'point':<22}{'wall s':>9}{'CPU s':>9}{'loop s':>9}{'samples':>9}{'log MB':>9}{'peak MB':>9}"
-          f"{'growth MB':>10}{'growth/log':>11}{'log file MB':>12}{'maxrss MB':>10}  files MB")
+          f"{'growth MB':>10}{'growth/log':>11}{'maxrss MB':>10}  files MB")
     for key, label in (("duration", "duration {duration_s:g} s"), ("decimation", "decimation {decimation}")):
         for r in res[key]:
             files = ", ".join(f"{k} {v / mb:.1f}" for k, v in sorted(r["files_B"].items()) if v > 1e5)
             print(f"{label.format(**r):<22}{r['wall_s']:>9.2f}{r['cpu_s']:>9.2f}{r['loop_s']:>9.2f}{r['samples']:>9d}"
                   f"{r['log_B'] / mb:>9.1f}{r['peak_pss_B'] / mb:>9.0f}{r['growth_B'] / mb:>10.0f}"
-                  f"{r['growth_B'] / r['log_B']:>11.2f}{r['peak_log_file_B'] / mb:>12.0f}{r['maxrss_B'] / mb:>10.0f}  {files}")
+                  f"{r['growth_B'] / r['log_B']:>11.2f}{r['maxrss_B'] / mb:>10.0f}  {files}")
     return 0
 
 

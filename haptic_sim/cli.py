@@ -110,25 +110,15 @@ def cmd_run(args) -> int:
         scn = load_scenario(_existing_file(args.scenario, "scenario"), args.set or ())
     out = Path(args.out) if args.out else Path("out") / safe_name(scn.name)
     created = prepare_out_dir(out, "--out" if args.out else "the output folder (--out)")
-    with ph("import simulation"):  # once the scenario is valid: run_scenario imports the loop's modules after
-        from haptic_sim.run import run_scenario  # it forks report.png's child (outputs.forked_writers)
+    from haptic_sim.run import run_scenario, summary
 
     try:
         m = run_scenario(scn, out, rrd=not args.no_rrd, spawn=args.spawn, live=args.live, report=not args.no_report,
-                         phases=ph, parallel=args.live is None)  # a live stream's threads: no fork
+                         phases=ph)
     except ScenarioError:  # found while building the run: nothing was simulated
         remove_if_empty(created)
         raise
-    rtf = m.get("realtime_factor")
-    if "position_error_free_m" in m:  # a teleoperation run (haptic_sim.teleop.metrics)
-        fe = (f"master-slave error max {1e3 * (m['position_error_free_m']['max'] or 0):.2f} mm free, "
-              f"force ratio in contact {m['force_ratio_contact']}")
-    else:
-        fe = (m.get("force_error_max_N") or {}).get("norm")
-        fe = "no force sensor" if fe is None else f"max |F_d - F_m| = {fe:.3f} N"
-    print(f"{scn.name}: {m['status']}{(' (' + m['reason'] + ')') if m['reason'] else ''}; "
-          f"sim {m['sim_time_s']:.3f} s in {m['wall_time_s']:.2f} s{'' if rtf is None else f' (x{rtf:.1f})'}; "
-          f"{fe}; outputs in {out}/")
+    print(summary(m, out))
     if args.timings:
         Path(args.timings).write_text(json.dumps({"started_epoch_s": _STARTED[0], "phases": ph.times}, indent=1))
     return EXIT_OK if m["status"] == "ok" else EXIT_DIVERGED

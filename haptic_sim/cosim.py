@@ -33,7 +33,6 @@ from haptic_sim.engine.hand import BLOCK_STEPS, HandOnGrid
 from haptic_sim import mujoco_c
 from .devices import KinematicsError, simulated_device
 from .devices.simulated import DeviceModelError, SimulatedDevice
-from haptic_sim.outputs.logstore import LogStorage
 from haptic_sim.outputs.runlog import RunLog
 from haptic_sim.config.scenario import Scenario, ScenarioError
 from haptic_sim.phases import NoPhases, Phases
@@ -133,12 +132,10 @@ class CoSimulation:
     """
 
     def __init__(self, scn: Scenario, controller=None, plant: SimulatedDevice | None = None,
-                 warnings: list | None = None, log_storage: LogStorage | None = None):
+                 warnings: list | None = None):
         """``warnings``: the list MuJoCo's warning texts go to (mujoco_log.captured()); one
-        arriving during the run stops it as diverged. ``log_storage``: where the log's rows and
-        poses are kept (outputs.logstore; None: in memory)."""
+        arriving during the run stops it as diverged."""
         self.scn = scn
-        self._log_storage = log_storage
         self.warnings = [] if warnings is None else warnings
         self.pl = pl = _built("device", build_plant, scn) if plant is None else plant
         self.model, self.data = pl.model, pl.data
@@ -254,7 +251,7 @@ class CoSimulation:
         m, decim = self.model, self.scn.logging.decimation
         # every decim-th sample, and the sample a divergence stops at (which may fall between)
         self.log = log = RunLog(list(self._plant_columns) + list(self.signal_names), self.n_samples // decim + 2,
-                                m.nbody, [m.body(b).name for b in range(m.nbody)], storage=self._log_storage)
+                                m.nbody, [m.body(b).name for b in range(m.nbody)])
         self._i_gap, self._i_us = log.index["eq_gap_m"], log.index["controller_step_us"]
         self._decimation = decim
         self._no_signals = np.zeros(0)
@@ -473,8 +470,7 @@ def _warm_up_key(scn: Scenario, controller) -> tuple:
     return type(controller), scn.controller.type, switches, scn.environment.type
 
 
-def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = None,
-             log_storage: LogStorage | None = None) -> RunResult:
+def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = None) -> RunResult:
     """Run the scenario; stops early, keeping what was logged until then, with status
     "diverged" on NaN/Inf, an exploding constraint violation or a MuJoCo solver warning,
     and "unstable" when the StabilityMonitor finds the closed loop unstable (sustained
@@ -486,9 +482,6 @@ def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = No
     ``live`` (e.g. haptic_sim.outputs.live.LiveStream) gets ``start(sim)`` before the clock
     starts, ``update(sim)`` after each logged sample or compiled call and ``finish(sim)``
     with the finished log.
-    ``log_storage``: where the log's rows and poses are kept (outputs.logstore; None: in
-    memory), e.g. the file-backed mapping of ``haptic-sim run``, which the processes that
-    write report.png and run.rrd read.
 
     Python's garbage collector is paused during the run, as in a real-time loop: its
     pauses would otherwise land inside the 1 kHz cycle (the loop allocates little)."""
@@ -499,7 +492,7 @@ def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = No
     gc.disable()
     try:
         with mujoco_log.captured() as warnings:
-            return _simulate(scn, progress, live, warnings, NoPhases() if phases is None else phases, log_storage)
+            return _simulate(scn, progress, live, warnings, NoPhases() if phases is None else phases)
     finally:
         if enabled:
             gc.enable()
@@ -518,12 +511,12 @@ def _built(section: str, build, *args, **kwargs):
                             f"{str(exc)[:200]} (bring the section's values to a physical range)") from None
 
 
-def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases, log_storage=None) -> RunResult:
+def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases) -> RunResult:
     """The run of :func:`simulate`; ``phases`` (haptic_sim.phases) records the set-up (plant
     build, controller, sensors), the controller's warm-up (its compiled kernels load), the
     loop and the columns filled after it."""
     with phases("simulation set-up (plant, controller)"):
-        sim = CoSimulation(scn, build_controller, warnings=warnings, log_storage=log_storage)
+        sim = CoSimulation(scn, build_controller, warnings=warnings)
     with phases("controller warm-up (kernels load)"):
         # the spare gets an environment of its own: its step must not advance the run's (a
         # stateful law, the obstacle's time ramp, would start the run one sample in)

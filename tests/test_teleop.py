@@ -202,11 +202,13 @@ def test_scene_file_composes_both_robots():
 def test_recording_has_both_robots_and_the_force_comparison(tmp_path):
     from rerun.chunk import RrdReader
 
-    from haptic_sim.teleop.outputs import run_teleop
+    from haptic_sim.outputs.run_files import OUTPUTS
+    from haptic_sim.run import run_scenario
 
     scn = load_scenario(CONTACT, ["duration=0.1"])
-    m = run_teleop(scn, tmp_path)
-    assert "run.rrd" in m["outputs"] and json.loads((tmp_path / "metrics.json").read_text())["status"] == "ok"
+    m = run_scenario(scn, tmp_path)
+    assert m["outputs"] == list(OUTPUTS) and {p.name for p in tmp_path.iterdir()} == set(OUTPUTS)
+    assert json.loads((tmp_path / "metrics.json").read_text())["status"] == "ok"
     reader = RrdReader(tmp_path / "run.rrd")
     (rec,) = reader.recordings()
     paths = {ch.entity_path for ch in reader.store(store=rec).stream().to_chunks()}

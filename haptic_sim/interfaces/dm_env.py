@@ -25,13 +25,17 @@ controller's place:
   scenario's duration truncates it with discount 1.
 
 After an episode :meth:`HapticSimEnv.result` is the run as :func:`haptic_sim.cosim.simulate`
-returns it (log, status), for ``haptic_sim.outputs.metrics.compute`` or ``write_rrd``.
+returns it (log, status), and :meth:`HapticSimEnv.write_files` writes the files of a
+``haptic-sim run`` of it (metrics.json, timeseries.parquet, run.rrd, report.png,
+scenario.resolved.json: outputs.run_files).
 
 dm_control's tools work on it: :attr:`HapticSimEnv.physics` is a ``dm_control.mujoco.Physics``
 on the loop's own MjModel/MjData (named indexing, rendering), and ``haptic-sim view`` opens
 the run in ``dm_control.viewer`` (:func:`launch_viewer`).
 """
 from __future__ import annotations
+
+import time
 
 import dm_env
 import numpy as np
@@ -73,6 +77,7 @@ class HapticSimEnv(dm_env.Environment):
         self.sim: CoSimulation | None = None
         self._physics = None
         self._reset_next = True
+        self._wall = [0.0, 0.0]  #: time.perf_counter() at the episode's reset and at its last step [s]
         self._build()
 
     # ---- episode ---------------------------------------------------------------------
@@ -88,6 +93,7 @@ class HapticSimEnv(dm_env.Environment):
         if self.sim is None or self.sim.k > 0 or not self.sim.ok:
             self._build()
         self._reset_next = False
+        self._wall[:] = [time.perf_counter()] * 2
         if self._commanded is not None:
             self._commanded.F_d[:] = 0.0
         self.sim.check()  # a broken initial state ends the episode at the first step
@@ -117,11 +123,26 @@ class HapticSimEnv(dm_env.Environment):
         else:  # the controller failed, or the last sample's action is logged: the end
             kind = dm_env.truncation if sim.ok else dm_env.termination
         self._reset_next = kind is not dm_env.transition
+        self._wall[1] = time.perf_counter()
         return kind(self._reward_now(), self._observation(sim.reading))
 
     def result(self, wall_time_s: float = float("nan")) -> RunResult:
         """The episode so far as a run (log with the post-run columns filled)."""
         return self.sim.result(wall_time_s)
+
+    def write_files(self, out_dir, rrd: bool = True, report: bool = True) -> dict:
+        """Write the episode so far as ``haptic-sim run`` writes a run into ``out_dir`` (made if
+        missing; ``rrd``: run.rrd, ``report``: report.png); returns its metrics. Their wall
+        time is the episode's, from its reset to its last step, the agent's time included."""
+        from pathlib import Path
+
+        from haptic_sim.outputs.run_files import write_run_files
+        from haptic_sim.run import cosim_files
+
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        files = cosim_files(self.scn, self.result(self._wall[1] - self._wall[0]))
+        return write_run_files(out_dir, files, rrd=rrd and self.scn.logging.rrd, report=report)
 
     # ---- observation, reward ------------------------------------------------------------
     def _observation(self, reading: Reading) -> dict:

@@ -2,8 +2,7 @@
 
 Column names carry their SI unit as a suffix (``F_d_x_N``, ``tau_m_1_Nm``, ``t_s``), so
 ``timeseries.parquet`` is self-describing. Body poses are kept separately, at the same
-samples, for the 3D animation of the recording. Where the arrays are kept (in memory, or in
-a file-backed mapping for ``haptic-sim run``) is outputs.logstore's.
+samples, for the 3D animation of the recording.
 """
 from __future__ import annotations
 
@@ -13,31 +12,25 @@ from pathlib import Path
 import numpy as np
 
 from haptic_sim.outputs.files import atomic_output
-from haptic_sim.outputs.logstore import FileLayout, LogStorage
-
-_IN_MEMORY = LogStorage()
 
 
 @dataclass
 class RunLog:
-    """Preallocated sample buffers, filled row by row by the co-simulation loop, kept where
-    ``storage`` keeps them (outputs.logstore; None: in memory)."""
+    """Preallocated sample buffers, filled row by row by the co-simulation loop: ``data``
+    (n_max x columns, NaN until filled), ``body_xpos`` (n_max x n_bodies x 3) and
+    ``body_xquat`` (n_max x n_bodies x 4)."""
 
     columns: list[str]
     n_max: int
     n_bodies: int
     body_names: list[str] = field(default_factory=list)
     n: int = 0
-    storage: LogStorage | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         self.index = {c: k for k, c in enumerate(self.columns)}
-        storage = _IN_MEMORY if self.storage is None else self.storage
-        #: where the arrays are in ``storage``'s file (None: in memory): what a process forked
-        #: before the log was made maps to read it (forked_writers)
-        self.file_layout: FileLayout | None
-        self.data, self.body_xpos, self.body_xquat, self.file_layout = storage.arrays(
-            self.n_max, len(self.columns), self.n_bodies)
+        self.data = np.full((self.n_max, len(self.columns)), np.nan)
+        self.body_xpos = np.zeros((self.n_max, self.n_bodies, 3))
+        self.body_xquat = np.zeros((self.n_max, self.n_bodies, 4))
 
     def next_sample(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The next sample's row and its body positions and quaternions (views to fill in

@@ -10,8 +10,9 @@ its knob) drives the S.L.O.T.H. (slave) over a delayed, lossy channel.
 - :mod:`.loop`: the two plants in lockstep, one controller period at a time;
 - :mod:`.stability`: the instability detector (status ``unstable``);
 - :mod:`.theory`: the literature's delay predictions for the couplings;
-- :mod:`.metrics`, :mod:`.outputs`, :mod:`.scene`, :mod:`.recording`: metrics.json, the
-  run's files, the composed two-robot scene and its rerun recording.
+- :mod:`.metrics`, :mod:`.outputs`, :mod:`.scene`, :mod:`.recording`, :mod:`.figure`:
+  metrics.json, the run's files (through outputs.run_files), the composed two-robot scene,
+  its rerun recording and its report.png.
 
 docs/teleop.md describes the whole and gives the measured figures.
 """

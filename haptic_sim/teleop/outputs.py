@@ -1,26 +1,27 @@
-"""``haptic-sim run`` of a teleoperation scenario: metrics.json, timeseries.parquet, run.rrd (both
-robots, haptic_sim/teleop/recording.py) and scenario.resolved.json."""
+"""The files of a teleoperation run (outputs.run_files): its metrics (teleop.metrics), the
+recording of both robots (teleop.recording) and its report (teleop.figure)."""
 from __future__ import annotations
 
 from pathlib import Path
 
-from haptic_sim.outputs.files import write_json_atomic
+from haptic_sim.outputs.run_files import RunFiles
 
 from .loop import simulate_teleop
 from .metrics import compute
 
 
-def run_teleop(scn, out_dir: Path, rrd: bool = True, spawn: bool = False) -> dict:
+def simulate_teleop_files(scn) -> RunFiles:
+    """Run the teleoperation scenario ``scn`` and return what outputs.run_files writes of it."""
     result = simulate_teleop(scn)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    m = compute(result, scn)
-    write_rrd_too = rrd and scn.logging.rrd
-    m["outputs"] = ["metrics.json", "timeseries.parquet"] + (["run.rrd"] if write_rrd_too else [])
-    result.log.write_parquet(out_dir / "timeseries.parquet")
-    if write_rrd_too:
+
+    def write_recording(path: Path, spawn: bool):
         from .recording import write_teleop_rrd
 
-        write_teleop_rrd(out_dir / "run.rrd", result, scn, spawn=spawn)
-    write_json_atomic(out_dir / "scenario.resolved.json", scn.resolved_dict())
-    write_json_atomic(out_dir / "metrics.json", m)
-    return m
+        return write_teleop_rrd(path, result, scn, spawn=spawn)
+
+    def draw_report(path: Path, title: str):
+        from .figure import write_teleop_report
+
+        return write_teleop_report(path, result.log, scn.teleop.mapping.force_scale, title=title)
+
+    return RunFiles(scn.name, result.log, compute(result, scn), scn.resolved_dict(), write_recording, draw_report)
