@@ -444,8 +444,7 @@ def main(argv=None) -> int:
         # of every run and sweep worker; none of them renders). A value the user set is kept.
         os.environ.setdefault("MUJOCO_GL", "disable")
         # one OpenBLAS thread: the products are of 3-4 element arrays, and the pool NumPy
-        # starts at its import spins on the core the report's child and the other sweep
-        # workers need (0.13-0.16 s of CPU per run)
+        # starts at its import spins on the cores the other sweep workers need
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     if argv is None and args.func is cmd_run and args.live is None:  # the program itself, not a caller
         _exit_now(_main(args))
