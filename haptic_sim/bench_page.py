@@ -4,7 +4,7 @@ Every measured figure of the project lives on this generated page, with the comm
 machine (cores, CPU model) and the date that produced it: the physics' cost per step of
 each device, the co-simulation loop against bare physics with the baseline and with the
 full controller (best run and median), the controller's step in the loop, the
-end-to-end time of ``haptic-sim run`` in its own process, and, with ``--suites``, the
+end-to-end time of ``haptic-sim run`` in its own process (haptic_sim.bench_e2e), and, with ``--suites``, the
 durations of the default and the slow test suites. Figures are compared as ratios within
 one sitting; a page from another machine is a different measurement.
 """
@@ -13,10 +13,8 @@ from __future__ import annotations
 import datetime
 import os
 import platform
-import statistics
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -44,34 +42,15 @@ def machine() -> str:
     return f"{cores} cores, {model}; Python {platform.python_version()}, {platform.system()} {platform.release()}"
 
 
-def _timed(cmd: list[str], cwd: Path, env: dict | None = None) -> tuple[float, int]:
-    """Wall time of one command in a fresh process, and its exit code."""
-    t0 = time.perf_counter()
-    proc = subprocess.run(cmd, cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t0, proc.returncode
-
-
-def end_to_end(repeats: int) -> dict:
-    """``haptic-sim run`` of the default scenario in its own process (every output file), after
-    one run that loads the kernels' cache: wall times, best and median."""
-    cmd = [sys.executable, "-m", "haptic_sim.cli", "run", str(SCENARIOS_DIR / "default.yaml")]
-    with tempfile.TemporaryDirectory() as tmp:
-        _timed([*cmd, "--out", str(Path(tmp) / "warm")], Path(tmp))
-        walls = []
-        for i in range(repeats):
-            wall, rc = _timed([*cmd, "--out", str(Path(tmp) / f"r{i}")], Path(tmp))
-            if rc != 0:
-                raise RuntimeError(f"haptic-sim run of the default scenario exited {rc}")
-            walls.append(wall)
-    return {"best_s": min(walls), "median_s": statistics.median(walls), "repeats": repeats}
-
-
 def suite_durations() -> dict:
-    """Wall time of the default and of the slow test suite, run from the checkout."""
+    """Wall time of the default and of the slow test suite, each in a fresh process, run from
+    the checkout."""
     out = {}
     for name, extra in (("default", []), ("slow", ["-m", "slow"])):
-        wall, rc = _timed([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *extra], REPO_ROOT)
-        out[name] = {"wall_s": wall, "exit": rc}
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *extra], cwd=REPO_ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        out[name] = {"wall_s": time.perf_counter() - t0, "exit": proc.returncode}
     return out
 
 
@@ -79,6 +58,7 @@ def measure(repeats: int = 5, suites: bool = False) -> dict:
     """Every figure of the page, measured in this process (the loop benchmarks) and in fresh
     processes (end to end, the suites)."""
     from haptic_sim import bench
+    from haptic_sim.bench_e2e import bench_e2e
     from haptic_sim.config.scenario import full_controller_overrides
 
     default = SCENARIOS_DIR / "default.yaml"
@@ -88,7 +68,7 @@ def measure(repeats: int = 5, suites: bool = False) -> dict:
             "baseline": bench.bench_scenario(default, repeats=repeats),
             "full controller": bench.bench_scenario(default, repeats=repeats, overrides=full_controller_overrides()),
         },
-        "end_to_end": end_to_end(repeats),
+        "end_to_end": bench_e2e(default, repeats=repeats),
     }
     if suites:
         res["suites"] = suite_durations()
@@ -132,14 +112,18 @@ def page(res: dict, command: str, when: str, where: str) -> str:
         lines.append(f"| {name} | ×{r['realtime_factor']:.1f} ({med['realtime_factor']:.1f}) | "
                      f"{r['loop_over_bare_physics']:.2f} ({med['loop_over_bare_physics']:.2f}) | {replay} | "
                      f"{c['p50']:.1f} µs ({mc['p50']:.1f}) | {c['p99']:.1f} µs ({mc['p99']:.1f}) |")
-    e2e = res["end_to_end"]
+    e2e = res["end_to_end"]["commands"]["this"]
     lines += [
         "",
         "## End to end",
         "",
-        f"`haptic-sim run scenarios/default.yaml` in its own process, every output file written, "
-        f"the kernels' cache warm: {e2e['best_s']:.2f} s ({e2e['median_s']:.2f} s), "
-        f"{e2e['repeats']} runs.",
+        "Each command in a fresh interpreter, the kernels' cache warm (`haptic-sim bench e2e` has "
+        "the phases of the run):",
+        "",
+        "| command | wall | CPU |",
+        "|---|---|---|",
+        *(f"| {name} | {r['wall_s']['best']:.2f} s ({r['wall_s']['median']:.2f}) | "
+          f"{r['cpu_s']['best']:.2f} s ({r['cpu_s']['median']:.2f}) |" for name, r in e2e.items()),
     ]
     if "suites" in res:
         s = res["suites"]

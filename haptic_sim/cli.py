@@ -12,7 +12,7 @@ import os
 import sys
 from pathlib import Path
 
-from .paths import DATA_ROOT, DEFAULT_MODEL, SCENARIOS_DIR
+from .paths import DATA_ROOT, DEFAULT_MODEL, REPO_ROOT, SCENARIOS_DIR
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_INTERNAL = 0, 1, 2, 3, 4
 #: an error message is at most this many lines of at most this many characters
@@ -65,6 +65,11 @@ def cmd_bench(args) -> int:
     mujoco_log.to_stderr()
     if args.repeats < 1:
         return _bad_input(f"--repeats {args.repeats}: give 1 or more")
+    if args.docs is not None:
+        from haptic_sim import bench_page
+
+        print(f"wrote {bench_page.write_page(Path(args.docs), repeats=args.repeats, suites=args.suites)}")
+        return EXIT_OK
     if args.what == "physics":
         try:
             res = bench.bench_physics(_existing_file(args.model, "model"), repeats=args.repeats)
@@ -403,6 +408,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--against", metavar="CHECKOUT", help="e2e: also time another haptic-sim checkout (e.g. a "
                    "git worktree of main), interleaved, and print the ratios")
     b.add_argument("--json", action="store_true")
+    b.add_argument("--docs", nargs="?", const=str(REPO_ROOT / "docs" / "performance.md"), metavar="PAGE",
+                   help="run the set of benchmarks (physics per device, the loop with the baseline and the full "
+                        "controller, end to end) and write the page (default docs/performance.md)")
+    b.add_argument("--suites", action="store_true", help="with --docs: also time the default and the slow test suite")
     b.set_defaults(func=cmd_bench)
     sw = sub.add_parser("sweep", help="run a sweep file: many scenarios on all cores or a Dask cluster, "
                                       "one table back (resumable)")
