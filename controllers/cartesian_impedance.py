@@ -12,11 +12,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from .slave_base import AXES, SlaveController
+from haptic_sim import signals as S
+
+from .slave_base import SlaveController
 
 
 class CartesianImpedance(SlaveController):
-    extra_signals = tuple(f"F_d_{a}_N" for a in AXES)
+    extra_signals = S.F_D.columns()
 
     def __init__(self, reference, K: float, B: float, inverse_dynamics: bool = True, **kw):
         super().__init__(reference, **kw)

@@ -47,6 +47,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from haptic_sim import signals as S
 from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface.kinematics import KinematicsError
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
@@ -63,7 +64,6 @@ from .terms import NAMES, TERMS
 if TYPE_CHECKING:
     from haptic_sim.config.scenario import ImpedanceControllerSpec
 
-AXES = ("x", "y", "z")
 environment_force = njit(environments.force_into)  #: the environments' laws, compiled
 
 # the terms' switches in the record's "switches": tau_f on; tau_d 0 off, 1 inverse dynamics, 2 gravity
@@ -400,9 +400,9 @@ class ImpedanceController:
             s["i_max"], s["clamp"] = self.i_max, 1.0
         # the signal layout (the offsets SIG_*): F_d, the estimated P, the commanded torque, every
         # term of eq. 8.2 per motor (those switched off stay zero), then the blocks' own signals
-        motors = range(1, 5)
-        names = [*(f"F_d_{a}_N" for a in AXES), *(f"P_est_{a}_m" for a in AXES),
-                 *(f"tau_cmd_{k}_Nm" for k in motors), *(f"{t}_{k}_Nm" for t in NAMES for k in motors)]
+        n = len(self.Kt)
+        names = [*S.F_D.columns(), *S.P_EST.columns(), *S.TAU_CMD.columns(n),
+                 *(c for t in NAMES for c in S.TERMS[t].columns(n))]
         for b in self.blocks:
             names.extend(b.signal_names)
         self.signal_names = tuple(names)

@@ -83,6 +83,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from haptic_sim import signals as S
 from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface.constants import consts
 from haptic_sim.devices.haptic_interface import kinematics as K
@@ -274,8 +275,8 @@ class InternalMotionControl:
     """
 
     #: internal signals, in the order of :meth:`signals`
-    signal_names = ("G1", "G2", "G3", "fbar_x_Hz", "fbar_y_Hz", "fbar_z_Hz", "ict_ctrl", "qdd0_m_rad_s2",
-                    "nu_m_rad_s")
+    signal_names = (S.G1.column(), S.G2.column(), S.G3.column(), *S.FBAR.columns(), S.ICT_CTRL.column(),
+                    S.QDD0_M.column(), S.NU_M.column())
     #: its fields of the impedance controller's state record: (name, shape)
     FIELDS = (("im_gv", len(_GAINS)), ("im_spectrum_par", 2), ("im_a", 3), ("im_F_ext", 3), ("im_n", 4),
               ("im_fbar", 3), ("im_Qn", 4), ("im_sig", len(signal_names)))

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from haptic_sim import signals as S
 from haptic_sim.devices.sloth import kinematics as K
 from haptic_sim.devices.sloth.dynamics import Terms
 from haptic_sim.devices.sloth.params import DEFAULT, SlothParams
@@ -26,7 +27,6 @@ from haptic_sim.engine.lti import DiscreteLTI
 
 from .base import Reading
 
-AXES = ("x", "y", "z")
 #: samples of the scenario's reference evaluated per vectorised call
 REFERENCE_BLOCK = 500
 
@@ -53,8 +53,7 @@ class SlaveController:
         self.q, self.qd = np.zeros(3), np.zeros(3)
         self.P_d, self.V_d, self.A_d = np.zeros(3), np.zeros(3), np.zeros(3)
         self.q_d, self.qd_d, self.qdd_d = np.zeros(3), np.zeros(3), np.zeros(3)
-        self.signal_names = (*(f"P_ref_{a}_m" for a in AXES), *(f"P_est_{a}_m" for a in AXES),
-                             *(f"q_ref_{k}_m" for k in (1, 2, 3)), *(f"tau_cmd_{k}_Nm" for k in (1, 2, 3)),
+        self.signal_names = (*S.P_REF.columns(), *S.P_EST.columns(), *S.Q_REF.columns(), *S.TAU_CMD.columns(3),
                              *self.extra_signals)
         self._sig = np.zeros(len(self.signal_names))
 

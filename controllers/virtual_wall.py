@@ -16,15 +16,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from haptic_sim import signals as S
 from haptic_sim.devices.one_dof.params import DEFAULT, OneDofParams
 
 from .base import Reading
 
-AXES = ("x", "y", "z")
-
-
 class VirtualWall:
-    signal_names = (*(f"F_d_{a}_N" for a in AXES), *(f"P_est_{a}_m" for a in AXES), "v_est_m_s", "tau_cmd_1_Nm")
+    signal_names = (*S.F_D.columns(), *S.P_EST.columns(), S.V_EST.column(), S.TAU_CMD.column(1))
 
     def __init__(self, environment, Kt: float, Tc: float = 1e-3, i_max: float | None = None,
                  params: OneDofParams = DEFAULT):

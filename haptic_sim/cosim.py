@@ -27,6 +27,8 @@ from haptic_sim.controllers.slave import SLAVE_CONTROLLERS, build_slave_controll
 from haptic_sim.controllers.virtual_wall import VirtualWall
 
 from haptic_sim import mujoco_log
+from haptic_sim import signals as S
+from haptic_sim.signals import AXES
 from haptic_sim.compiled_loop import DONE, HANDOVER, PAUSED, SATURATED, CompiledSamples
 from haptic_sim.engine import actuators as act
 from haptic_sim.engine.hand import BLOCK_STEPS, HandOnGrid
@@ -42,7 +44,6 @@ from haptic_sim.engine.stability import StabilityMonitor
 from haptic_sim.loop_kernels import (NON_FINITE, VIOLATION, WARNING, _contact_force, _physics_inputs, _physics_steps,
                                      _plant_check, _plant_values, _record, _sample_checks)
 
-AXES = ("x", "y", "z")
 #: the part of MuJoCo's arena a run may have used (MjData.maxuse_arena) for its steps to run
 #: compiled: the compiled step cannot turn a fatal MuJoCo error, its arena full, into
 #: mujoco.FatalError (haptic_sim.mujoco_c), so past it the bindings' mj_step takes over
@@ -90,16 +91,13 @@ def plant_columns(pl: SimulatedDevice) -> tuple[str, ...]:
     (force error against the controller's F_d and against the true F_d, the device's
     post-run columns). The true F_d (F_d_true) is the environment's at the plant's true P
     and V (a second instance of the environment, stepped in the same samples)."""
-    ks = range(1, len(pl.motors) + 1)
+    n = len(pl.motors)
     return (
-        "t_s", *(f"x_ref_{a}_m" for a in AXES),
-        *(f"P_{a}_m" for a in AXES), *(f"F_op_{a}_N" for a in AXES), *(f"F_m_{a}_N" for a in AXES),
-        *(f"F_d_true_{a}_N" for a in AXES),
-        *(f"tau_m_{k}_Nm" for k in ks), *(f"i_ref_{k}_A" for k in ks), *(f"i_{k}_A" for k in ks),
-        *(f"v_{k}_V" for k in ks), *(f"omega_mot_{k}_rad_s" for k in ks),
+        S.T.column(), *S.X_REF.columns(), *S.P.columns(), *S.F_OP.columns(), *S.F_M.columns(), *S.F_D_TRUE.columns(),
+        *(c for sig in (S.TAU_M, S.I_REF, S.I_MOT, S.V_MOT, S.OMEGA_MOT) for c in sig.columns(n)),
         *pl.columns,
-        "eq_gap_m", "controller_step_us",
-        *(f"F_err_{a}_N" for a in AXES), *(f"F_err_true_{a}_N" for a in AXES), *pl.post_columns,
+        S.EQ_GAP.column(), S.CONTROLLER_STEP.column(),
+        *S.F_ERR.columns(), *S.F_ERR_TRUE.columns(), *pl.post_columns,
     )
 
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from haptic_sim.outputs.metrics import _force_stats
+from haptic_sim.signals import F_D, F_M
 from haptic_sim.outputs.runlog import RunLog
 
 
@@ -22,7 +23,7 @@ def test_a_constant_force_has_its_components_and_norm_as_peak_and_rms():
     """F = (3, -4, 0) N throughout: |F| = 5 N (the 3-4-5 triangle); peak = RMS = |component|."""
     n = 100
     log = _log({"F_m_x_N": np.full(n, 3.0), "F_m_y_N": np.full(n, -4.0), "F_m_z_N": np.zeros(n)})
-    peak, rms = _force_stats(log, "F_m")
+    peak, rms = _force_stats(log, F_M)
     for stats in (peak, rms):
         assert stats == pytest.approx({"x": 3.0, "y": 4.0, "z": 0.0, "norm": 5.0}, rel=1e-15)
 
@@ -34,7 +35,7 @@ def test_a_rotating_force_has_rms_amplitude_over_root_two_per_axis_and_a_constan
     A, n = 2.5, 1000
     phase = 2 * np.pi * 7 * np.arange(n) / n  # 7 whole periods
     log = _log({"F_d_x_N": A * np.cos(phase), "F_d_y_N": A * np.sin(phase), "F_d_z_N": np.zeros(n)})
-    peak, rms = _force_stats(log, "F_d")
+    peak, rms = _force_stats(log, F_D)
     assert rms["x"] == pytest.approx(A / math.sqrt(2), rel=1e-12)
     assert rms["y"] == pytest.approx(A / math.sqrt(2), rel=1e-12)
     assert rms["norm"] == pytest.approx(A, rel=1e-12)
@@ -46,14 +47,14 @@ def test_a_force_that_does_not_exist_has_no_statistics():
     """No such column, or a column NaN throughout (a device without a force sensor): None."""
     n = 10
     nan = np.full(n, np.nan)
-    assert _force_stats(_log({"t_s": np.zeros(n)}), "F_m") == (None, None)
-    assert _force_stats(_log({"F_m_x_N": nan, "F_m_y_N": nan, "F_m_z_N": nan}), "F_m") == (None, None)
+    assert _force_stats(_log({"t_s": np.zeros(n)}), F_M) == (None, None)
+    assert _force_stats(_log({"F_m_x_N": nan, "F_m_y_N": nan, "F_m_z_N": nan}), F_M) == (None, None)
 
 
 def test_a_nan_sample_makes_its_axis_and_the_norm_nan():
     """A NaN in one axis (a run stopped as diverged) propagates to that axis and to |F|, not to
     the other axes: the run's status then says diverged (metrics.compute, non-finite metrics)."""
     x = np.array([1.0, np.nan, 1.0])
-    peak, rms = _force_stats(_log({"F_m_x_N": x, "F_m_y_N": np.ones(3), "F_m_z_N": np.zeros(3)}), "F_m")
+    peak, rms = _force_stats(_log({"F_m_x_N": x, "F_m_y_N": np.ones(3), "F_m_z_N": np.zeros(3)}), F_M)
     assert math.isnan(peak["x"]) and math.isnan(peak["norm"]) and math.isnan(rms["x"]) and math.isnan(rms["norm"])
     assert peak["y"] == 1.0 and rms["y"] == 1.0 and peak["z"] == 0.0

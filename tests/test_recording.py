@@ -12,8 +12,8 @@ from rerun.chunk import RrdReader
 from haptic_sim.paths import DEFAULT_MODEL
 from haptic_sim.outputs.recording import FORCE_SCALE_M_PER_N, TIMELINE, body_path, signal_path, write_rrd
 from haptic_sim.outputs.runlog import RunLog
+from haptic_sim.signals import AXES
 
-AXES = "xyz"
 COLUMNS = (
     ["t_s"]
     + [f"{p}_{a}_{u}" for p, u in (("x_ref", "m"), ("P", "m"), ("P_est", "m"), ("F_op", "N"),
@@ -207,7 +207,7 @@ def test_force_arrows_at_the_end_effector(recorded):
     ("nu_m_rad_s", "/signals/internal_motion/nu_m"),
     ("ict_ctrl", "/signals/internal_motion/ict"),
     ("ict", "/signals/ict"),
-    ("foo_bar_3_N", "/signals/foo_bar/3"),
+    ("foo_bar_3_N", "/signals/foo_bar_3_N"),  # a column haptic_sim.signals does not declare
     ("something_else", "/signals/something_else"),
 ])
 def test_signal_paths(column, path):

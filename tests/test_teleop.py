@@ -15,7 +15,7 @@ from haptic_sim.teleop.loop import simulate_teleop as simulate
 from haptic_sim.devices.sloth import dynamics as sloth_dyn
 from haptic_sim.devices.sloth.kinematics import home_q
 from haptic_sim.devices.sloth.params import DEFAULT as SLOTH
-from haptic_sim.outputs import metrics as metrics_mod
+from haptic_sim.teleop import metrics as metrics_mod
 from haptic_sim.paths import REPO_ROOT
 
 FREE = REPO_ROOT / "scenarios/teleop/free_motion.yaml"

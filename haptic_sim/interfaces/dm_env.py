@@ -10,7 +10,8 @@ controller's place:
   force F_d on the operator's hand [N] (frame O), rendered by the scenario's controller
   (the impedance controller of eq. 8.2-8.3 on the haptic interface) in place of its
   virtual environment; its signals are logged as in ``haptic-sim run``.
-- **observation**: exactly the readings the controllers get (controllers.base.Reading):
+- **observation** (each array named and unit-suffixed as its signal in haptic_sim.signals,
+  e.g. ``theta_mot_rad``): exactly the readings the controllers get (controllers.base.Reading):
   ``t`` [s], ``theta_mot`` (resolver angles [rad]) and, on a device with a force sensor,
   ``force`` (the force the knob applies on the hand [N]); plus ``true_state``, MuJoCo's
   state for analysis only (never for a controller): ``qpos``, ``qvel``, the knob's ``P``
@@ -37,6 +38,7 @@ import dm_env
 import numpy as np
 from dm_env import specs
 
+from haptic_sim import signals as S
 from haptic_sim.controllers.base import Reading
 from haptic_sim.config.scenario import Scenario, ScenarioError
 from haptic_sim.cosim import CoSimulation, RunResult, build_controller, warm_up
@@ -149,20 +151,19 @@ class HapticSimEnv(dm_env.Environment):
     # ---- specs -----------------------------------------------------------------------------
     def action_spec(self):
         if self._commanded is not None:
-            return specs.Array((3,), float, name="F_d_N")
+            return _spec(S.F_D)
         i_peak = np.array([m.i_peak for m in self.sim.motors])
-        return specs.BoundedArray((len(i_peak),), float, -i_peak, i_peak, name="i_ref_A")
+        return specs.BoundedArray((len(i_peak),), float, -i_peak, i_peak, name=S.I_REF.array_name)
 
     def observation_spec(self):
         m, n = self.sim.model, len(self.sim.motors)
-        out = {"t": specs.Array((), float, name="t_s"), "theta_mot": specs.Array((n,), float, name="theta_mot_rad")}
+        out = {"t": _spec(S.T), "theta_mot": _spec(S.THETA_MOT, n)}
         if self.sim.force_sensor is not None:
-            out["force"] = specs.Array((3,), float, name="force_N")
+            out["force"] = _spec(S.F_M)
         out["true_state"] = {
             "qpos": specs.Array((m.nq,), float, name="qpos"), "qvel": specs.Array((m.nv,), float, name="qvel"),
-            "P": specs.Array((3,), float, name="P_m"), "V": specs.Array((3,), float, name="V_m_s"),
-            "F_op": specs.Array((3,), float, name="F_op_N"), "i": specs.Array((n,), float, name="i_A"),
-            "tau_m": specs.Array((m.nu,), float, name="tau_m_Nm"),
+            "P": _spec(S.P), "V": _spec(S.V_KNOB), "F_op": _spec(S.F_OP), "i": _spec(S.I_MOT, n),
+            "tau_m": _spec(S.TAU_M, m.nu),  # every actuator's force: the motors', then any passive ones
         }
         return out
 
@@ -186,6 +187,12 @@ class HapticSimEnv(dm_env.Environment):
     def control_timestep(self) -> float:
         """The controller period Tc [s] (one step)."""
         return self.scn.rates.Tc
+
+
+def _spec(signal: S.Signal, n: int | None = None) -> specs.Array:
+    """The spec of a signal as one array: a scalar, three axes or ``n`` indices."""
+    shape = () if signal.shape == "scalar" else (len(signal.indices(n)),)
+    return specs.Array(shape, float, name=signal.array_name)
 
 
 def reading_of(observation: dict) -> Reading:

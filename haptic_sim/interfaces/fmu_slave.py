@@ -8,6 +8,9 @@ controller. One communication step is one or more controller periods Tc (the ste
 must be a whole number of them); the inputs are held over it (ZOH, with the scenario's
 D/A and computation delays).
 
+Every variable but ``diverged`` is a signal of the log schema (haptic_sim.signals), named
+and described by it:
+
 - inputs ``i_ref_<k>_A``: motor current references [A];
 - outputs, at the end of each step (the sample t = k Tc; their start values, "exact", are
   those at the scenario's keyframe, before parameters change): ``theta_mot_<k>_rad`` (the
@@ -64,6 +67,7 @@ class HapticPlant(Fmi2Slave):
         super().__init__(**kwargs)
         if self.resources not in sys.path:  # the packages the FMU carries come first
             sys.path.insert(0, self.resources)
+        from haptic_sim import signals as S
         from haptic_sim.config.scenario import validate_scenario
 
         self._data = json.loads((Path(self.resources) / SCENARIO_FILE).read_text())
@@ -75,22 +79,23 @@ class HapticPlant(Fmi2Slave):
         self._build(self.scn)
         n = len(self.sim.motors)
         self.i_ref = [0.0] * n
-        for k in range(n):
-            self.register_variable(Real(f"i_ref_{k + 1}_A", causality=Fmi2Causality.input,
+        for k, name in enumerate(S.I_REF.columns(n)):
+            self.register_variable(Real(name, causality=Fmi2Causality.input,
                                         variability=Fmi2Variability.continuous, start=0.0,
-                                        description=f"current reference of motor {k + 1} [A]",
+                                        description=_described(name),
                                         getter=lambda k=k: self.i_ref[k],
                                         setter=lambda v, k=k: self.i_ref.__setitem__(k, float(v))))
-        for k in range(n):
-            self.register_variable(Real(f"theta_mot_{k + 1}_rad", causality=Fmi2Causality.output,
+        for k, name in enumerate(S.THETA_MOT.columns(n)):
+            self.register_variable(Real(name, causality=Fmi2Causality.output,
                                         variability=Fmi2Variability.continuous, initial=Fmi2Initial.exact,
-                                        description=f"resolver reading of motor {k + 1} [rad]",
+                                        description=_described(name),
                                         getter=lambda k=k: float(self.sim.reading.theta_mot[k])))
         for j, name in enumerate(self._columns):
-            if name.startswith("i_ref_") or (name.startswith("F_m_") and self.sim.force_sensor is None):
+            signal = S.parse(name).signal
+            if signal is S.I_REF or (signal is S.F_M and self.sim.force_sensor is None):
                 continue  # the inputs; the readings of a force sensor the device lacks
             self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                                        initial=Fmi2Initial.exact, description="as the column of timeseries.parquet",
+                                        initial=Fmi2Initial.exact, description=_described(name),
                                         getter=lambda j=j: float(self._values[j])))
         self.register_variable(Boolean("diverged", causality=Fmi2Causality.output,
                                        variability=Fmi2Variability.discrete, initial=Fmi2Initial.exact,
@@ -105,11 +110,12 @@ class HapticPlant(Fmi2Slave):
                                         setter=lambda v, p=path: self._params.__setitem__(p, v)))
 
     def _build(self, scn) -> None:
+        from haptic_sim import signals as S
         from haptic_sim.cosim import CoSimulation, plant_columns
 
         self.sim = CoSimulation(scn)
         cols = plant_columns(self.sim.pl)
-        block = slice(cols.index("P_x_m"), cols.index("eq_gap_m") + 1)
+        block = slice(cols.index(S.P.column("x")), cols.index(S.EQ_GAP.column()) + 1)
         self._columns = cols[block]
         self._values = [math.nan] * len(self._columns)
         self._update()
@@ -161,6 +167,15 @@ class HapticPlant(Fmi2Slave):
             self.log(f"the plant diverged: {sim.reason}", Fmi2Status.error)
             return False
         return True
+
+
+def _described(column: str) -> str:
+    """The FMU's description of a variable: its signal's meaning and unit (haptic_sim.signals)."""
+    from haptic_sim import signals as S
+
+    c = S.parse(column)
+    index = "" if c.index is None else f", k = {c.index}" if isinstance(c.index, int) else f", {c.index}"
+    return f"{c.signal.meaning}{index} [{c.signal.unit}]"
 
 
 def _value_at(data: dict, path: str):

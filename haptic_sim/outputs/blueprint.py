@@ -19,17 +19,18 @@ from __future__ import annotations
 
 import rerun.blueprint as rrb
 
+from haptic_sim import signals as S
 from haptic_sim.controllers.terms import NAMES as TERMS
 from haptic_sim.outputs.entities import rating_path, signal_path
+from haptic_sim.signals import AXES
 
-AXES = ("x", "y", "z")
 RATINGS = (("C_nom", "nominal"), ("C_max", "peak"))
 """Motor ratings drawn on the torque panels: field of MotorParams, entity name."""
 
 
 def n_motors(columns) -> int:
-    """Motors of a log: the tau_m_<k>_Nm columns."""
-    return sum(1 for c in columns if c.startswith("tau_m_") and c.endswith("_Nm"))
+    """Motors of a log: the columns of its motor torque tau_m."""
+    return sum(1 for c in columns if (p := S.parse(c)) is not None and p.signal is S.TAU_M and not p.slave)
 
 
 def _series(columns, names) -> list[str]:
@@ -49,23 +50,23 @@ def build_blueprint(columns, ratings: bool = False) -> rrb.Blueprint:
     """The blueprint of a recording of a log with ``columns`` (``ratings``: the recording
     carries the motor ratings series)."""
     cols = list(columns)
-    forces = _keep(_plot(f"force {a}", _series(cols, [f"F_d_{a}_N", f"F_m_{a}_N"])) for a in AXES)
-    errors = _keep(_plot(f"force error {a} = F_d - F_m", _series(cols, [f"F_err_{a}_N"])) for a in AXES)
+    forces = _keep(_plot(f"force {a}", _series(cols, [S.F_D.column(a), S.F_M.column(a)])) for a in AXES)
+    errors = _keep(_plot(f"force error {a} = F_d - F_m", _series(cols, [S.F_ERR.column(a)])) for a in AXES)
     n = n_motors(cols)
-    torques = _keep(_plot(f"motor {k} torque", _series(cols, [f"tau_m_{k}_Nm"])
+    torques = _keep(_plot(f"motor {k} torque", _series(cols, [S.TAU_M.column(k)])
                           + ([rating_path(k, name, s) for _, name in RATINGS for s in ("pos", "neg")]
                              if ratings else []))
                     for k in range(1, n + 1))
-    terms = _keep(_plot(f"motor {k}: terms of eq. 8.2", _series(cols, [f"{t}_{k}_Nm" for t in TERMS]))
+    terms = _keep(_plot(f"motor {k}: terms of eq. 8.2", _series(cols, [S.TERMS[t].column(k) for t in TERMS]))
                   for k in range(1, n + 1))
-    posture = _keep([_plot("median-base angle θm [rad]", _series(cols, ["theta_m_rad"])),
-                     _plot("inverse condition number of J (ICT)", _series(cols, ["ict"]))])
+    posture = _keep([_plot("median-base angle θm [rad]", _series(cols, [S.THETA_M.column()])),
+                     _plot("inverse condition number of J (ICT)", _series(cols, [S.ICT.column()]))])
     tabs = []
-    if "P_ref_x_m" in cols:  # a position-controlled device: report.png's tracking panels first
-        platform = _keep(_plot(f"platform {a}", _series(cols, [f"P_ref_{a}_m", f"P_{a}_m"])) for a in AXES)
-        track = _keep(_plot(f"tracking error {a}", _series(cols, [f"track_err_{a}_m"])) for a in AXES)
-        speeds = _keep(_plot(f"motor {k} speed", _series(cols, [f"omega_mot_{k}_rad_s"])) for k in range(1, n + 1))
-        closure = _keep([_plot("closure and tilt", _series(cols, ["eq_gap_m", "tilt_rad"]))])
+    if S.P_REF.column("x") in cols:  # a position-controlled device: report.png's tracking panels first
+        platform = _keep(_plot(f"platform {a}", _series(cols, [S.P_REF.column(a), S.P.column(a)])) for a in AXES)
+        track = _keep(_plot(f"tracking error {a}", _series(cols, [S.TRACK_ERR_AXES.column(a)])) for a in AXES)
+        speeds = _keep(_plot(f"motor {k} speed", _series(cols, [S.OMEGA_MOT.column(k)])) for k in range(1, n + 1))
+        closure = _keep([_plot("closure and tilt", _series(cols, [S.EQ_GAP.column(), S.TILT.column()]))])
         tabs.append(rrb.Vertical(*_keep([rrb.Horizontal(*platform) if platform else None,
                                          rrb.Horizontal(*track) if track else None,
                                          rrb.Horizontal(*speeds, *closure) if speeds or closure else None]),

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from haptic_sim import signals as S
 from haptic_sim.controllers.terms import TERMS
 from haptic_sim.engine.motors import KOLLMORGEN_1214, KOLLMORGEN_1514
 from haptic_sim.outputs import tracking_figure
@@ -19,6 +20,7 @@ from haptic_sim.outputs.files import atomic_output
 from haptic_sim.outputs.panels import finish, series
 from haptic_sim.outputs.raster import Figure, grid
 from haptic_sim.outputs.runlog import RunLog
+from haptic_sim.signals import AXES
 
 DEFAULT_RATINGS = {
     "C_nom": [KOLLMORGEN_1214.C_nom] * 3 + [KOLLMORGEN_1514.C_nom],
@@ -26,17 +28,15 @@ DEFAULT_RATINGS = {
 }
 """Motor torque ratings [N·m] of Fig. 2.10: 1214 for motors 1-3, 1514 for motor 4."""
 
-_AXES = ("x", "y", "z")
-
 
 def _forces(axes, log: RunLog) -> None:
-    for a in _AXES:
+    for a in AXES:
         ax = next(axes)
-        series(ax, log, f"F_d_{a}_N", f"F_d,{a} desired", color="C0")
-        series(ax, log, f"F_m_{a}_N", f"F_m,{a} measured", color="C1", alpha=0.8)
+        series(ax, log, S.F_D.column(a), f"F_d,{a} desired", color="C0")
+        series(ax, log, S.F_M.column(a), f"F_m,{a} measured", color="C1", alpha=0.8)
         finish(ax, f"force {a}", "F [N]")
         ax = next(axes)
-        col = f"F_err_{a}_N"
+        col = S.F_ERR.column(a)
         if col in log.index and np.isfinite(log.column(col)).any():  # all NaN: no force sensor
             peak = np.nanmax(np.abs(log.column(col)))
             series(ax, log, col, f"F_err,{a} (max |·| = {peak:.3g} N)", color="C3")
@@ -46,7 +46,7 @@ def _forces(axes, log: RunLog) -> None:
 def _torques(axes, log: RunLog, ratings: dict) -> None:
     for k in range(len(ratings["C_nom"])):
         ax = next(axes)
-        series(ax, log, f"tau_m_{k + 1}_Nm", f"tau_m,{k + 1}", color="C2")
+        series(ax, log, S.TAU_M.column(k + 1), f"tau_m,{k + 1}", color="C2")
         for key, style in (("C_nom", "--"), ("C_max", ":")):
             c = ratings[key][k]
             ax.axhline(c, color="k", ls=style, lw=0.8, label=f"±{key} = {c:g} N·m")
@@ -55,23 +55,23 @@ def _torques(axes, log: RunLog, ratings: dict) -> None:
 
 
 CONTRIBUTIONS = tuple((t.name, f"{t.name} {t.label}") for t in TERMS)
-"""The terms of eq. 8.2 as the controller logs them (``<name>_<k>_Nm``), with their labels."""
+"""The terms of eq. 8.2 (their signals' names, haptic_sim.signals.TERMS), with their labels."""
 
 
 def _contributions(axes, log: RunLog) -> None:
     for k in range(4):
         ax = next(axes)
         for j, (name, label) in enumerate(CONTRIBUTIONS):
-            series(ax, log, f"{name}_{k + 1}_Nm", label, color=f"C{j}")
+            series(ax, log, S.TERMS[name].column(k + 1), label, color=f"C{j}")
         finish(ax, f"motor {k + 1}: terms of eq. 8.2", "tau [N·m]")
 
 
 def _posture(axes, log: RunLog) -> None:
     ax = next(axes)
-    series(ax, log, "theta_m_rad", "theta_m", scale=180.0 / np.pi, color="C4")
+    series(ax, log, S.THETA_M.column(), "theta_m", scale=180.0 / np.pi, color="C4")
     finish(ax, "median-base angle theta_m", "theta_m [deg]")
     ax = next(axes)
-    series(ax, log, "ict", "ICT", color="C5")
+    series(ax, log, S.ICT.column(), "ICT", color="C5")
     finish(ax, "inverse condition number of J", "ICT [-]")
 
 

@@ -22,6 +22,7 @@ import rerun as rr
 from haptic_sim.outputs.blueprint import build_blueprint
 from haptic_sim.engine.motors import ratings_of
 from haptic_sim.outputs.recording import send_ratings, send_rows, send_static, send_trail
+from haptic_sim.signals import T
 
 EVERY_S = 0.5
 """Wall-clock time between two batches [s], at least."""
@@ -46,7 +47,7 @@ class LiveStream:
 
     def start(self, sim) -> None:
         log = sim.log
-        self._live = [c for c in log.columns if c != "t_s" and c not in sim.post_columns]
+        self._live = [c for c in log.columns if c != T.column() and c not in sim.post_columns]
         self.ratings = ratings_of(sim.motors)
         blueprint = build_blueprint(log.columns, ratings=True)
         rec = self.rec = rr.RecordingStream(self.application_id, recording_id=str(uuid.uuid4()))

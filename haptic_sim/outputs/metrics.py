@@ -1,19 +1,22 @@
-"""Headline figures of a run (metrics.json), computed from its log."""
+"""Headline figures of a run (metrics.json), computed from its log: :func:`compute` for a
+run of one plant; :func:`guarded` is the contract every run kind's metrics keep (a
+teleoperation run's are haptic_sim.teleop.metrics')."""
 from __future__ import annotations
 
 import numpy as np
 
-AXES = ("x", "y", "z")
+from haptic_sim import signals as S
+from haptic_sim.signals import AXES
 
 
-def _force_stats(log, prefix: str) -> tuple[dict | None, dict | None]:
-    """(max |.|, RMS) of the force ``prefix``_{x,y,z}_N along each axis and of its norm,
+def _force_stats(log, force: S.Signal) -> tuple[dict | None, dict | None]:
+    """(max |.|, RMS) of a per-axis ``force`` along each axis and of its norm,
     each {"x", "y", "z", "norm"}; (None, None) where the quantity does not exist: no such
     column, or a column that is NaN throughout (a device without a force sensor). One pass
     over the four series (a series at a time: each reduction sums as NumPy does a 1-D one)."""
-    if f"{prefix}_x_N" not in log.index:
+    if force.column("x") not in log.index:
         return None, None
-    cols = log.data[: log.n, [log.index[f"{prefix}_{a}_N"] for a in AXES]].T  # (3, n)
+    cols = log.data[: log.n, [log.index[c] for c in force.columns()]].T  # (3, n)
     if cols.size and np.isnan(cols).all():
         return None, None
     keys = (*AXES, "norm")
@@ -48,13 +51,18 @@ def non_finite(data, prefix: str = "") -> list[str]:
 
 
 def compute(result, scenario) -> dict:
-    """The metrics of a run.  A run whose log the metrics cannot digest (an exception on a
-    wild state) or whose metrics are not all finite numbers is ``diverged`` with the reason:
-    a status ``ok`` always comes with finite metrics (docs/robustness.md)."""
-    if scenario.teleop is not None:  # a master-slave run: haptic_sim.teleop.metrics
-        from haptic_sim.teleop.metrics import compute as of_run
-    else:
-        of_run = _compute
+    """The metrics of a run of one plant (:func:`guarded`)."""
+    if scenario.teleop is not None:
+        raise ValueError(f"scenario {scenario.name!r} is a teleoperation run: haptic_sim.teleop.metrics.compute "
+                         "computes its metrics")
+    return guarded(_compute, result, scenario)
+
+
+def guarded(of_run, result, scenario) -> dict:
+    """``of_run(result, scenario)``, the metrics of a run, kept to their contract: a run whose
+    log the metrics cannot digest (an exception on a wild state) or whose metrics are not
+    all finite numbers is ``diverged`` with the reason; a status ``ok`` always comes with
+    finite metrics (docs/robustness.md)."""
     try:
         with np.errstate(all="ignore"):
             m = of_run(result, scenario)
@@ -75,14 +83,13 @@ def _compute(result, scenario) -> dict:
     log = result.log
     motors = result.motors
     n = len(motors)
-    tau = np.stack([log.column(f"tau_m_{k}_Nm") for k in range(1, n + 1)], axis=1)
-    omega = np.stack([log.column(f"omega_mot_{k}_rad_s") for k in range(1, n + 1)], axis=1)
-    # the haptic interface's device fills "ict" after the run (its simulated.ict_series)
-    ict = log.column("ict") if "ict" in log.index else np.full(log.n, np.nan)
-    step = log.column("controller_step_us")[1:]  # the first call includes warm-up
+    tau, omega = _per_motor(log, S.TAU_M, n), _per_motor(log, S.OMEGA_MOT, n)
+    # the haptic interface's device fills the ICT after the run (its simulated.ict_series)
+    ict = log.column(S.ICT.column()) if S.ICT.column() in log.index else np.full(log.n, np.nan)
+    step = log.column(S.CONTROLLER_STEP.column())[1:]  # the first call includes warm-up
     step = step[np.isfinite(step)]
-    theta_m = log.column("theta_m_rad") if "theta_m_rad" in log.index else None
-    err, err_true, measured = (_force_stats(log, p) for p in ("F_err", "F_err_true", "F_m"))
+    theta_m = log.column(S.THETA_M.column()) if S.THETA_M.column() in log.index else None
+    err, err_true, measured = (_force_stats(log, f) for f in (S.F_ERR, S.F_ERR_TRUE, S.F_M))
     return {
         "scenario": scenario.name,
         "status": result.status,
@@ -96,7 +103,7 @@ def _compute(result, scenario) -> dict:
         "force_error_true_rms_N": err_true[1],
         "force_measured_max_N": measured[0],
         "force_measured_rms_N": measured[1],
-        "force_desired_max_N": _force_stats(log, "F_d")[0],
+        "force_desired_max_N": _force_stats(log, S.F_D)[0],
         "motor_torque_rms_Nm": [_rms(tau[:, k]) for k in range(n)],
         "motor_torque_max_Nm": [_max_abs(tau[:, k]) for k in range(n)],
         "motor_torque_nominal_Nm": [m.C_nom for m in motors],
@@ -107,7 +114,7 @@ def _compute(result, scenario) -> dict:
         "ict_mean": float(np.nanmean(ict)) if np.isfinite(ict).any() else None,
         "theta_m_range_deg": (None if theta_m is None else
                               [float(np.degrees(np.min(theta_m))), float(np.degrees(np.max(theta_m)))]),
-        "constraint_violation_max_m": _max_abs(log.column("eq_gap_m")),
+        "constraint_violation_max_m": _max_abs(log.column(S.EQ_GAP.column())),
         "controller_step_us": {"p50": float(np.percentile(step, 50)) if step.size else None,
                                "p99": float(np.percentile(step, 99)) if step.size else None},
         "samples": int(log.n),
@@ -116,24 +123,29 @@ def _compute(result, scenario) -> dict:
     }
 
 
+def _per_motor(log, signal: S.Signal, n: int) -> np.ndarray:
+    """The (samples, n) series of a per-motor signal."""
+    return np.stack([log.column(c) for c in signal.columns(n)], axis=1)
+
+
 def tracking_metrics(log, motors) -> dict:
     """For a position-controlled device (a log with the tracking error ``track_err_m``, e.g.
     the S.L.O.T.H.): the platform tracking error, the platform tilt and whether the duty is
     within the motors' ratings (RMS torque <= the continuous C_nom, peak <= C_max, speed <=
     the catalogue's speed_max_rpm). Empty for other devices."""
-    if "track_err_m" not in log.index or not np.isfinite(log.column("track_err_m")).any():
+    track_err = S.TRACK_ERR.column()
+    if track_err not in log.index or not np.isfinite(log.column(track_err)).any():
         return {}
     n = len(motors)
-    tau = np.stack([log.column(f"tau_m_{k}_Nm") for k in range(1, n + 1)], axis=1)
-    omega = np.stack([log.column(f"omega_mot_{k}_rad_s") for k in range(1, n + 1)], axis=1)
+    tau, omega = _per_motor(log, S.TAU_M, n), _per_motor(log, S.OMEGA_MOT, n)
     rms, peak = np.sqrt(np.mean(tau**2, axis=0)), np.max(np.abs(tau), axis=0)
     rpm = np.max(np.abs(omega), axis=0) * 60 / (2 * np.pi)
-    err = log.column("track_err_m")
+    err = log.column(track_err)
     return {
         "tracking_error_max_m": _max_abs(err),
         "tracking_error_rms_m": _rms(err),
-        "tracking_error_axes_max_m": {a: _max_abs(log.column(f"track_err_{a}_m")) for a in AXES},
-        "tilt_max_rad": _max_abs(log.column("tilt_rad")) if "tilt_rad" in log.index else None,
+        "tracking_error_axes_max_m": {a: _max_abs(log.column(S.TRACK_ERR_AXES.column(a))) for a in AXES},
+        "tilt_max_rad": _max_abs(log.column(S.TILT.column())) if S.TILT.column() in log.index else None,
         "within_ratings": bool(np.all(rms <= [m.C_nom for m in motors]) and np.all(peak <= [m.C_max for m in motors])
                                and np.all(rpm <= [m.speed_max_rpm for m in motors])),
     }

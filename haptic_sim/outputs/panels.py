@@ -6,6 +6,7 @@ import numpy as np
 
 from haptic_sim.outputs.raster import Panel
 from haptic_sim.outputs.runlog import RunLog
+from haptic_sim.signals import T
 
 MAX_POINTS = 2000
 """Most points drawn per trace: 1000 bins of a minimum and a maximum each (a panel is about
@@ -30,11 +31,11 @@ def envelope(t: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS) -> tupl
 
 
 def series(ax: Panel, log: RunLog, column: str, label: str, scale: float = 1.0, **style) -> np.ndarray | None:
-    """Plot ``column`` against t_s if the log has it (its :func:`envelope`); return the
+    """Plot ``column`` against the time t if the log has it (its :func:`envelope`); return the
     plotted values."""
     if column not in log.index:
         return None
-    t, y = envelope(log.column("t_s"), log.column(column) * scale)
+    t, y = envelope(log.column(T.column()), log.column(column) * scale)
     ax.plot(t, y, label=label, lw=1.0, **style)
     return y
 

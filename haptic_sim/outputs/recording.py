@@ -31,17 +31,16 @@ import mujoco
 import numpy as np
 import rerun as rr
 
+from haptic_sim import signals as S
 from haptic_sim.outputs.blueprint import RATINGS, build_blueprint
 from haptic_sim.outputs.entities import rating_path, signal_path
 from haptic_sim.outputs.files import atomic_output
 from haptic_sim.outputs.runlog import RunLog
 
 TIMELINE = "sim_time"
-"""Name of the Rerun time line; values are the ``t_s`` column, in seconds."""
+"""Name of the Rerun time line; values are the time column t (haptic_sim.signals.T), in seconds."""
 FORCE_SCALE_M_PER_N = 0.005
 """Length of the force arrows: 5 mm per newton (10 N -> 5 cm)."""
-
-_AXES = ("x", "y", "z")
 
 
 def body_path(model: mujoco.MjModel, body_id: int) -> str:
@@ -91,10 +90,10 @@ def _geom_archetypes(model: mujoco.MjModel, body_id: int) -> list:
 ALL = slice(None)
 
 
-def _vec3(log: RunLog, prefix: str, suffix: str, rows: slice = ALL) -> np.ndarray | None:
-    """Columns ``<prefix>_x<suffix>``, ``_y``, ``_z`` (their ``rows``) as an (n, 3) array, or
-    None if any is missing."""
-    names = [f"{prefix}_{a}{suffix}" for a in _AXES]
+def _vec3(log: RunLog, signal: S.Signal, rows: slice = ALL) -> np.ndarray | None:
+    """The columns x, y, z of a per-axis signal (their ``rows``) as an (n, 3) array, or None
+    if any is missing."""
+    names = signal.columns()
     if not all(c in log.index for c in names):
         return None
     return np.column_stack([log.column(c)[rows] for c in names])
@@ -108,20 +107,20 @@ def send_static(rec: rr.RecordingStream, model: mujoco.MjModel, columns) -> None
         for arch in _geom_archetypes(model, b):
             rec.log(body_path(model, b), arch, static=True)
     has = set(columns).issuperset
-    if has(f"x_ref_{a}_m" for a in _AXES):
+    if has(S.X_REF.columns()):
         rec.log("/world/hand/x_ref", rr.Points3D.from_fields(radii=0.004, colors=(40, 120, 255)), static=True)
-    if has(f"P_{a}_m" for a in _AXES):
+    if has(S.P.columns()):
         rec.log("/world/end_effector/P", rr.Points3D.from_fields(radii=0.004, colors=(230, 60, 60)), static=True)
-        for name, prefix, color in _ARROWS:
-            if has(f"{prefix}_{a}_N" for a in _AXES):
+        for name, force, color in _ARROWS:
+            if has(force.columns()):
                 rec.log(f"/world/forces/{name}", rr.Arrows3D.from_fields(colors=color, radii=0.0015), static=True)
     for column in columns:
-        if column != "t_s":
+        if column != S.T.column():
             rec.log(signal_path(column), rr.SeriesLines(names=column), static=True)
 
 
-_ARROWS = (("operator", "F_op", (255, 150, 0)), ("desired", "F_d", (0, 200, 120)))
-"""The force arrows at P: entity name, column family, colour."""
+_ARROWS = (("operator", S.F_OP, (255, 150, 0)), ("desired", S.F_D, (0, 200, 120)))
+"""The force arrows at P: entity name, force signal, colour."""
 
 
 def send_rows(rec: rr.RecordingStream, model: mujoco.MjModel, log: RunLog, rows: slice = ALL,
@@ -129,22 +128,22 @@ def send_rows(rec: rr.RecordingStream, model: mujoco.MjModel, log: RunLog, rows:
     """The samples ``rows`` of the log: body poses (``poses``), the end-effector point and
     force arrows, the hand reference and the scalar series of ``columns`` (default: all but
     t_s; the points and arrows go with their columns), one call per entity."""
-    sim_time = rr.TimeColumn(TIMELINE, duration=log.column("t_s")[rows])
+    sim_time = rr.TimeColumn(TIMELINE, duration=log.column(S.T.column())[rows])
     for b in range(1, model.nbody if poses else 1):
         rec.send_columns(body_path(model, b), indexes=[sim_time], columns=rr.Transform3D.columns(
             translation=log.body_xpos[: log.n][rows, b], quaternion=_xyzw(log.body_xquat[: log.n][rows, b])))
-    columns = [c for c in log.columns if c != "t_s"] if columns is None else columns
+    columns = [c for c in log.columns if c != S.T.column()] if columns is None else columns
     wanted = set(columns)
-    p = _vec3(log, "P", "_m", rows)
-    if p is not None and "P_x_m" in wanted:
+    p = _vec3(log, S.P, rows)
+    if p is not None and S.P.column("x") in wanted:
         rec.send_columns("/world/end_effector/P", indexes=[sim_time], columns=rr.Points3D.columns(positions=p))
-        for name, prefix, _ in _ARROWS:
-            f = _vec3(log, prefix, "_N", rows)
-            if f is not None and f"{prefix}_x_N" in wanted:
+        for name, force, _ in _ARROWS:
+            f = _vec3(log, force, rows)
+            if f is not None and force.column("x") in wanted:
                 rec.send_columns(f"/world/forces/{name}", indexes=[sim_time], columns=rr.Arrows3D.columns(
                     origins=p, vectors=f * FORCE_SCALE_M_PER_N))
-    x_ref = _vec3(log, "x_ref", "_m", rows)
-    if x_ref is not None and "x_ref_x_m" in wanted:
+    x_ref = _vec3(log, S.X_REF, rows)
+    if x_ref is not None and S.X_REF.column("x") in wanted:
         rec.send_columns("/world/hand/x_ref", indexes=[sim_time], columns=rr.Points3D.columns(positions=x_ref))
     for column in columns:
         rec.send_columns(signal_path(column), indexes=[sim_time],
@@ -153,7 +152,7 @@ def send_rows(rec: rr.RecordingStream, model: mujoco.MjModel, log: RunLog, rows:
 
 def send_trail(rec: rr.RecordingStream, log: RunLog) -> None:
     """The whole path of the hand reference, as a static line (once the run is over)."""
-    x_ref = _vec3(log, "x_ref", "_m")
+    x_ref = _vec3(log, S.X_REF)
     if x_ref is not None:
         rec.log("/world/hand/trail", rr.LineStrips3D([x_ref], radii=0.0008, colors=(40, 120, 255)), static=True)
 
@@ -162,7 +161,7 @@ def send_ratings(rec: rr.RecordingStream, log: RunLog, ratings: dict) -> None:
     """±C_nom and ±C_max per motor as two-point constant series over the run."""
     if not log.n:
         return
-    t = log.column("t_s")
+    t = log.column(S.T.column())
     ends = rr.TimeColumn(TIMELINE, duration=[t[0], t[-1]])
     for key, name in RATINGS:
         for k, c in enumerate(ratings[key], start=1):

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from haptic_sim import signals as S
 from haptic_sim.config.scenario import validate_scenario
 from haptic_sim.controllers.cartesian_impedance import CartesianImpedance
 from haptic_sim.cosim import CoSimulation, build_controller
@@ -50,18 +51,8 @@ from .channel import DelayLine
 from .coupling import MasterCoupling, Mapping, SlaveCoupling
 from .slave import SlavePlant
 
-AXES = ("x", "y", "z")
-
-
-def _v(prefix, unit):
-    return [f"{prefix}_{a}_{unit}" for a in AXES]
-
-
 #: the teleoperation columns (besides the two plants' own)
-TELEOP_COLUMNS = (*_v("F_e", "N"), *_v("F_e_meas", "N"), *_v("x_s_ref", "m"), *_v("x_m_map", "m"), *_v("F_s_cmd", "N"),
-                  "age_ms_fwd_s", "age_ms_back_s", *_v("F_master_raw", "N"),
-                  "E_in_master_J", "E_out_master_J", "E_diss_master_J", "W_master_J",
-                  "E_in_slave_J", "E_out_slave_J", "E_diss_slave_J", "W_slave_J", *_v("drift_s", "m"))
+TELEOP_COLUMNS = tuple(c for sig in S.TELEOP for c in sig.columns())
 
 
 @dataclass
@@ -210,7 +201,7 @@ def _simulate(scn, progress) -> TeleopResult:
         status, reason = master.status, master.reason
     log = _join(m_res.log, s_res.log, extra[:n_extra])
     return TeleopResult(status, reason, log, master.model, slave.model, master.model.nbody, wall,
-                        log.column("t_s")[-1] if log.n else 0.0, master.motors, sl.motors, mapping)
+                        log.column(S.T.column())[-1] if log.n else 0.0, master.motors, sl.motors, mapping)
 
 
 def _join(m_log: RunLog, s_log: RunLog, extra: np.ndarray) -> RunLog:
@@ -218,8 +209,8 @@ def _join(m_log: RunLog, s_log: RunLog, extra: np.ndarray) -> RunLog:
     dropped), the teleoperation columns; the poses of both models' bodies (names prefixed
     ``master/`` and ``slave/``, as in the composed scene)."""
     n = min(m_log.n, s_log.n, len(extra))
-    s_cols = [c for c in s_log.columns if c != "t_s"]
-    columns = list(m_log.columns) + [f"s_{c}" for c in s_cols] + list(TELEOP_COLUMNS)
+    s_cols = [c for c in s_log.columns if c != S.T.column()]
+    columns = list(m_log.columns) + [S.slave_column(c) for c in s_cols] + list(TELEOP_COLUMNS)
     log = RunLog(columns, n, m_log.n_bodies + s_log.n_bodies,
                  [f"master/{b}" for b in m_log.body_names] + [f"slave/{b}" for b in s_log.body_names])
     s_idx = [s_log.index[c] for c in s_cols]

@@ -22,13 +22,16 @@ from __future__ import annotations
 
 import numpy as np
 
-AXES = ("x", "y", "z")
+from haptic_sim import signals as S
+from haptic_sim.outputs.metrics import guarded
+
 #: contact samples count as settled (for the transparency fit) after this long in contact [s]
 SETTLE_S = 0.1
 
 
-def _vec(log, prefix, unit):
-    return np.stack([log.column(f"{prefix}_{a}_{unit}") for a in AXES], axis=1)
+def _vec(log, signal: S.Signal, slave: bool = False):
+    """The (n, 3) series of a per-axis signal (``slave``: the slave's)."""
+    return np.stack([log.column(S.slave_column(c) if slave else c) for c in signal.columns()], axis=1)
 
 
 def _stats(x):
@@ -55,32 +58,38 @@ def _settled(flags: np.ndarray, n: int) -> np.ndarray:
 
 
 def compute(result, scenario) -> dict:
+    """The metrics of a teleoperation run (haptic_sim.outputs.metrics.guarded: ``diverged``
+    where they cannot be computed or are not finite)."""
+    return guarded(_compute, result, scenario)
+
+
+def _compute(result, scenario) -> dict:
     log, tp = result.log, scenario.teleop
     k_f = tp.mapping.force_scale
-    F_h = -_vec(log, "F_op", "N")
-    F_e = _vec(log, "F_e", "N")
-    e = _vec(log, "s_P", "m") - _vec(log, "x_m_map", "m")
+    F_h = -_vec(log, S.F_OP)
+    F_e = _vec(log, S.F_E)
+    e = _vec(log, S.P, slave=True) - _vec(log, S.X_M_MAP)
     e_n = np.linalg.norm(e, axis=1)
     contact = np.linalg.norm(F_e, axis=1) >= tp.contact_threshold_N
     free = ~contact
     err = np.linalg.norm(F_h - k_f * F_e, axis=1)
     den = float(np.sum(F_e[contact] ** 2))
     ratio = float(np.sum(F_h[contact] * F_e[contact]) / (k_f * den)) if den > 0 else None
-    tip_z = log.column("s_P_z_m") - tp.slave.probe_length_m
-    x_map_z = log.column("x_m_map_z_m")
+    tip_z = log.column(S.slave_column(S.P.column("z"))) - tp.slave.probe_length_m
+    x_map_z = log.column(S.X_M_MAP.column("z"))
     # the stiffnesses as positive numbers: pressing down (z decreasing) raises F_z
-    settled = _settled(contact, int(round(SETTLE_S / (log.column("t_s")[1] - log.column("t_s")[0]))) if log.n > 1 else 1)
+    settled = _settled(contact, int(round(SETTLE_S / (log.column(S.T.column())[1] - log.column(S.T.column())[0]))) if log.n > 1 else 1)
     K_felt = _slope(x_map_z[settled], F_h[settled, 2])
     K_env = _slope(tip_z[settled], F_e[settled, 2])
     K_felt = -K_felt if K_felt is not None else None
     K_env = -K_env if K_env is not None else None
-    E = {k: float(log.column(c)[-1]) for k, c in (("dissipated_master_J", "E_diss_master_J"),
-                                                  ("dissipated_slave_J", "E_diss_slave_J"),
-                                                  ("in_master_J", "E_in_master_J"), ("out_master_J", "E_out_master_J"),
-                                                  ("in_slave_J", "E_in_slave_J"), ("out_slave_J", "E_out_slave_J"))}
+    E = {k: float(log.column(sig.column())[-1]) for k, sig in (
+        ("dissipated_master_J", S.E_DISS_MASTER), ("dissipated_slave_J", S.E_DISS_SLAVE),
+        ("in_master_J", S.E_IN_MASTER), ("out_master_J", S.E_OUT_MASTER),
+        ("in_slave_J", S.E_IN_SLAVE), ("out_slave_J", S.E_OUT_SLAVE))}
     E["dissipated_J"] = E["dissipated_master_J"] + E["dissipated_slave_J"]
-    E["observer_min_master_J"] = float(np.min(log.column("W_master_J")))
-    E["observer_min_slave_J"] = float(np.min(log.column("W_slave_J")))
+    E["observer_min_master_J"] = float(np.min(log.column(S.W_MASTER.column())))
+    E["observer_min_slave_J"] = float(np.min(log.column(S.W_SLAVE.column())))
     return {
         "scenario": scenario.name,
         "status": result.status,
@@ -103,10 +112,11 @@ def compute(result, scenario) -> dict:
         "transparency": {"stiffness_felt_N_per_m": K_felt, "stiffness_environment_N_per_m": K_env,
                          "ratio": (K_felt / K_env) if K_felt is not None and K_env else None},
         "stabiliser_energy": E,
-        "constraint_violation_max_m": {"master": float(np.max(log.column("eq_gap_m"))),
-                                       "slave": float(np.max(log.column("s_eq_gap_m")))},
-        "slave_motor_torque_max_Nm": [float(np.max(np.abs(log.column(f"s_tau_m_{k}_Nm")))) for k in (1, 2, 3)],
+        "constraint_violation_max_m": {"master": float(np.max(log.column(S.EQ_GAP.column()))),
+                                       "slave": float(np.max(log.column(S.slave_column(S.EQ_GAP.column()))))},
+        "slave_motor_torque_max_Nm": [float(np.max(np.abs(log.column(S.slave_column(c)))))
+                                      for c in S.TAU_M.columns(len(result.slave_motors))],
         "slave_motor_torque_peak_Nm": [m.C_max for m in result.slave_motors],
-        "master_motor_torque_max_Nm": [float(np.max(np.abs(log.column(f"tau_m_{k}_Nm")))) for k in (1, 2, 3, 4)],
+        "master_motor_torque_max_Nm": [float(np.max(np.abs(log.column(c)))) for c in S.TAU_M.columns(len(result.motors))],
         "master_motor_torque_peak_Nm": [m.C_max for m in result.motors],
     }

@@ -26,30 +26,24 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from haptic_sim import signals as S
 from haptic_sim.outputs.files import atomic_output
 from haptic_sim.outputs.recording import TIMELINE, _geom_archetypes, _xyzw, show
+from haptic_sim.signals import AXES
 
 from .scene import MASTER_BASE, SLAVE_BASE, build_scene_spec
 
-AXES = ("x", "y", "z")
 FORCE_SCALE_M_PER_N = 0.005  #: 5 mm of arrow per newton
-_SLAVE = ("s_", "F_e", "x_s_ref", "x_m_map", "F_s_cmd", "drift_s")
-_CHANNEL = ("age_ms",)
-_STAB = ("E_", "W_", "F_master_raw")
-
-
-def group_of(column: str) -> str:
-    if column.startswith(_CHANNEL):
-        return "channel"
-    if column.startswith(_STAB):
-        return "stabiliser"
-    if column.startswith(_SLAVE):
-        return "slave"
-    return "master"
 
 
 def signal_path(column: str) -> str:
-    return f"/signals/{group_of(column)}/{column}"
+    """``/signals/<group>/<column>``: a teleoperation signal's own path (its group: slave,
+    channel or stabiliser; haptic_sim.signals.TELEOP), ``/signals/slave/...`` for the slave's
+    columns, ``/signals/master/...`` for the master's."""
+    c = S.parse(column)
+    if c is not None and c.signal in S.TELEOP:
+        return c.signal.path(c.index)
+    return f"/signals/{'slave' if c is not None and c.slave else 'master'}/{column}"
 
 
 def compare_path(what: str, axis: str) -> str:
@@ -77,8 +71,9 @@ def build_blueprint() -> rrb.Blueprint:
                          collapse_panels=False)
 
 
-def _vec(log, prefix, unit):
-    return np.column_stack([log.column(f"{prefix}_{a}_{unit}") for a in AXES])
+def _vec(log, signal: S.Signal, slave: bool = False):
+    """The (n, 3) series of a per-axis signal (``slave``: the slave's)."""
+    return np.column_stack([log.column(S.slave_column(c) if slave else c) for c in signal.columns()])
 
 
 def write_teleop_rrd(path, result, scn, spawn: bool = False) -> Path:
@@ -94,7 +89,7 @@ def write_teleop_rrd(path, result, scn, spawn: bool = False) -> Path:
         try:
             rec.send_recording_name(scn.name)
             rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-            t = rr.TimeColumn(TIMELINE, duration=log.column("t_s"))
+            t = rr.TimeColumn(TIMELINE, duration=log.column(S.T.column()))
             for arch in _geom_archetypes(scene, 0):
                 rec.log("/scene/fixed", arch, static=True)
             for b in range(1, scene.nbody):
@@ -109,13 +104,13 @@ def write_teleop_rrd(path, result, scn, spawn: bool = False) -> Path:
                     rec.log(ent, arch, static=True)
                 rec.send_columns(ent, indexes=[t], columns=rr.Transform3D.columns(
                     translation=log.body_xpos[: log.n, k] + offset, quaternion=_xyzw(log.body_xquat[: log.n, k])))
-            P, x_ref = _vec(log, "P", "m") + MASTER_BASE, _vec(log, "x_ref", "m") + MASTER_BASE
-            P_s = _vec(log, "s_P", "m") + SLAVE_BASE
+            P, x_ref = _vec(log, S.P) + MASTER_BASE, _vec(log, S.X_REF) + MASTER_BASE
+            P_s = _vec(log, S.P, slave=True) + SLAVE_BASE
             tip = P_s + np.array([0.0, 0.0, -scn.teleop.slave.probe_length_m])
-            F_h, F_d, F_e = -_vec(log, "F_op", "N"), _vec(log, "F_d", "N"), _vec(log, "F_e", "N")
+            F_h, F_d, F_e = -_vec(log, S.F_OP), _vec(log, S.F_D), _vec(log, S.F_E)
             for ent, pts, color in (("/master/markers/hand", x_ref, (40, 120, 255)), ("/master/markers/knob", P, (230, 60, 60)),
                                     ("/slave/markers/wrist", P_s, (230, 60, 60)),
-                                    ("/slave/markers/reference", _vec(log, "x_s_ref", "m") + SLAVE_BASE, (40, 120, 255))):
+                                    ("/slave/markers/reference", _vec(log, S.X_S_REF) + SLAVE_BASE, (40, 120, 255))):
                 rec.send_columns(ent, indexes=[t], columns=rr.Points3D.columns(positions=pts))
                 rec.log(ent, rr.Points3D.from_fields(radii=0.005, colors=color), static=True)
             for ent, origin, F, color in (("/master/forces/felt", P, F_h, (255, 150, 0)),
@@ -125,15 +120,15 @@ def write_teleop_rrd(path, result, scn, spawn: bool = False) -> Path:
                                                                                 vectors=F * FORCE_SCALE_M_PER_N))
                 rec.log(ent, rr.Arrows3D.from_fields(colors=color, radii=0.002), static=True)
             k_f = scn.teleop.mapping.force_scale
-            x_m = _vec(log, "x_m_map", "m")
+            x_m = _vec(log, S.X_M_MAP)
             for i, a in enumerate(AXES):
                 for what, series in (("felt_N", F_h[:, i]), ("contact_N", k_f * F_e[:, i]),
-                                     ("master_m", x_m[:, i]), ("slave_m", log.column(f"s_P_{a}_m"))):
+                                     ("master_m", x_m[:, i]), ("slave_m", log.column(S.slave_column(S.P.column(a))))):
                     ent = compare_path(what, a)
                     rec.log(ent, rr.SeriesLines(names=f"{what.rsplit('_', 1)[0]} {a}"), static=True)
                     rec.send_columns(ent, indexes=[t], columns=rr.Scalars.columns(scalars=series))
             for k, column in enumerate(log.columns):
-                if column == "t_s":
+                if column == S.T.column():
                     continue
                 ent = signal_path(column)
                 rec.log(ent, rr.SeriesLines(names=column), static=True)

@@ -20,6 +20,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from haptic_sim import signals as S
 from haptic_sim.devices.simulated import JointSignals, SimulatedDevice
 from haptic_sim.devices.sloth import mjcf as sloth_mjcf
 from haptic_sim.devices.sloth.params import DEFAULT as SLOTH
@@ -63,7 +64,7 @@ class SlavePlant(SimulatedDevice):
     sensor, the true contact force (for the metrics only) and the probe tip. Log columns: the
     platform tilt. Constraint check: the closure gap of the six rods."""
 
-    columns = ("tilt_rad",)
+    columns = (S.TILT.column(),)
 
     def __init__(self, slave_spec, dt: float, p=SLOTH):
         self.params = self.p = p

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from haptic_sim import signals as S
 from haptic_sim.outputs.files import atomic_output, write_json_atomic
 from haptic_sim.config.base import InputError
 from haptic_sim.config.scenario import apply_overrides, load_scenario, validate_scenario
@@ -101,8 +102,8 @@ def classify(log, point, normal, window_s: float, status: str = "ok", reason: st
     short for two windows after contact."""
     if status != "ok":
         return {"stable": False, "growth": None, "samples_out_of_wall": None, "status": status, "reason": reason}
-    t = log.column("t_s")
-    P = np.stack([log.column(f"P_{a}_m") for a in "xyz"], axis=1)
+    t = log.column(S.T.column())
+    P = np.stack([log.column(c) for c in S.P.columns()], axis=1)
     n = np.asarray(normal, float) / np.linalg.norm(normal)
     s = (P - np.asarray(point, float)) @ n
     inside = np.flatnonzero(s < 0.0)
@@ -138,7 +139,7 @@ def run_point(task: dict) -> dict:
         write_rrd(folder / "run.rrd", res.model, res.log, recording_name=f"{scn.name} {task['run_id']}",
                   ratings=ratings_of(res.motors))
     env = scn.environment
-    point = res.log.data[0, [res.log.index[f"P_{a}_m"] for a in "xyz"]] if env.point is None else env.point
+    point = res.log.data[0, [res.log.index[c] for c in S.P.columns()]] if env.point is None else env.point
     out = classify(res.log, point, env.normal, task["window_s"], res.status, res.reason)
     return {"run_id": task["run_id"], "values": task["values"], **task["values"], **out}
 

@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 
 from haptic_sim.devices.simulated import JointSignals, SimulatedDevice, bandwidth_of, load_plant, motor_with_overrides
+from haptic_sim import signals as S
 from haptic_sim.engine import motors
 
 from . import friction as hi_friction
@@ -28,8 +29,8 @@ def motor_params(scn) -> list[motors.MotorParams]:
 
 
 class HapticInterface(SimulatedDevice):
-    columns = ("theta_11_rad", "theta_12_rad", "theta_13_rad", "theta_m_rad")
-    post_columns = ("ict",)
+    columns = (*S.THETA_1.columns(), S.THETA_M.column())
+    post_columns = (S.ICT.column(),)
     force_sensor = True
     params = HI_PARAMS
 
@@ -76,7 +77,7 @@ class HapticInterface(SimulatedDevice):
         self.gap_rows = np.arange(idx.n_connect_rows)  # the parallelograms' closures
 
     def finish(self, log) -> None:
-        log.data[: log.n, log.index["ict"]] = ict_series(log)
+        log.data[: log.n, log.index[S.ICT.column()]] = ict_series(log)
 
 
 def ict_series(log) -> np.ndarray:

@@ -16,14 +16,12 @@ from dataclasses import replace
 
 import numpy as np
 
+from haptic_sim import signals as S
 from haptic_sim.engine import motors
 from ..simulated import JointSignals, SimulatedDevice, bandwidth_of, load_plant, motor_with_overrides
 from .kinematics import home_q
 from .params import DEFAULT
 from .plant import Indices, screw_slip, tilt
-
-AXES = ("x", "y", "z")
-
 
 def device_params(scn):
     """The analytic model's parameters with the scenario's lead and friction (the payload is
@@ -35,8 +33,8 @@ def device_params(scn):
 
 
 class Sloth(SimulatedDevice):
-    columns = ("q_1_m", "q_2_m", "q_3_m", "tilt_rad")
-    post_columns = ("track_err_m", *(f"track_err_{a}_m" for a in AXES))
+    columns = (*S.Q.columns(), S.TILT.column())
+    post_columns = (S.TRACK_ERR.column(), *S.TRACK_ERR_AXES.columns())
 
     def __init__(self, scn):
         ov = scn.device.overrides
@@ -77,14 +75,14 @@ class Sloth(SimulatedDevice):
 
     def finish(self, log) -> None:
         n = log.n
-        if "P_ref_x_m" not in log.index:
+        if S.P_REF.column("x") not in log.index:
             for c in self.post_columns:
                 log.data[:n, log.index[c]] = np.nan
             return
-        err = np.stack([log.column(f"P_{a}_m") - log.column(f"P_ref_{a}_m") for a in AXES], axis=1)
-        for i, a in enumerate(AXES):
-            log.data[:n, log.index[f"track_err_{a}_m"]] = err[:, i]
-        log.data[:n, log.index["track_err_m"]] = np.linalg.norm(err, axis=1)
+        err = np.stack([log.column(S.P.column(a)) - log.column(S.P_REF.column(a)) for a in S.AXES], axis=1)
+        for i, a in enumerate(S.AXES):
+            log.data[:n, log.index[S.TRACK_ERR_AXES.column(a)]] = err[:, i]
+        log.data[:n, log.index[S.TRACK_ERR.column()]] = np.linalg.norm(err, axis=1)
 
 
 def build(scn) -> Sloth:
