@@ -19,32 +19,45 @@ ROOT = Path(__file__).resolve().parents[1]
 #: where each package's sources are (haptic_sim/controllers is a link to controllers/)
 SOURCES = {"haptic_sim": ROOT / "haptic_sim", "haptic_sim.controllers": ROOT / "controllers"}
 
+#: the log schema: every logged signal's name, unit and shape (pure Python, read by every layer)
+SCHEMA = "haptic_sim.signals"
 #: the loop's modules (haptic_sim/cosim.py and its kernels)
 LOOP = ("haptic_sim.cosim", "haptic_sim.loop_kernels", "haptic_sim.compiled_loop")
 #: the entry points: the command line, the benchmarks, the warm server
 ENTRY = ("haptic_sim.cli", "haptic_sim.bench", "haptic_sim.bench_e2e", "haptic_sim.server")
 #: ``haptic-sim run`` and the entry points
 TOP = ("haptic_sim.run", *ENTRY)
+#: the kinds of run: one plant (the loop, ``haptic-sim run``), the dm_env and FMU views of it,
+#: two plants (teleoperation), many runs (batch)
+RUN_KINDS = (*LOOP, "haptic_sim.run", "haptic_sim.interfaces", "haptic_sim.teleop", "haptic_sim.batch")
+#: what sits above the device models: the controllers, configuration, outputs, every kind of run
+#: with the loop's own helpers, the entry points
+ABOVE_DEVICES = ("haptic_sim.controllers", "haptic_sim.config", "haptic_sim.outputs", *RUN_KINDS, *TOP,
+                 "haptic_sim.mujoco_log", "haptic_sim.mujoco_c", "haptic_sim.phases")
+#: compiled code and what loads it: configuration imports none of it
+COMPILED = ("numba", "llvmlite", "mujoco", "dm_control", "scipy")
 #: layer -> the packages/modules it may not import (prefixes of module names)
 FORBIDDEN = {
+    SCHEMA: ("haptic_sim", "numpy", *COMPILED),
     "haptic_sim.engine": ("haptic_sim.devices", "haptic_sim.controllers", "haptic_sim.config", "haptic_sim.outputs",
-                          "haptic_sim.batch", *LOOP, *TOP, "mujoco"),
-    "haptic_sim.devices": ("haptic_sim.controllers", "haptic_sim.config", "haptic_sim.outputs", "haptic_sim.batch",
-                           *LOOP, *TOP),
-    "haptic_sim.controllers": ("mujoco", "haptic_sim.config", "haptic_sim.outputs", "haptic_sim.batch",
-                               *LOOP, *TOP,
+                          *RUN_KINDS, *TOP, "mujoco"),
+    "haptic_sim.devices": ABOVE_DEVICES,
+    "haptic_sim.controllers": ("mujoco", "haptic_sim.config", "haptic_sim.outputs", *RUN_KINDS, *TOP,
                                "haptic_sim.devices.simulated", "haptic_sim.devices.checks",
                                "haptic_sim.devices.haptic_interface.plant", "haptic_sim.devices.haptic_interface.mjcf",
                                "haptic_sim.devices.haptic_interface.simulated",
                                "haptic_sim.devices.haptic_interface.checks"),
-    "haptic_sim.config": ("haptic_sim.devices", "haptic_sim.outputs", "haptic_sim.batch", *LOOP,
-                          *TOP, "haptic_sim.engine.actuators",
-                          "haptic_sim.engine.lti", "haptic_sim.engine.sensors", "mujoco", "numba"),
-    "haptic_sim.outputs": ("haptic_sim.batch", *LOOP, *TOP),
+    "haptic_sim.config": ("haptic_sim.devices", "haptic_sim.controllers", "haptic_sim.engine", "haptic_sim.outputs",
+                          *RUN_KINDS, *TOP, *COMPILED),
+    "haptic_sim.outputs": (*RUN_KINDS, *TOP),
+    "haptic_sim.teleop": ("haptic_sim.batch", "haptic_sim.interfaces", *ENTRY),
     "haptic_sim.batch": ENTRY,
 }
-#: the one module of controllers/ that config may read: the table of the terms of eq. 8.2 (pure data)
-ALLOWED = {"haptic_sim.config": ("haptic_sim.controllers.terms",)}
+#: the modules a layer may read inside a package it may not import: configuration reads the
+#: table of the terms of eq. 8.2 (pure data) and the engine's pure modules (the motors' data,
+#: the trajectories and environments it builds)
+ALLOWED = {"haptic_sim.config": ("haptic_sim.controllers.terms", "haptic_sim.engine.motors",
+                                 "haptic_sim.engine.trajectories", "haptic_sim.engine.environments")}
 
 
 def _modules() -> dict[str, Path]:
@@ -106,7 +119,8 @@ def _under(name: str, prefix: str) -> bool:
     return name == prefix or name.startswith(prefix + ".")
 
 
-def test_the_layers_import_one_way(graph):
+def _against_the_layers(graph) -> list[str]:
+    """The imports of ``graph`` (module -> what it imports) that FORBIDDEN forbids."""
     wrong = []
     for mod, deps in graph.items():
         for layer, forbidden in FORBIDDEN.items():
@@ -116,7 +130,42 @@ def test_the_layers_import_one_way(graph):
                 if any(_under(dep, f) for f in forbidden) and not any(
                         _under(dep, a) for a in ALLOWED.get(layer, ())):
                     wrong.append(f"{mod} imports {dep}")
-    assert not wrong, "imports against the layers of docs/architecture.md:\n" + "\n".join(sorted(wrong))
+    return sorted(wrong)
+
+
+def test_the_layers_import_one_way(graph):
+    wrong = _against_the_layers(graph)
+    assert not wrong, "imports against the layers of docs/architecture.md:\n" + "\n".join(wrong)
+
+
+@pytest.mark.parametrize("mod, dep", [
+    ("haptic_sim.devices.sloth.simulated", "haptic_sim.cosim"),  # a device model -> the loop
+    ("haptic_sim.devices.haptic_interface.kinematics", "haptic_sim.controllers.impedance"),
+    ("haptic_sim.devices.one_dof.simulated", "haptic_sim.teleop.loop"),
+    ("haptic_sim.devices.simulated", "haptic_sim.config.scenario"),
+    ("haptic_sim.config.scenario", "numba"),  # configuration -> compiled code
+    ("haptic_sim.config.scenario", "mujoco"),
+    ("haptic_sim.config.scenario", "haptic_sim.engine.jit"),
+    ("haptic_sim.config.scenario", "haptic_sim.controllers.impedance"),
+    ("haptic_sim.outputs.metrics", "haptic_sim.teleop.metrics"),  # outputs -> a run kind
+    ("haptic_sim.outputs.recording", "haptic_sim.cosim"),
+    ("haptic_sim.outputs.files", "haptic_sim.run"),
+    ("haptic_sim.outputs.figures", "haptic_sim.batch.sweep"),
+    ("haptic_sim.outputs.live", "haptic_sim.interfaces.dm_env"),
+    ("haptic_sim.signals", "haptic_sim.outputs.runlog"),  # the log schema -> anything of the package
+    ("haptic_sim.signals", "haptic_sim.engine.motors"),
+    ("haptic_sim.signals", "numpy"),
+])
+def test_the_rules_catch_an_import_the_wrong_way(mod, dep):
+    """Each arrow of the rules, drawn the wrong way in a graph of its own, is caught."""
+    assert _against_the_layers({mod: {dep}}) == [f"{mod} imports {dep}"]
+
+
+def test_the_allowed_reads_stay_allowed():
+    assert _against_the_layers({"haptic_sim.config.scenario": {"haptic_sim.controllers.terms",
+                                                               "haptic_sim.engine.motors"},
+                                "haptic_sim.devices.sloth.simulated": {"haptic_sim.signals"},
+                                "haptic_sim.controllers.impedance": {"haptic_sim.signals"}}) == []
 
 
 def test_nothing_imports_the_top_level_controllers_name(graph):
@@ -169,11 +218,10 @@ def _hits(loaded, prefixes):
 
 
 def test_reading_a_scenario_loads_no_compiled_code():
-    """The scenario schema (haptic_sim.config) loads neither numba nor MuJoCo nor scipy.signal
-    (issue 10: they cost about 0.5 s of the 0.8 s the schema took to import)."""
+    """The scenario schema (haptic_sim.config) loads no compiled code (numba, MuJoCo, scipy),
+    no device, no output module and no kind of run."""
     loaded = _loaded_by(["haptic_sim.config.scenario"])
-    assert not _hits(loaded, ("numba", "llvmlite", "mujoco", "scipy.signal", "haptic_sim.devices",
-                              "haptic_sim.outputs", "haptic_sim.cosim"))
+    assert not _hits(loaded, (*COMPILED, "haptic_sim.devices", "haptic_sim.outputs", *RUN_KINDS))
 
 
 def test_the_controllers_never_load_mujoco():
@@ -185,8 +233,22 @@ def test_the_controllers_never_load_mujoco():
                               "haptic_sim.batch"))
 
 
+def test_the_log_schema_loads_nothing():
+    """haptic_sim.signals is pure Python: importing it loads no other module of the package and
+    no NumPy."""
+    loaded = _loaded_by(["haptic_sim.signals"])
+    assert _hits(loaded, ("haptic_sim",)) == ["haptic_sim", "haptic_sim.signals"]
+    assert not _hits(loaded, ("numpy", *COMPILED))
+
+
+def test_the_outputs_load_no_run_kind():
+    """Importing every output module (the log, metrics, recording, report) loads no kind of
+    run: not the loop, haptic-sim run, teleoperation, the interfaces or batch."""
+    names = [m for m in _modules() if _under(m, "haptic_sim.outputs")]
+    assert not _hits(_loaded_by(names), (*RUN_KINDS, *TOP))
+
+
 def test_the_devices_load_nothing_above_them():
     names = [m for m in _modules() if _under(m, "haptic_sim.devices")]
     loaded = _loaded_by(names)
-    assert not _hits(loaded, ("haptic_sim.controllers", "haptic_sim.config", "haptic_sim.outputs",
-                              "haptic_sim.batch", "haptic_sim.cosim", "pydantic", "rerun", "matplotlib"))
+    assert not _hits(loaded, (*ABOVE_DEVICES, "pydantic", "rerun", "matplotlib"))
