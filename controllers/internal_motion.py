@@ -83,6 +83,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from haptic_sim import signals as S
 from haptic_sim.devices.haptic_interface import dynamics_kernels as dyn_kern
 from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface import redundancy_kernels as red_kern
@@ -132,7 +133,7 @@ _GAINS = ("f_cambio", "G1", "w4_min", "w4_max", "k1", "k2", "alpha", "k01", "k02
           "theta_1_hi", "theta_1_band", "k_range", "ict_h", "configuration")
 
 
-def _gain_vector(g: InternalMotionSpec) -> np.ndarray:
+def gain_vector(g: InternalMotionSpec) -> np.ndarray:
     values = {**{f: getattr(g, f) for f in _GAINS if hasattr(g, f)},
               "G1": -1.0 if g.G1 is None else g.G1, "theta_m_lo": g.theta_m_range[0], "theta_m_hi": g.theta_m_range[1],
               "theta_1_lo": g.theta_1_range[0], "theta_1_hi": g.theta_1_range[1],
@@ -141,7 +142,7 @@ def _gain_vector(g: InternalMotionSpec) -> np.ndarray:
 
 
 @njit
-def _keep_in_range(s, q, n, gv):
+def keep_in_range(s, q, n, gv):
     """The working ranges on s_0. The self-motion moves joint j at the rate n_j s_0: where
     that drives a joint towards an end of its range, s_0 fades linearly to 0 over the
     joint's band inside that end (so an ascent that ends there comes to rest at the end,
@@ -205,7 +206,7 @@ def _tau_n_core(q, qd, J, H, F_ext, fbar, gv, c, s011_acc, n, Qn, sig):
     if w02 != 0.0:
         s += w02 * gv[12] * ict_slope
     s /= nn  # P q_ddot_0 = n (n . q_ddot_0) / n^T n
-    s = _keep_in_range(s, q, n, gv)
+    s = keep_in_range(s, q, n, gv)
     s = max(-gv[14], min(gv[14], s))
     # null-space controller (8.25, q_dot_0 = 0, K_n = D_n H) and tau_n = H q_ddot_n (8.27)
     nu = (Hn[0] * qd[0] + Hn[1] * qd[1] + Hn[2] * qd[2] + Hn[3] * qd[3]) / mn
@@ -276,8 +277,8 @@ class InternalMotionControl:
     """
 
     #: internal signals, in the order of :meth:`signals`
-    signal_names = ("G1", "G2", "G3", "fbar_x_Hz", "fbar_y_Hz", "fbar_z_Hz", "ict_ctrl", "qdd0_m_rad_s2",
-                    "nu_m_rad_s")
+    signal_names = (S.G1.column(), S.G2.column(), S.G3.column(), *S.FBAR.columns(), S.ICT_CTRL.column(),
+                    S.QDD0_M.column(), S.NU_M.column())
     #: its fields of the impedance controller's state record: (name, shape)
     FIELDS = (("im_gv", len(_GAINS)), ("im_spectrum_par", 2), ("im_a", 3), ("im_F_ext", 3), ("im_n", 4),
               ("im_fbar", 3), ("im_Qn", 4), ("im_sig", len(signal_names)))
@@ -289,7 +290,7 @@ class InternalMotionControl:
         self.g, self.Tc, self.p = g, Tc, params
         self.spectrum = sp = AccelerationSpectrum(g.n_p, Tc, g.a_floor)
         self._c = consts(params)
-        self._arrays = {"im_gv": _gain_vector(g), "im_spectrum_par": np.array([sp.a_floor, sp.ms_scale]),
+        self._arrays = {"im_gv": gain_vector(g), "im_spectrum_par": np.array([sp.a_floor, sp.ms_scale]),
                         **{f: np.zeros(shape) for f, shape in self.FIELDS[2:]}}
 
     def bind(self, s) -> None:

@@ -27,13 +27,14 @@ from haptic_sim.controllers.slave import build_slave_controller
 from haptic_sim.controllers.virtual_wall import VirtualWall
 
 from haptic_sim import mujoco_log
+from haptic_sim import signals as S
+from haptic_sim.signals import AXES
 from haptic_sim.compiled_loop import DONE, HANDOVER, PAUSED, SATURATED, CompiledSamples
 from haptic_sim.engine import actuators as act
 from haptic_sim.engine.hand import BLOCK_STEPS, HandOnGrid
 from haptic_sim import mujoco_c
 from .devices import KinematicsError, simulated_device
 from .devices.simulated import DeviceModelError, SimulatedDevice
-from haptic_sim.outputs.logstore import LogStorage
 from haptic_sim.outputs.runlog import RunLog
 from haptic_sim.config.controller import PassiveSpec, SlaveControllerSpec, VirtualWallSpec
 from haptic_sim.config.scenario import Scenario, ScenarioError
@@ -43,7 +44,6 @@ from haptic_sim.engine.stability import StabilityMonitor
 from haptic_sim.loop_kernels import (NON_FINITE, VIOLATION, WARNING, _contact_force, _physics_inputs, _physics_steps,
                                      _plant_check, _plant_values, _record, _sample_checks)
 
-AXES = ("x", "y", "z")
 #: the part of MuJoCo's arena a run may have used (MjData.maxuse_arena) for its steps to run
 #: compiled: the compiled step cannot turn a fatal MuJoCo error, its arena full, into
 #: mujoco.FatalError (haptic_sim.mujoco_c), so past it the bindings' mj_step takes over
@@ -91,16 +91,13 @@ def plant_columns(pl: SimulatedDevice) -> tuple[str, ...]:
     (force error against the controller's F_d and against the true F_d, the device's
     post-run columns). The true F_d (F_d_true) is the environment's at the plant's true P
     and V (a second instance of the environment, stepped in the same samples)."""
-    ks = range(1, len(pl.motors) + 1)
+    n = len(pl.motors)
     return (
-        "t_s", *(f"x_ref_{a}_m" for a in AXES),
-        *(f"P_{a}_m" for a in AXES), *(f"F_op_{a}_N" for a in AXES), *(f"F_m_{a}_N" for a in AXES),
-        *(f"F_d_true_{a}_N" for a in AXES),
-        *(f"tau_m_{k}_Nm" for k in ks), *(f"i_ref_{k}_A" for k in ks), *(f"i_{k}_A" for k in ks),
-        *(f"v_{k}_V" for k in ks), *(f"omega_mot_{k}_rad_s" for k in ks),
+        S.T.column(), *S.X_REF.columns(), *S.P.columns(), *S.F_OP.columns(), *S.F_M.columns(), *S.F_D_TRUE.columns(),
+        *(c for sig in (S.TAU_M, S.I_REF, S.I_MOT, S.V_MOT, S.OMEGA_MOT) for c in sig.columns(n)),
         *pl.columns,
-        "eq_gap_m", "controller_step_us",
-        *(f"F_err_{a}_N" for a in AXES), *(f"F_err_true_{a}_N" for a in AXES), *pl.post_columns,
+        S.EQ_GAP.column(), S.CONTROLLER_STEP.column(),
+        *S.F_ERR.columns(), *S.F_ERR_TRUE.columns(), *pl.post_columns,
     )
 
 
@@ -134,12 +131,10 @@ class CoSimulation:
     """
 
     def __init__(self, scn: Scenario, controller=None, plant: SimulatedDevice | None = None,
-                 warnings: list | None = None, log_storage: LogStorage | None = None):
+                 warnings: list | None = None):
         """``warnings``: the list MuJoCo's warning texts go to (mujoco_log.captured()); one
-        arriving during the run stops it as diverged. ``log_storage``: where the log's rows and
-        poses are kept (outputs.logstore; None: in memory)."""
+        arriving during the run stops it as diverged."""
         self.scn = scn
-        self._log_storage = log_storage
         self.warnings = [] if warnings is None else warnings
         self.pl = pl = _built("device", build_plant, scn) if plant is None else plant
         self.model, self.data = pl.model, pl.data
@@ -255,7 +250,7 @@ class CoSimulation:
         m, decim = self.model, self.scn.logging.decimation
         # every decim-th sample, and the sample a divergence stops at (which may fall between)
         self.log = log = RunLog(list(self._plant_columns) + list(self.signal_names), self.n_samples // decim + 2,
-                                m.nbody, [m.body(b).name for b in range(m.nbody)], storage=self._log_storage)
+                                m.nbody, [m.body(b).name for b in range(m.nbody)])
         self._i_gap, self._i_us = log.index["eq_gap_m"], log.index["controller_step_us"]
         self._decimation = decim
         self._no_signals = np.zeros(0)
@@ -474,8 +469,7 @@ def _warm_up_key(scn: Scenario, controller) -> tuple:
     return type(controller), scn.controller.type, switches, scn.environment.type
 
 
-def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = None,
-             log_storage: LogStorage | None = None) -> RunResult:
+def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = None) -> RunResult:
     """Run the scenario; stops early, keeping what was logged until then, with status
     "diverged" on NaN/Inf, an exploding constraint violation or a MuJoCo solver warning,
     and "unstable" when the StabilityMonitor finds the closed loop unstable (sustained
@@ -487,9 +481,6 @@ def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = No
     ``live`` (e.g. haptic_sim.outputs.live.LiveStream) gets ``start(sim)`` before the clock
     starts, ``update(sim)`` after each logged sample or compiled call and ``finish(sim)``
     with the finished log.
-    ``log_storage``: where the log's rows and poses are kept (outputs.logstore; None: in
-    memory), e.g. the file-backed mapping of ``haptic-sim run``, which the processes that
-    write report.png and run.rrd read.
 
     Python's garbage collector is paused during the run, as in a real-time loop: its
     pauses would otherwise land inside the 1 kHz cycle (the loop allocates little)."""
@@ -500,7 +491,7 @@ def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = No
     gc.disable()
     try:
         with mujoco_log.captured() as warnings:
-            return _simulate(scn, progress, live, warnings, NoPhases() if phases is None else phases, log_storage)
+            return _simulate(scn, progress, live, warnings, NoPhases() if phases is None else phases)
     finally:
         if enabled:
             gc.enable()
@@ -519,12 +510,12 @@ def _built(section: str, build, *args, **kwargs):
                             f"{str(exc)[:200]} (bring the section's values to a physical range)") from None
 
 
-def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases, log_storage=None) -> RunResult:
+def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases) -> RunResult:
     """The run of :func:`simulate`; ``phases`` (haptic_sim.phases) records the set-up (plant
     build, controller, sensors), the controller's warm-up (its compiled kernels load), the
     loop and the columns filled after it."""
     with phases("simulation set-up (plant, controller)"):
-        sim = CoSimulation(scn, build_controller, warnings=warnings, log_storage=log_storage)
+        sim = CoSimulation(scn, build_controller, warnings=warnings)
     with phases("controller warm-up (kernels load)"):
         # the spare gets an environment of its own: its step must not advance the run's (a
         # stateful law, the obstacle's time ramp, would start the run one sample in)

@@ -15,7 +15,7 @@ from haptic_sim.teleop.loop import simulate_teleop as simulate
 from haptic_sim.devices.sloth import dynamics as sloth_dyn
 from haptic_sim.devices.sloth.kinematics import home_q
 from haptic_sim.devices.sloth.params import DEFAULT as SLOTH
-from haptic_sim.outputs import metrics as metrics_mod
+from haptic_sim.teleop import metrics as metrics_mod
 from haptic_sim.paths import REPO_ROOT
 
 FREE = REPO_ROOT / "scenarios/teleop/free_motion.yaml"
@@ -202,11 +202,13 @@ def test_scene_file_composes_both_robots():
 def test_recording_has_both_robots_and_the_force_comparison(tmp_path):
     from rerun.chunk import RrdReader
 
-    from haptic_sim.teleop.outputs import run_teleop
+    from haptic_sim.outputs.run_files import OUTPUTS
+    from haptic_sim.run import run_scenario
 
     scn = load_scenario(CONTACT, ["duration=0.1"])
-    m = run_teleop(scn, tmp_path)
-    assert "run.rrd" in m["outputs"] and json.loads((tmp_path / "metrics.json").read_text())["status"] == "ok"
+    m = run_scenario(scn, tmp_path)
+    assert m["outputs"] == list(OUTPUTS) and {p.name for p in tmp_path.iterdir()} == set(OUTPUTS)
+    assert json.loads((tmp_path / "metrics.json").read_text())["status"] == "ok"
     reader = RrdReader(tmp_path / "run.rrd")
     (rec,) = reader.recordings()
     paths = {ch.entity_path for ch in reader.store(store=rec).stream().to_chunks()}

@@ -10,7 +10,8 @@ controller's place:
   force F_d on the operator's hand [N] (frame O), rendered by the scenario's controller
   (the impedance controller of eq. 8.2-8.3 on the haptic interface) in place of its
   virtual environment; its signals are logged as in ``haptic-sim run``.
-- **observation**: exactly the readings the controllers get (controllers.base.Reading):
+- **observation** (each array named and unit-suffixed as its signal in haptic_sim.signals,
+  e.g. ``theta_mot_rad``): exactly the readings the controllers get (controllers.base.Reading):
   ``t`` [s], ``theta_mot`` (resolver angles [rad]) and, on a device with a force sensor,
   ``force`` (the force the knob applies on the hand [N]); plus ``true_state``, MuJoCo's
   state for analysis only (never for a controller): ``qpos``, ``qvel``, the knob's ``P``
@@ -25,7 +26,9 @@ controller's place:
   scenario's duration truncates it with discount 1.
 
 After an episode :meth:`HapticSimEnv.result` is the run as :func:`haptic_sim.cosim.simulate`
-returns it (log, status), for ``haptic_sim.outputs.metrics.compute`` or ``write_rrd``.
+returns it (log, status), and :meth:`HapticSimEnv.write_files` writes the files of a
+``haptic-sim run`` of it (metrics.json, timeseries.parquet, run.rrd, report.png,
+scenario.resolved.json: outputs.run_files).
 
 dm_control's tools work on it: :attr:`HapticSimEnv.physics` is a ``dm_control.mujoco.Physics``
 on the loop's own MjModel/MjData (named indexing, rendering), and ``haptic-sim view`` opens
@@ -33,10 +36,13 @@ the run in ``dm_control.viewer`` (:func:`launch_viewer`).
 """
 from __future__ import annotations
 
+import time
+
 import dm_env
 import numpy as np
 from dm_env import specs
 
+from haptic_sim import signals as S
 from haptic_sim.controllers.base import Reading
 from haptic_sim.config.controller import FORCE_CONTROLLERS
 from haptic_sim.config.scenario import Scenario, ScenarioError
@@ -72,6 +78,7 @@ class HapticSimEnv(dm_env.Environment):
         self.sim: CoSimulation | None = None
         self._physics = None
         self._reset_next = True
+        self._wall = [0.0, 0.0]  #: time.perf_counter() at the episode's reset and at its last step [s]
         self._build()
 
     # ---- episode ---------------------------------------------------------------------
@@ -87,6 +94,7 @@ class HapticSimEnv(dm_env.Environment):
         if self.sim is None or self.sim.k > 0 or not self.sim.ok:
             self._build()
         self._reset_next = False
+        self._wall[:] = [time.perf_counter()] * 2
         if self._commanded is not None:
             self._commanded.F_d[:] = 0.0
         self.sim.check()  # a broken initial state ends the episode at the first step
@@ -116,11 +124,26 @@ class HapticSimEnv(dm_env.Environment):
         else:  # the controller failed, or the last sample's action is logged: the end
             kind = dm_env.truncation if sim.ok else dm_env.termination
         self._reset_next = kind is not dm_env.transition
+        self._wall[1] = time.perf_counter()
         return kind(self._reward_now(), self._observation(sim.reading))
 
     def result(self, wall_time_s: float = float("nan")) -> RunResult:
         """The episode so far as a run (log with the post-run columns filled)."""
         return self.sim.result(wall_time_s)
+
+    def write_files(self, out_dir, rrd: bool = True, report: bool = True) -> dict:
+        """Write the episode so far as ``haptic-sim run`` writes a run into ``out_dir`` (made if
+        missing; ``rrd``: run.rrd, ``report``: report.png); returns its metrics. Their wall
+        time is the episode's, from its reset to its last step, the agent's time included."""
+        from pathlib import Path
+
+        from haptic_sim.outputs.run_files import write_run_files
+        from haptic_sim.run import cosim_files
+
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        files = cosim_files(self.scn, self.result(self._wall[1] - self._wall[0]))
+        return write_run_files(out_dir, files, rrd=rrd and self.scn.logging.rrd, report=report)
 
     # ---- observation, reward ------------------------------------------------------------
     def _observation(self, reading: Reading) -> dict:
@@ -148,20 +171,19 @@ class HapticSimEnv(dm_env.Environment):
     # ---- specs -----------------------------------------------------------------------------
     def action_spec(self):
         if self._commanded is not None:
-            return specs.Array((3,), float, name="F_d_N")
+            return _spec(S.F_D)
         i_peak = np.array([m.i_peak for m in self.sim.motors])
-        return specs.BoundedArray((len(i_peak),), float, -i_peak, i_peak, name="i_ref_A")
+        return specs.BoundedArray((len(i_peak),), float, -i_peak, i_peak, name=S.I_REF.array_name)
 
     def observation_spec(self):
         m, n = self.sim.model, len(self.sim.motors)
-        out = {"t": specs.Array((), float, name="t_s"), "theta_mot": specs.Array((n,), float, name="theta_mot_rad")}
+        out = {"t": _spec(S.T), "theta_mot": _spec(S.THETA_MOT, n)}
         if self.sim.force_sensor is not None:
-            out["force"] = specs.Array((3,), float, name="force_N")
+            out["force"] = _spec(S.F_M)
         out["true_state"] = {
             "qpos": specs.Array((m.nq,), float, name="qpos"), "qvel": specs.Array((m.nv,), float, name="qvel"),
-            "P": specs.Array((3,), float, name="P_m"), "V": specs.Array((3,), float, name="V_m_s"),
-            "F_op": specs.Array((3,), float, name="F_op_N"), "i": specs.Array((n,), float, name="i_A"),
-            "tau_m": specs.Array((m.nu,), float, name="tau_m_Nm"),
+            "P": _spec(S.P), "V": _spec(S.V_KNOB), "F_op": _spec(S.F_OP), "i": _spec(S.I_MOT, n),
+            "tau_m": _spec(S.TAU_M, m.nu),  # every actuator's force: the motors', then any passive ones
         }
         return out
 
@@ -185,6 +207,12 @@ class HapticSimEnv(dm_env.Environment):
     def control_timestep(self) -> float:
         """The controller period Tc [s] (one step)."""
         return self.scn.rates.Tc
+
+
+def _spec(signal: S.Signal, n: int | None = None) -> specs.Array:
+    """The spec of a signal as one array: a scalar, three axes or ``n`` indices."""
+    shape = () if signal.shape == "scalar" else (len(signal.indices(n)),)
+    return specs.Array(shape, float, name=signal.array_name)
 
 
 def reading_of(observation: dict) -> Reading:
