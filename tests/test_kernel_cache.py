@@ -36,13 +36,13 @@ def _stamp_after_edit(root, relative: str) -> str:
     "devices/haptic_interface/kernels.py",  # the kinematics the controllers' kernels call
     "controllers/impedance.py",  # behind the controllers/ link
     "engine/motors.py",  # no kernel: numbers imported by a kernel file (engine.actuators)
-    "config/base.py",  # imported by a kernel file through config.scenario (bench, the controllers' type hints)
+    "config/base.py",  # imported by a kernel file through the config modules (bench, the controllers' type hints)
 ])
 def test_an_edit_a_kernel_can_depend_on_changes_the_stamp(package_copy, relative):
     assert _stamp_after_edit(package_copy, relative) != sources_stamp.__wrapped__(package_copy)
 
 
-@pytest.mark.parametrize("relative", ["cli.py", "outputs/figures.py", "batch/worker.py"])
+@pytest.mark.parametrize("relative", ["cli/commands.py", "outputs/figures.py", "batch/worker.py"])
 def test_an_edit_no_kernel_file_reaches_keeps_the_cache(package_copy, relative):
     assert package_copy / relative not in kernel_sources(package_copy)
     assert _stamp_after_edit(package_copy, relative) == sources_stamp.__wrapped__(package_copy)
