@@ -294,8 +294,8 @@ def test_the_impedance_controllers_old_name_still_loads():
         validate_scenario({**MINIMAL, "controller": {"type": "impedance_base"}})
 
 
-@pytest.mark.parametrize("key, value", [("name", "a\nb"), ("name", "\ud800"), ("name", "\x1b[0m"), ("description", "\x00"),
-                                        ("description", "\ud800")])
+@pytest.mark.parametrize("key, value", [("name", "a\nb"), ("name", "\ud800"), ("name", "\x1b[0m"),
+                                        ("description", "\x00"), ("description", "\ud800")])
 def test_text_that_reaches_an_output_holds_no_control_character(key, value):
     with pytest.raises(ScenarioError, match=f"- {key}: must be"):
         validate_scenario({**MINIMAL, key: value})
