@@ -1,4 +1,4 @@
-"""Friction measurements of the haptic interface (issue 9 item 5; the model README, "Friction").
+"""Friction measurements of the haptic interface (the model README, "Friction").
 
 1. creep: the belt element on motor 4's shaft, inside the closed mechanism (no gravity, no
    operator, no controller), a torque brought to 0.5 and 0.9 tau_s in 0.2 s and held 1 s:

@@ -11,7 +11,7 @@ figure (metrics.json's wall_time_s: the run clock, outputs excluded); the time t
 stream's batches take inside the loop is printed beside it (the direct cost, less noisy
 than the difference of two wall times on a busy machine; the SDK's own sending thread
 comes on top, on another core where there is one). Reported: the median and the best (least disturbed)
-of each, and their ratios. Target (issue 13): live / off <= 1.10.
+of each, and their ratios. Target: live / off <= 1.10.
 """
 from __future__ import annotations
 

@@ -11,7 +11,7 @@ written).  The figure per executor and column is the best of the repeats (the le
 other processes on a shared machine; --stat median for the median), and the share of the
 CPU other processes used meanwhile is printed beside it.  The speed-up that scales with
 the sweep is the run phase's; the end-to-end one (start + runs) tends to it as sweeps get
-longer.  Targets (issue 5): pool vs --workers 1 >= 1.8x on 2 cores; Dask LocalCluster
+longer.  Targets: pool vs --workers 1 >= 1.8x on 2 cores; Dask LocalCluster
 within 10 % of the pool.
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Sweep throughput (issue 14, item 3): runs per minute of the six thesis scenarios on a
+"""Sweep throughput: runs per minute of the six thesis scenarios on a
 local pool of 2 workers, and the per-run overhead a sweep worker pays beyond the
 simulation loop. Prints the figures; asserts nothing.
 
@@ -10,7 +10,7 @@ started, warmed pool: without artifacts (a row per run, as a sweep) and with --a
 the worker's time for the whole task (``run_wall_time_s``: validation, plant and controller
 build, the controller's warm-up, the loop, the derived columns, metrics, artifacts) and the
 loop's own (``wall_time_s``); overhead = task - loop, given as a share of the loop. A 2 s run
-of scenarios/default.yaml is timed the same way (the issue's target: overhead <= 10 % of the
+of scenarios/default.yaml is timed the same way (target: overhead <= 10 % of the
 simulation for a 2 s scenario). Runs per minute = runs / wall time of the batch on the pool.
 On a shared machine compare figures as ratios within one sitting (medians and best runs).
 """

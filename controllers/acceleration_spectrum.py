@@ -24,9 +24,9 @@ Cost: the controller needs the centroids at every sample. The spectrum is kept b
 sliding DFT (each new sample updates every bin of the rectangular-window DFT of the
 segment in O(n_p): X_m <- (X_m + x_new - x_oldest) e^{+j 2 pi m / n_p}), the Hann window is
 applied in the frequency domain (periodic Hann: X_h,m = X_m/2 - (X_{m-1} + X_{m+1})/4, exact),
-and the moments of 4.70 come from X_h: one compiled pass for the three axes (about 3.5 us for
-n_p = 1024), instead of an FFT of n_p points per axis. The recursion's round-off is cleared by a fresh
-FFT of the segment once per n_p samples (NumPy's, from the compiled code in object mode).
+and the moments of 4.70 come from X_h: one compiled pass for the three axes, instead of an FFT of
+n_p points per axis. The recursion's round-off is cleared by a fresh FFT of the segment once per
+n_p samples (NumPy's, from the compiled code in object mode).
 The bins and twiddles are held as their real and imaginary parts in separate rows
 (X: (3, 2, n_p/2 + 1), tw: (2, n_p/2 + 1)): the sliding step then compiles to vector
 arithmetic on plain floats (1.4 us for n_p = 1024 against 4.1 us on complex numbers), with

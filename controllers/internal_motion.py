@@ -70,7 +70,7 @@ Choices where the thesis is silent or does not close (each a parameter, see
   for 0.61 m); a fast self-motion chases them, pushes the base down at the bottom of every
   stroke more than it lifts it at the top, and ratchets theta_m down until the arms stretch.
   The defaults keep it slow (D_n = 300 1/s, |nu| <= qdd0_max/D_n = 3.3 mrad/s, k03 = 4): a
-  moving base raises the inertia the operator feels, and with the converged loop (issue 9)
+  moving base raises the inertia the operator feels, and with the converged loop
   0.1 rad/s cost transparency 1.86 N against 0.76 N; at 3.3 mrad/s tau_n changes no thesis
   scenario's max |F_d - F_m| by more than 0.02 N (docs/results.md). Where the end-effector
   is held, scenarios/method9_*.yaml take D_n = 100 1/s, qdd0_max = 10 (0.1 rad/s) and 5x

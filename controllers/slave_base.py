@@ -60,7 +60,7 @@ class SlaveController:
     # ---- reference ------------------------------------------------------------------
     def set_reference(self, P, V=None, A=None) -> None:
         """Track P [m] (velocity V, acceleration A; default 0) from the next step on,
-        instead of the scenario's trajectory (a master's command, the teleoperation issue);
+        instead of the scenario's trajectory (a master's command in teleoperation);
         ``clear_reference()`` returns to the trajectory."""
         z = np.zeros(3)
         self._override = (np.asarray(P, float), z if V is None else np.asarray(V, float),

@@ -114,7 +114,7 @@ _COMPILED: dict = {}
 def compiled_scene(path: Path) -> mujoco.MjModel:
     """A fresh copy of the MJCF scene at ``path`` as MuJoCo compiles it. The compiled model
     is kept per process (a sweep worker runs the same scene many times: parsing and compiling
-    the XML cost 50-90 ms a run, a copy 10-20 ms), keyed by the modification times and sizes
+    the XML costs several times a copy), keyed by the modification times and sizes
     of the scene's folder's XML files, so an edited scene or include is compiled again."""
     path = path.resolve()
     key = tuple((f.name, f.stat().st_mtime_ns, f.stat().st_size) for f in sorted(path.parent.glob("*.xml")))

@@ -148,7 +148,7 @@ class IdealActuators(Actuators):
 
 
 #: the propagators of this process' current loops, {their matrices, dt: CurrentLoop._design}:
-#: the matrix exponentials cost about 4 ms a block, which a sweep worker would otherwise pay
+#: the matrix exponentials are the design's cost, which a sweep worker would otherwise pay
 #: every run for the same motors and rates (a pure function of the key: the same numbers)
 _PROPAGATORS: dict = {}
 _PROPAGATORS_KEPT = 32

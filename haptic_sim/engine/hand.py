@@ -4,7 +4,7 @@ The contact force of eq. 8.6, F_op = K_T (x_ref - P) + R_T (v_ref - V), has a pa
 depends on the hand only, F_hand = K_T x_ref + R_T v_ref. The loop needs it at every
 physics step k dt; it is evaluated (vectorised) for a block of steps at a time into a
 buffer that keeps its memory (the compiled physics kernel holds it), so that a run holds
-one block of the hand, not its whole duration (issue 14, item 4). Every value is the one
+one block of the hand, not its whole duration. Every value is the one
 an evaluation on the whole grid gives: the trajectories are evaluated elementwise at the
 times k dt, the same products of the same integers and dt.
 """

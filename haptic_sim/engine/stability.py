@@ -21,7 +21,7 @@ the testbed, not to the controller, which never sees it):
   ~1e-3, so a smooth task, however large its force, does not trigger it.
 
 The same mechanism checks the signals of a loop that joins plants (the master-slave
-teleoperation of issue 11: the contact force, the operator force, the master-slave position
+teleoperation: the contact force, the operator force, the master-slave position
 error), fed to :class:`SignalMonitor` by the loop that has them, once per sample:
 
 - **a signal far beyond the task**: its norm above the bound the loop gives it (a

@@ -2,8 +2,9 @@
 the terms of the control law per motor (tau_f, tau_d, tau_oss, tau_n of eq. 8.2), theta_m
 and the ICT.
 
-Drawn by outputs.raster (Pillow, about 0.1 s; matplotlib took about 3 s of CPU, issue 14)
-on a fixed layout, long traces reduced to their min/max envelope (outputs.panels.envelope).
+Drawn by outputs.raster (a small plotter on Pillow, far cheaper than matplotlib for one
+fixed figure) on a fixed layout, long traces reduced to their min/max envelope
+(outputs.panels.envelope).
 Missing columns are skipped (their panel stays empty).
 """
 from __future__ import annotations

@@ -1,12 +1,11 @@
 """``haptic-sim run SCENARIO --live``: the run streamed to a Rerun viewer while it runs.
 
 The same entities and layout as run.rrd (haptic_sim.outputs.recording, .blueprint), at
-:data:`RATE_HZ` samples per simulated second (run.rrd keeps every one), sent in batches: every :data:`EVERY_S` of wall-clock time the samples logged since the last batch
-go out, one ``send_columns`` call per entity (0.1-0.3 ms each, some 150 entities for the
-haptic interface), and never more often than :data:`BUDGET` allows, so the loop pays at
-most a few per cent (README "Live viewing" has the measurement, benchmarks/live_stream.py
-takes it). The columns the loop fills after the run (the
-hand reference x_ref, the force error, the device's post-run columns) and the ratings
+:data:`RATE_HZ` samples per simulated second (run.rrd keeps every one), sent in batches:
+every :data:`EVERY_S` of wall-clock time the samples logged since the last batch go out, one
+``send_columns`` call per entity, and never more often than :data:`BUDGET` allows, so the
+loop pays at most a few per cent (benchmarks/live_stream.py measures it). The columns the
+loop fills after the run (the hand reference x_ref, the force error, the device's post-run columns) and the ratings
 follow when it ends. The viewer is spawned, or reached at a gRPC address
 (``rerun+http://HOST:9876/proxy``, what ``rerun`` prints when it starts).
 

@@ -19,8 +19,8 @@ Entity tree (all in the MuJoCo world frame, z up, metres, time line ``sim_time``
 The file carries its layout, :func:`haptic_sim.outputs.blueprint.build_blueprint` (the
 panels of report.png), as its default blueprint.
 
-Everything time-varying is sent with ``send_columns`` (about 0.15 us per sample, against
-35 us per ``rr.log`` call, docs/architecture.md "Performance notes").
+Everything time-varying is sent with ``send_columns``, a call per entity for all its
+samples: a ``rr.log`` call per sample costs orders of magnitude more.
 """
 from __future__ import annotations
 

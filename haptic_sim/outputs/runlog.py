@@ -54,12 +54,11 @@ class RunLog:
         ``rows_per_group`` samples at a time, so that the copies a write needs (contiguous
         columns, the encoder's buffers) are those of one group, not of the whole log. Plain
         encoding, no dictionary: a dictionary per float64 column (Arrow's default) is
-        abandoned once it fills, after costing its memory and its time; on a 100 s run's log
-        the dictionaries took 14 MB more (31 against 17 MB above the log), a file 14 % larger
-        (55.0 against 48.1 MB) and 3.6 times the time (2.4 against 0.65 s; issue 14, item 4).
+        abandoned once it fills, after costing its memory and its time (float signals rarely
+        repeat).
         Each column goes to Arrow as a float64 buffer (``pa.Array.from_buffers``):
-        ``pa.array(ndarray)`` would import pandas (about 0.3 s) only to check the array is not
-        a pandas object."""
+        ``pa.array(ndarray)`` would import pandas only to check the array is not a pandas
+        object."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 

@@ -1,4 +1,4 @@
-"""Master-slave teleoperation (issue 11): the haptic interface (master, the operator's hand on
+"""Master-slave teleoperation: the haptic interface (master, the operator's hand on
 its knob) drives the S.L.O.T.H. (slave) over a delayed, lossy channel.
 
 - :mod:`.channel`: the communication channel, one direction per :class:`~.channel.DelayLine`;

@@ -1,4 +1,4 @@
-"""The two plants in lockstep (issue 11 "Two plants, one run").
+"""The two plants in lockstep.
 
 The master (the scenario's haptic interface, operator's hand on its knob, its impedance
 controller) and the slave (haptic_sim/teleop/slave.py, the S.L.O.T.H. with probe, wrist

@@ -1,4 +1,4 @@
-"""metrics.json of a teleoperation run (issue 11, item 6), computed from its log.
+"""metrics.json of a teleoperation run, computed from its log.
 
 Signals (all true plant values, not the controllers' estimates, so that the metrics judge
 the system): the operator's felt force F_h = -F_op (the force the knob applies on the hand,

@@ -1,5 +1,5 @@
 """A teleoperation run as one Rerun recording: both robots in 3D, the block, the forces at both
-ends, every signal, laid out by a blueprint (issue 11, item 8).
+ends, every signal, laid out by a blueprint.
 
 Entity tree (scene frame of haptic_sim/teleop/scene.py: the master at MASTER_BASE, the slave
 at SLAVE_BASE, z up, metres; time line ``sim_time``):

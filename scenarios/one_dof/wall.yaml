@@ -1,4 +1,4 @@
-# The 1-DOF reference case of the Z-width (issue 5, item 7; docs/architecture.md "Performance notes"):
+# The 1-DOF reference case of the Z-width (docs/architecture.md "Performance notes"):
 # the textbook sampled virtual wall on a damped mass, checked against
 # haptic_sim/batch/zwidth/theory.py.
 #

@@ -1,4 +1,4 @@
-# The slave's probe on the rigid block (issue 11): approach (the probe tip comes down 28 mm, to
+# The slave's probe on the rigid block: approach (the probe tip comes down 28 mm, to
 # 2 mm above the block's top), press (the hand goes 12 mm further, slowly: the tip touches at
 # about 15 mm/s and with the coupling's 1500 N/m the last 10 mm ask about 15 N of the slave),
 # hold, release, retract. Position-force at zero delay: the operator feels the wrist sensor's

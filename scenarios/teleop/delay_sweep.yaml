@@ -1,4 +1,4 @@
-# The delay sweep of issue 11: one-way delay (both directions) x architecture x stabiliser on
+# The delay sweep: one-way delay (both directions) x architecture x stabiliser on
 # the contact scenario (approach, press, hold, release, retract), 44 runs at dt = 0.25 ms.
 #
 #   haptic-sim sweep scenarios/teleop/delay_sweep.yaml --out out/teleop/delay_sweep

@@ -1,4 +1,4 @@
-# Teleoperation in free space (issue 11): the operator moves the haptic interface's knob along a
+# Teleoperation in free space: the operator moves the haptic interface's knob along a
 # 3-4-5 path of four 40 mm moves (x, y, z, back); the S.L.O.T.H. follows 1:1 through the
 # position-force architecture at zero delay. The probe stays 30 mm above the block.
 #

@@ -1,4 +1,4 @@
-# Z-width of the haptic interface (issue 5, item 6): a virtual floor through the start
+# Z-width of the haptic interface: a virtual floor through the start
 # point P0 = [0, 0, 0.511] m (normal +z), rendered by the baseline impedance controller
 # (force feedback, eq. 8.3), with the operator's hand pressing the knob into it.
 #

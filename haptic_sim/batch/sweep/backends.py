@@ -163,7 +163,7 @@ class ProcessPoolBackend:
 #: no scheduler round trip, on the same busy cores, between two runs).  The workers' own
 #: housekeeping is made rare: a statistical profiler sampling the runs' Python stacks every
 #: 10 ms, an event-loop tick every 20 ms, system and memory monitors every 0.5 / 0.1 s
-#: took about 40 ms of CPU per 250 ms run on 2 cores (measured), a tenth of the machine.
+#: take a noticeable share of the CPU from short pure-Python runs.
 DASK_LOCAL_CONFIG = {"distributed.scheduler.worker-saturation": float("inf"),
                      "distributed.worker.profile.enabled": False,
                      "distributed.admin.tick.interval": "1s",

@@ -228,7 +228,7 @@ class SweepSpec(_Model):
         default_factory=dict, description="fixed overrides applied to every run, before the axes")
     axes: Axes = Field(default_factory=Axes)
     max_runs: int = Field(10_000, ge=1, description="most points a sweep may have (every one is validated "
-                          "before anything runs: about 1 ms each); raise it for a larger sweep")
+                          "before anything runs); raise it for a larger sweep")
 
     @model_validator(mode="after")
     def _bounded(self):

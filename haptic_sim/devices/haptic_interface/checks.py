@@ -19,7 +19,7 @@ from .plant import Indices, ee_rotation_angle, equality_violation, set_configura
 
 N_CONFIGS = 200
 SEED = 20261212
-#: soft-constraint bounds of the issue (equality gap, end-effector rotation)
+#: soft-constraint bounds the MJCF must meet (equality gap, end-effector rotation)
 GAP_MAX = 1e-4
 ROT_MAX = 1e-3
 #: the gap bound expressed at the joints: 1e-4 m over the 0.185 m arm is 5e-4 rad

@@ -59,11 +59,10 @@ open loop by these torques for 0.2 s follows q(t) to 1e-5 rad (RK4; soft constra
 1.7e-3 rad (the shipped implicitfast at 0.5 ms, first order in dt); static holding torques
 (Fig. 5.3) to round-off.
 
-Cost on this machine (Python 3.11, one core, per call): :func:`terms` about 12 us (the
-model compiled in :func:`.dynamics_kernels.dynamics_terms`, 6 us given the pose; ``kinematics.dk``
-3 us), :func:`inverse_dynamics` about 17 us, :func:`motor_torques` about 20 us,
-:func:`forward_dynamics` about 16 us; the thesis-form :func:`inverse_dynamics_multipliers`
-and :func:`coriolis_matrix` are interpreted (checks; not needed in the loop).
+:func:`terms`, :func:`inverse_dynamics`, :func:`motor_torques` and :func:`forward_dynamics`
+run the model compiled in :func:`.dynamics_kernels.dynamics_terms`; the thesis-form
+:func:`inverse_dynamics_multipliers` and :func:`coriolis_matrix` are interpreted (checks;
+not needed in the loop).
 """
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 ``models/sloth/sloth.xml``.
 
 :func:`build_spec` returns the robot as an MjSpec, so that a larger scene (the
-teleoperation issue: next to the haptic interface) can ``attach`` it; ``sloth.xml`` is
+teleoperation scene: next to the haptic interface) can ``attach`` it; ``sloth.xml`` is
 that spec's ``to_xml()`` and ``scene.xml`` includes it. Every body is placed at the home
 pose computed by the analytic model (kinematics.ik), so the connect anchors and the screw
 couplings hold exactly at qpos0, and joint values read as the model's symbols: the slide
