@@ -27,7 +27,7 @@ nu = n . H q_dot / n^T H n (the self-motion rate of theta_m), and
     tau_n = H n (s_0 - D_n nu).
 
 Choices where the thesis is silent or does not close (each a parameter, see
-``haptic_sim.config.scenario.InternalMotionSpec``, where each default has its reason):
+``haptic_sim.config.controller.InternalMotionSpec``, where each default has its reason):
 
 - projection of q_ddot_0: the gradients are projected as ch. 4's inverse kinematics does
   (eq. 4.54, Moore-Penrose P = I - J^+ J) before the controller's P_H acts (P_H leaves a
@@ -70,7 +70,7 @@ Choices where the thesis is silent or does not close (each a parameter, see
   for 0.61 m); a fast self-motion chases them, pushes the base down at the bottom of every
   stroke more than it lifts it at the top, and ratchets theta_m down until the arms stretch.
   The defaults keep it slow (D_n = 300 1/s, |nu| <= qdd0_max/D_n = 3.3 mrad/s, k03 = 4): a
-  moving base raises the inertia the operator feels, and with the converged loop (issue 9)
+  moving base raises the inertia the operator feels, and with the converged loop
   0.1 rad/s cost transparency 1.86 N against 0.76 N; at 3.3 mrad/s tau_n changes no thesis
   scenario's max |F_d - F_m| by more than 0.02 N (docs/results.md). Where the end-effector
   is held, scenarios/method9_*.yaml take D_n = 100 1/s, qdd0_max = 10 (0.1 rad/s) and 5x
@@ -83,7 +83,10 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from haptic_sim import signals as S
+from haptic_sim.devices.haptic_interface import dynamics_kernels as dyn_kern
 from haptic_sim.devices.haptic_interface import kernels as kern
+from haptic_sim.devices.haptic_interface import redundancy_kernels as red_kern
 from haptic_sim.devices.haptic_interface.constants import consts
 from haptic_sim.devices.haptic_interface import kinematics as K
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
@@ -92,7 +95,7 @@ from haptic_sim.engine.jit import dot, matvec, njit, stack_empty
 from .acceleration_spectrum import AccelerationSpectrum, _centroids, push
 
 if TYPE_CHECKING:
-    from haptic_sim.config.scenario import InternalMotionSpec
+    from haptic_sim.config.controller import InternalMotionSpec
 
 
 
@@ -130,7 +133,7 @@ _GAINS = ("f_cambio", "G1", "w4_min", "w4_max", "k1", "k2", "alpha", "k01", "k02
           "theta_1_hi", "theta_1_band", "k_range", "ict_h", "configuration")
 
 
-def _gain_vector(g: InternalMotionSpec) -> np.ndarray:
+def gain_vector(g: InternalMotionSpec) -> np.ndarray:
     values = {**{f: getattr(g, f) for f in _GAINS if hasattr(g, f)},
               "G1": -1.0 if g.G1 is None else g.G1, "theta_m_lo": g.theta_m_range[0], "theta_m_hi": g.theta_m_range[1],
               "theta_1_lo": g.theta_1_range[0], "theta_1_hi": g.theta_1_range[1],
@@ -139,7 +142,7 @@ def _gain_vector(g: InternalMotionSpec) -> np.ndarray:
 
 
 @njit
-def _keep_in_range(s, q, n, gv):
+def keep_in_range(s, q, n, gv):
     """The working ranges on s_0. The self-motion moves joint j at the rate n_j s_0: where
     that drives a joint towards an end of its range, s_0 fades linearly to 0 over the
     joint's band inside that end (so an ascent that ends there comes to rest at the end,
@@ -171,10 +174,10 @@ def _tau_n_core(q, qd, J, H, F_ext, fbar, gv, c, s011_acc, n, Qn, sig):
         G1 = max(G1_of(fbar[0], gv[0]), max(G1_of(fbar[1], gv[0]), G1_of(fbar[2], gv[0])))
     else:
         G1 = gv[1]
-    w4 = kern.ict(J)
+    w4 = red_kern.ict(J)
     G2 = G2_of(w4, gv[2], gv[3])
     G3 = G1 * G2
-    if not kern.null_vector(J, n):
+    if not red_kern.null_vector(J, n):
         return kern.SINGULAR
     nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3]
     Hn = stack_empty(4)
@@ -188,7 +191,7 @@ def _tau_n_core(q, qd, J, H, F_ext, fbar, gv, c, s011_acc, n, Qn, sig):
     ict_slope = 0.0
     w1_slope = 0.0
     if w02 != 0.0 or (torque_on and configuration):
-        st, ict_slope, w1_slope = kern.self_motion_slopes(q, n, F_ext, gv[22], c)
+        st, ict_slope, w1_slope = red_kern.self_motion_slopes(q, n, F_ext, gv[22], c)
         if st != kern.OK:
             return st
     s = 0.0
@@ -203,7 +206,7 @@ def _tau_n_core(q, qd, J, H, F_ext, fbar, gv, c, s011_acc, n, Qn, sig):
     if w02 != 0.0:
         s += w02 * gv[12] * ict_slope
     s /= nn  # P q_ddot_0 = n (n . q_ddot_0) / n^T n
-    s = _keep_in_range(s, q, n, gv)
+    s = keep_in_range(s, q, n, gv)
     s = max(-gv[14], min(gv[14], s))
     # null-space controller (8.25, q_dot_0 = 0, K_n = D_n H) and tau_n = H q_ddot_n (8.27)
     nu = (Hn[0] * qd[0] + Hn[1] * qd[1] + Hn[2] * qd[2] + Hn[3] * qd[3]) / mn
@@ -220,7 +223,7 @@ def _acceleration_gradient(q, qdd, H, cv, G, J, F_ext, gv, c, n):
     """(status, -k01 n . grad_qdd w_1) of eq. 4.63-4.64 at the task part of q_ddot
     (J_H^+ J q_ddot, eq. 4.61): n . H T_v^-1 C_m / w_1 = (T_v^-T H n) . C_m / w_1, with C_m the
     motor torques of the inverse dynamics against the operator's force (redundancy.motor_torque_norm)."""
-    if not kern.null_vector(J, n):
+    if not red_kern.null_vector(J, n):
         return kern.SINGULAR, math.nan
     Hn = matvec(H, n, stack_empty(4))
     r = dot(Hn, qdd) / dot(n, Hn)
@@ -228,7 +231,7 @@ def _acceleration_gradient(q, qdd, H, cv, G, J, F_ext, gv, c, n):
     for j in range(4):
         qdd_task[j] = qdd[j] - n[j] * r
     Q = stack_empty(4)
-    kern.inverse_dynamics(H, cv, G, J, qdd_task, F_ext, Q)
+    dyn_kern.inverse_dynamics(H, cv, G, J, qdd_task, F_ext, Q)
     C_m = stack_empty(4)
     kern.motor_torques(Q, q[3], c, C_m)
     w1 = math.sqrt(dot(C_m, C_m))
@@ -239,7 +242,7 @@ def _acceleration_gradient(q, qdd, H, cv, G, J, F_ext, gv, c, n):
 
 
 class Motion(NamedTuple):
-    """The sampled motion and its dynamics terms (kernels.dynamics_terms at (q, q_dot)): q,
+    """The sampled motion and its dynamics terms (dynamics_kernels.dynamics_terms at (q, q_dot)): q,
     q_dot, the estimated q_ddot, H, the Coriolis and gravity terms cv, G, J and dJ/dt q_dot."""
 
     q: np.ndarray
@@ -307,20 +310,20 @@ class InternalMotionControl:
     """
 
     #: internal signals, in the order of :meth:`signals`
-    signal_names = ("G1", "G2", "G3", "fbar_x_Hz", "fbar_y_Hz", "fbar_z_Hz", "ict_ctrl", "qdd0_m_rad_s2",
-                    "nu_m_rad_s")
+    signal_names = (S.G1.column(), S.G2.column(), S.G3.column(), *S.FBAR.columns(), S.ICT_CTRL.column(),
+                    S.QDD0_M.column(), S.NU_M.column())
     #: its fields of the impedance controller's state record: (name, shape)
     FIELDS = (("im_gv", len(_GAINS)), ("im_spectrum_par", 2), ("im_a", 3), ("im_F_ext", 3), ("im_n", 4),
               ("im_fbar", 3), ("im_Qn", 4), ("im_sig", len(signal_names)))
 
     def __init__(self, gains: InternalMotionSpec, Tc: float, params: HapticInterfaceParams = DEFAULT):
-        """``gains``: a validated ``haptic_sim.config.scenario.InternalMotionSpec`` (its
+        """``gains``: a validated ``haptic_sim.config.controller.InternalMotionSpec`` (its
         fields are the gains, its validation their ranges)."""
         g = gains
         self.g, self.Tc, self.p = g, Tc, params
         self.spectrum = sp = AccelerationSpectrum(g.n_p, Tc, g.a_floor)
         self._c = consts(params)
-        self._arrays = {"im_gv": _gain_vector(g), "im_spectrum_par": np.array([sp.a_floor, sp.ms_scale]),
+        self._arrays = {"im_gv": gain_vector(g), "im_spectrum_par": np.array([sp.a_floor, sp.ms_scale]),
                         **{f: np.zeros(shape) for f, shape in self.FIELDS[2:]}}
 
     def bind(self, s) -> None:

@@ -21,6 +21,7 @@ import mujoco
 import numpy as np
 
 from haptic_sim import mujoco_c, mujoco_log
+from haptic_sim import signals as S
 from haptic_sim.compiled_loop import (CHECK_FAILED, CONTROLLER_FAILED, DONE, HANDOVER, PAUSED, SAMPLES_PER_CALL,
                                       SATURATED, UNSTABLE, CompiledSamples)
 from haptic_sim.config.scenario import Scenario, ScenarioError
@@ -35,11 +36,10 @@ from haptic_sim.loop_kernels import NON_FINITE, VIOLATION, WARNING, _plant_value
 from haptic_sim.loop_parts import _built, _warm_up_key, build_actuators, build_controller, build_plant, warm_up
 from haptic_sim.loop_state import (POSITION, Contact, Divergence, Drive, LogTargets, Loop, Monitor, Motors, MuJoCo,
                                    Rates, Truth, vector)
-from haptic_sim.outputs.logstore import LogStorage
 from haptic_sim.outputs.runlog import RunLog
 from haptic_sim.phases import NoPhases, Phases
+from haptic_sim.signals import AXES
 
-AXES = ("x", "y", "z")
 #: the part of MuJoCo's arena a run may have used (MjData.maxuse_arena) for its steps to run
 #: compiled: the compiled step cannot turn a fatal MuJoCo error, its arena full, into
 #: mujoco.FatalError (haptic_sim.mujoco_c), so past it the bindings' mj_step takes over
@@ -55,16 +55,13 @@ def plant_columns(pl: SimulatedDevice) -> tuple[str, ...]:
     (force error against the controller's F_d and against the true F_d, the device's
     post-run columns). The true F_d (F_d_true) is the environment's at the plant's true P
     and V (a second instance of the environment, stepped in the same samples)."""
-    ks = range(1, len(pl.motors) + 1)
+    n = len(pl.motors)
     return (
-        "t_s", *(f"x_ref_{a}_m" for a in AXES),
-        *(f"P_{a}_m" for a in AXES), *(f"F_op_{a}_N" for a in AXES), *(f"F_m_{a}_N" for a in AXES),
-        *(f"F_d_true_{a}_N" for a in AXES),
-        *(f"tau_m_{k}_Nm" for k in ks), *(f"i_ref_{k}_A" for k in ks), *(f"i_{k}_A" for k in ks),
-        *(f"v_{k}_V" for k in ks), *(f"omega_mot_{k}_rad_s" for k in ks),
+        S.T.column(), *S.X_REF.columns(), *S.P.columns(), *S.F_OP.columns(), *S.F_M.columns(), *S.F_D_TRUE.columns(),
+        *(c for sig in (S.TAU_M, S.I_REF, S.I_MOT, S.V_MOT, S.OMEGA_MOT) for c in sig.columns(n)),
         *pl.columns,
-        "eq_gap_m", "controller_step_us",
-        *(f"F_err_{a}_N" for a in AXES), *(f"F_err_true_{a}_N" for a in AXES), *pl.post_columns,
+        S.EQ_GAP.column(), S.CONTROLLER_STEP.column(),
+        *S.F_ERR.columns(), *S.F_ERR_TRUE.columns(), *pl.post_columns,
     )
 
 
@@ -98,12 +95,10 @@ class CoSimulation:
     """
 
     def __init__(self, scn: Scenario, controller=None, plant: SimulatedDevice | None = None,
-                 warnings: list | None = None, log_storage: LogStorage | None = None):
+                 warnings: list | None = None):
         """``warnings``: the list MuJoCo's warning texts go to (mujoco_log.captured()); one
-        arriving during the run stops it as diverged. ``log_storage``: where the log's rows and
-        poses are kept (outputs.logstore; None: in memory)."""
+        arriving during the run stops it as diverged."""
         self.scn = scn
-        self._log_storage = log_storage
         self.warnings = [] if warnings is None else warnings
         self.pl = pl = _built("device", build_plant, scn) if plant is None else plant
         self.model, self.data = pl.model, pl.data
@@ -196,7 +191,7 @@ class CoSimulation:
         m, d, decim = self.model, self.data, self.scn.logging.decimation
         # every decim-th sample, and the sample a divergence stops at (which may fall between)
         self.log = log = RunLog(list(self._plant_columns) + list(self.signal_names), self.n_samples // decim + 2,
-                                m.nbody, [m.body(b).name for b in range(m.nbody)], storage=self._log_storage)
+                                m.nbody, [m.body(b).name for b in range(m.nbody)])
         self.loop = self.loop._replace(log=LogTargets(
             log.data, log.body_xpos, log.body_xquat, d.xpos, d.xquat, self._per_sample.start, log.index["eq_gap_m"],
             log.index["controller_step_us"], self.n_plant))
@@ -406,8 +401,7 @@ class CoSimulation:
                          log.column("t_s")[-1] if log.n else 0.0, self.motors, list(self.warnings))
 
 
-def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = None,
-             log_storage: LogStorage | None = None) -> RunResult:
+def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = None) -> RunResult:
     """Run the scenario; stops early, keeping what was logged until then, with status
     "diverged" on NaN/Inf, an exploding constraint violation or a MuJoCo solver warning,
     and "unstable" when the StabilityMonitor finds the closed loop unstable (sustained
@@ -418,7 +412,6 @@ def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = No
     ``live`` (e.g. haptic_sim.outputs.live.LiveStream) gets ``start(sim)`` before the clock
     starts, ``update(sim)`` after each logged sample or compiled call and ``finish(sim)``
     with the finished log.
-    ``log_storage``: where the log's rows and poses are kept (outputs.logstore; None: memory).
 
     Python's garbage collector is paused during the run, as in a real-time loop: its
     pauses would otherwise land inside the 1 kHz cycle (the loop allocates little)."""
@@ -429,18 +422,18 @@ def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = No
     gc.disable()
     try:
         with mujoco_log.captured() as warnings:
-            return _simulate(scn, progress, live, warnings, NoPhases() if phases is None else phases, log_storage)
+            return _simulate(scn, progress, live, warnings, NoPhases() if phases is None else phases)
     finally:
         if enabled:
             gc.enable()
 
 
-def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases, log_storage=None) -> RunResult:
+def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases) -> RunResult:
     """The run of :func:`simulate`; ``phases`` (haptic_sim.phases) records the set-up (plant
     build, controller, sensors), the controller's warm-up (its compiled kernels load), the
     loop and the columns filled after it."""
     with phases("simulation set-up (plant, controller)"):
-        sim = CoSimulation(scn, build_controller, warnings=warnings, log_storage=log_storage)
+        sim = CoSimulation(scn, build_controller, warnings=warnings)
     with phases("controller warm-up (kernels load)"):
         # the spare gets an environment of its own: its step must not advance the run's (a
         # stateful law, the obstacle's time ramp, would start the run one sample in)

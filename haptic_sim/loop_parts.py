@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from haptic_sim.config.controller import PassiveSpec, SlaveControllerSpec, VirtualWallSpec
 from haptic_sim.config.scenario import Scenario, ScenarioError
 from haptic_sim.controllers.base import Reading
 from haptic_sim.controllers.impedance import ImpedanceController
 from haptic_sim.controllers.passive import Passive
-from haptic_sim.controllers.slave import SLAVE_CONTROLLERS, build_slave_controller
+from haptic_sim.controllers.slave import build_slave_controller
 from haptic_sim.controllers.virtual_wall import VirtualWall
 from haptic_sim.devices import simulated_device
 from haptic_sim.devices.simulated import DeviceModelError, SimulatedDevice
@@ -39,11 +40,11 @@ def build_controller(scn: Scenario, environment, pl: SimulatedDevice):
     """The scenario's controller, built from its spec (haptic_sim.config.scenario) and the
     device's motors (torque constants, current clamps) and parameters."""
     c, motors = scn.controller, pl.motors
-    if c.type == "passive":
+    if isinstance(c, PassiveSpec):
         return Passive(scn.rates.Tc, n=len(motors))
-    if c.type in SLAVE_CONTROLLERS:
+    if isinstance(c, SlaveControllerSpec):
         return build_slave_controller(scn, environment, pl)
-    if c.type == "virtual_wall":
+    if isinstance(c, VirtualWallSpec):
         return VirtualWall(environment, Kt=motors[0].Kt, Tc=scn.rates.Tc, i_max=motors[0].i_peak, params=pl.params)
     return ImpedanceController(c, environment, Kt=[m.Kt for m in motors], Tc=scn.rates.Tc,
                                i_max=[m.i_peak for m in motors], params=pl.params)

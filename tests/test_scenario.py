@@ -9,7 +9,7 @@ import yaml
 
 from haptic_sim.engine import environments, trajectories
 from haptic_sim.config.scenario import (Scenario, ScenarioError, apply_overrides, load_scenario, scenario_json_schema,
-                                 validate_scenario)
+                                        validate_scenario)
 
 FULL_YAML = """\
 name: traj3_obstacle
@@ -102,7 +102,7 @@ def test_full_scenario_loads_and_builds(full_file):
     for _ in range(250):
         F = obstacle.desired_force([0, 0, 0.56], [0, 0, 0])
     np.testing.assert_allclose(F, [0, 0, -40.0])
-    distance = load_scenario(full_file, ["environment.law=distance"]).environment.build(P0)
+    distance = load_scenario(full_file, ["environment.law=distance"]).environment.build(P0, 1e-3)
     np.testing.assert_allclose(distance.desired_force([0, 0, 0.56], [0, 0, 0]), [0, 0, -40.0])
 
 
@@ -116,7 +116,7 @@ def test_defaults():
 
 
 def test_spring_anchor_defaults_to_P0():
-    spring = validate_scenario(with_change("environment", {"type": "spring", "K": 300.0})).environment.build(P0)
+    spring = validate_scenario(with_change("environment", {"type": "spring", "K": 300.0})).environment.build(P0, 1e-3)
     np.testing.assert_array_equal(spring.desired_force(P0, np.zeros(3)), 0.0, err_msg="anchor = P0")
 
 
@@ -292,3 +292,11 @@ def test_the_impedance_controllers_old_name_still_loads():
     assert old == new and old.controller.type == "impedance"
     with pytest.raises(ScenarioError, match=r"controller: .*'impedance'"):
         validate_scenario({**MINIMAL, "controller": {"type": "impedance_base"}})
+
+
+@pytest.mark.parametrize("key, value", [("name", "a\nb"), ("name", "\ud800"), ("name", "\x1b[0m"),
+                                        ("description", "\x00"), ("description", "\ud800")])
+def test_text_that_reaches_an_output_holds_no_control_character(key, value):
+    with pytest.raises(ScenarioError, match=f"- {key}: must be"):
+        validate_scenario({**MINIMAL, key: value})
+    assert validate_scenario({**MINIMAL, "description": "two\nlines\tand a tab"}).description.count("\n") == 1
