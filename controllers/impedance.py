@@ -31,15 +31,11 @@ off leaves its fields unread), so the sample compiles once for every scenario. T
 whose shapes follow the scenario (:data:`PARTS`: the impedance PID's, by its order, the
 acceleration spectrum's, by its window, the environment law's) follow the record in the
 same float64 array, the controller's state words, at the offsets and shapes of the
-record's table ``parts``: the sample takes one array for all of them (each array
-argument costs about 0.15 us of numba's dispatch). The
-environment's law is compiled too where it has one (``haptic_sim.engine.environments.environment_force``),
-else it is called between the estimate and the terms. One compiled sample costs about 3 us
-with tau_f and the theta_m PD, 12 us with every term (8 of them tau_n's: the acceleration
-spectrum's sliding DFT and centroids over n_p = 1024 bins, the ICT and holding-torque slopes);
-the call from Python adds about 1.5 us (numba's dispatch of its 5 arguments), and in the loop,
-where the physics step runs between two samples and takes the caches, the step measures
-about 20 us (haptic-sim bench --full-controller).
+record's table ``parts``: the sample takes one array for all of them (numba's dispatch
+costs per array argument). The environment's law is compiled too where it has one
+(``haptic_sim.engine.environments.environment_force``), else it is called between the
+estimate and the terms. The controller hands its compiled sample to a compiled loop through
+the controller protocol (:meth:`ImpedanceController.compiled`, controllers.base.CompiledSample).
 """
 from __future__ import annotations
 
@@ -422,8 +418,8 @@ class ImpedanceController(Controller):
     def step(self, reading: Reading) -> np.ndarray:
         """One sample (:func:`_sample`): the estimate, F_d at the estimated P and velocity,
         every term switched on, their sum (eq. 8.2), i_ref = tau_m / K_t clamped. Returns an
-        array owned by the controller and overwritten by the next step, as :meth:`signals`
-        (a copy costs 0.5 us, a tenth of the baseline's step): copy it to keep it."""
+        array owned by the controller and overwritten by the next step, as :meth:`signals`:
+        copy it to keep it."""
         st = _sample(WHOLE, self._words, self._c, reading.theta_mot, reading.force)
         if st == NEEDS_F_D:
             s = self._s

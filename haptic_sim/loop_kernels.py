@@ -1,7 +1,27 @@
 """The co-simulation loop's compiled kernels (haptic_sim.cosim): what one physics step and
-one controller sample do to the plant's numbers, each a compiled call on MuJoCo's buffers
-(the interpreted loop calls them one at a time, haptic_sim.compiled_loop many samples of
-them in one call). The thesis' equations are named in each docstring.
+one controller sample do to the plant's numbers, each a compiled call on the loop's records
+(haptic_sim.loop_state: MuJoCo's buffers and the blocks' state); the interpreted loop calls
+them one at a time (:func:`bind`), haptic_sim.compiled_loop many samples of them in one
+call. The thesis' equations are named in each docstring.
+
+A physics step is taken in one of three ways, all on the same inputs kernel
+(:func:`_physics_inputs`: the hand's force, the motor speeds, the actuators' step) and the
+same C mj_step, so a trajectory is the same bit for bit whichever takes it:
+
+- :func:`_physics_steps`, compiled, the C mj_step called from compiled code
+  (haptic_sim.mujoco_c): the interpreted loop's advance and the compiled samples both call it;
+- :func:`_physics_inputs` then the bindings' ``mujoco.mj_step`` (CoSimulation.advance): kept
+  where Python must run between steps (a device's ``pre_step``) and past the arena guard
+  (cosim.ARENA_COMPILED), where only the bindings turn a fatal MuJoCo error into
+  ``mujoco.FatalError`` instead of ending the process;
+- a step whose current loop saturates: :func:`_physics_inputs` returns False with its
+  linear flow computed, and every path finishes that step with the one NumPy
+  ``Actuators.saturated_step`` (mode switches and sub-steps of a rare case, kept out of the
+  compiled kernels), then mj_step.
+
+tests/test_compiled_loop.py holds the compiled samples to the interpreted loop, and
+tests/test_mujoco_c.py the bindings' path to the compiled one (with saturating steps too)
+and the compiled C step to the bindings' step.
 """
 from __future__ import annotations
 

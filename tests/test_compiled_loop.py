@@ -13,7 +13,6 @@ import mujoco
 import numpy as np
 import pytest
 
-import haptic_sim
 from haptic_sim import compiled_loop, cosim, mujoco_c, mujoco_log
 from haptic_sim.config.controller import full_controller_overrides
 from haptic_sim.config.scenario import load_scenario
@@ -111,11 +110,13 @@ def test_a_controller_failing_inside_a_compiled_call_fails_the_run_as_the_interp
     _assert_same(fast, slow)
 
 
-@pytest.mark.parametrize("sets", [["sensors.force.noise_std_N=0.1"], ["rates.compute_delay=true"]],
-                         ids=["noisy sensor", "computation delay"])
+@pytest.mark.parametrize("sets", [["sensors.force.noise_std_N=0.1"], ["rates.compute_delay=true"],
+                                  ["controller={type: passive}"]],
+                         ids=["noisy sensor", "computation delay", "no compiled sample"])
 def test_loops_that_need_python_inside_a_sample_run_interpreted(sets, monkeypatch):
-    """A noisy force sensor draws from NumPy's generator; delayed outputs are queued in Python:
-    those runs are not offered to a compiled call (CompiledSamples.of)."""
+    """A noisy force sensor draws from NumPy's generator; delayed outputs are queued in Python;
+    a controller declares no compiled sample (controllers.base.Controller.compiled, None by
+    default): those runs are not offered to a compiled call (CompiledSamples.of)."""
     _, seen = _run(load_scenario(DEFAULT, ["duration=0.1", *sets]), True, monkeypatch)
     assert seen == []
 

@@ -22,7 +22,8 @@ SOURCES = {"haptic_sim": ROOT / "haptic_sim", "haptic_sim.controllers": ROOT / "
 #: the log schema: every logged signal's name, unit and shape (pure Python, read by every layer)
 SCHEMA = "haptic_sim.signals"
 #: the loop's modules (haptic_sim/cosim.py and its kernels)
-LOOP = ("haptic_sim.cosim", "haptic_sim.loop_kernels", "haptic_sim.compiled_loop")
+LOOP = ("haptic_sim.cosim", "haptic_sim.loop_state", "haptic_sim.loop_parts", "haptic_sim.loop_kernels",
+        "haptic_sim.compiled_loop")
 #: the entry points: the command line, the benchmarks
 ENTRY = ("haptic_sim.cli", "haptic_sim.bench", "haptic_sim.bench_e2e")
 #: ``haptic-sim run`` and the entry points
