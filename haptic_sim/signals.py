@@ -159,10 +159,10 @@ F_E_MEAS = Signal("F_e_meas_{a}_N", "N", "the wrist sensor's contact force, the 
 X_S_REF = Signal("x_s_ref_{a}_m", "m", "the slave's reference x_r (eq. L.2)", "slave/x_s_ref_{a}_m")
 X_M_MAP = Signal("x_m_map_{a}_m", "m", "the master's knob in slave coordinates, x_m' = M.1(P)", "slave/x_m_map_{a}_m")
 F_S_CMD = Signal("F_s_cmd_{a}_N", "N", "the slave coupling's force on the platform (eq. L.1)", "slave/F_s_cmd_{a}_N")
-AGE_FWD = Signal("age_ms_fwd_s", "ms", "the age of the packet the slave holds (master to slave)",
-                 "channel/age_ms_fwd_s")
-AGE_BACK = Signal("age_ms_back_s", "ms", "the age of the packet the master holds (slave to master)",
-                  "channel/age_ms_back_s")
+AGE_FWD = Signal("age_fwd_s", "s", "the age of the packet the slave holds (master to slave)",
+                 "channel/age_fwd_s")
+AGE_BACK = Signal("age_back_s", "s", "the age of the packet the master holds (slave to master)",
+                  "channel/age_back_s")
 F_MASTER_RAW = Signal("F_master_raw_{a}_N", "N", "the master coupling's force before the passivity controller",
                       "stabiliser/F_master_raw_{a}_N")
 E_IN_MASTER = Signal("E_in_master_J", "J", "the energy into the master's port (eq. S.2)", "stabiliser/E_in_master_J")

@@ -7,11 +7,6 @@ from haptic_sim.config.scenario import load_scenario
 from haptic_sim.controllers.terms import NAMES as TERM_NAMES
 from haptic_sim.paths import REPO_ROOT
 
-MISNAMED = {"age_ms_fwd_s": "ms", "age_ms_back_s": "ms"}
-"""Columns whose name ends in another unit than their values': the channel's packet ages are
-logged in ms under names ending in _s (renaming them changes the timeseries)."""
-
-
 def _suffix(column: str) -> str:
     """The unit suffix the column's name ends in: the longest of UNIT_SUFFIX's ("": none)."""
     return max((s for s in S.UNIT_SUFFIX.values() if s and column.endswith(s)), key=len, default="")
@@ -30,15 +25,7 @@ def test_each_signal_declares_the_unit_its_name_ends_in(signal):
     column = signal.column(_sample_index(signal))
     assert signal.unit in S.UNIT_SUFFIX
     assert signal.meaning and "\n" not in signal.meaning
-    if column not in MISNAMED:  # those: test_the_misnamed_columns_are_still_misnamed
-        assert _unit_of_name(column) == signal.unit, f"{column}: in {signal.unit}, named in {_unit_of_name(column)}"
-
-
-def test_the_misnamed_columns_are_still_misnamed():
-    """Once a column of MISNAMED is renamed (or logged in its name's unit), it leaves the list."""
-    for column, unit in MISNAMED.items():
-        c = S.parse(column)
-        assert c is not None and c.signal.unit == unit != _unit_of_name(column)
+    assert _unit_of_name(column) == signal.unit, f"{column}: in {signal.unit}, named in {_unit_of_name(column)}"
 
 
 def test_each_column_has_one_signal_and_parses_back():
@@ -83,5 +70,5 @@ def test_every_column_of_a_run_is_declared_with_its_unit(path):
     undeclared = [c for c in log.columns if S.parse(c) is None]
     assert not undeclared, f"columns the schema does not declare: {undeclared}"
     wrong = [(c, S.parse(c).signal.unit, _unit_of_name(c)) for c in log.columns
-             if c not in MISNAMED and S.parse(c).signal.unit != _unit_of_name(c)]
+             if S.parse(c).signal.unit != _unit_of_name(c)]
     assert not wrong, f"(column, declared unit, unit of its name): {wrong}"

@@ -132,8 +132,8 @@ def test_the_channel_delays_what_the_slave_tracks():
     ref = _col(log, "x_s_ref", "m")[d:]
     x_m = _col(log, "x_m_map", "m")[:-d]
     assert np.max(np.linalg.norm(ref - x_m, axis=1)) < 1e-4
-    age = log.column("age_ms_fwd_s")[d + 1:]
-    assert np.all(age == pytest.approx(20.0))
+    age = log.column("age_fwd_s")[d + 1:]
+    assert np.all(age == pytest.approx(0.020))
 
 
 def test_contact_is_stiff_and_converged_in_dt():
@@ -214,7 +214,7 @@ def test_recording_has_both_robots_and_the_force_comparison(tmp_path):
     paths = {ch.entity_path for ch in reader.store(store=rec).stream().to_chunks()}
     for p in ("/master/end_effector", "/master/knob", "/slave/platform", "/slave/probe", "/scene/fixed",
               "/slave/forces/contact", "/master/forces/felt", "/signals/compare/felt_N/z",
-              "/signals/compare/contact_N/z", "/signals/channel/age_ms_fwd_s", "/signals/stabiliser/E_diss_master_J"):
+              "/signals/compare/contact_N/z", "/signals/channel/age_fwd_s", "/signals/stabiliser/E_diss_master_J"):
         assert p in paths, p
     (bp,) = reader.blueprints()
     names = set()

@@ -181,7 +181,7 @@ def cmd_export_fmu(args) -> int:
         path = export_fmu(scn, Path(args.out))
     except ScenarioError as e:
         return bad_input(str(e))
-    print(f"wrote {path} (FMI 2.0 co-simulation, step = Tc = {scn.rates.Tc:g} s; README 'FMU of the plant')")
+    print(f"wrote {path} (FMI 2.0 co-simulation, step = Tc = {scn.rates.Tc:g} s; docs/interfaces.md)")
     return EXIT_OK
 
 

@@ -184,7 +184,7 @@ def _simulate(scn, progress) -> TeleopResult:
             extra[n_extra] = np.concatenate([np.asarray(v, float).ravel() for v in (
                 F_e, F_meas,
                 slave_coupling.x_r, mapping.to_slave(master.P_now()), slave_coupling.F,
-                [fwd.age(k) * 1e3 if k else 0.0, bwd.age(k) * 1e3 if k else 0.0], master_env.F_raw,
+                [fwd.age(k) if k else 0.0, bwd.age(k) if k else 0.0], master_env.F_raw,
                 [pm.E_in, pm.E_out, pm.E_diss, pm.W] if pm else [0.0] * 4,
                 [ps.E_in, ps.E_out, ps.E_diss, ps.W] if ps else [0.0] * 4, slave_coupling.drift)])
             n_extra += 1
