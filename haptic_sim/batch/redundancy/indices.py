@@ -15,8 +15,14 @@ interior sample:
 and over the samples: ICT mean and standard deviation; CRMS_i = sqrt(mean C_m,i^2) (the
 rectangle rule of (1/T) int C^2 dt on the uniform grid); CMAX_i = max |C_m,i|; WMAX_i = max
 |omega_mot,i| 60/(2 pi) [rpm]; the range of theta_m [deg].
+
+The cross-check (``tau_mujoco_max_diff_Nm``): at MUJOCO_SAMPLES samples spread over the motion,
+the same (q, q_dot, q_ddot) through MuJoCo's inverse dynamics on the MJCF model
+(plant.InverseDynamics); the largest |C_m,mujoco - C_m| over those samples and the motors.
 """
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
@@ -25,12 +31,17 @@ from haptic_sim.devices.haptic_interface import redundancy_kernels as red_kern
 from haptic_sim.devices.haptic_interface import transmission as tr
 from haptic_sim.devices.haptic_interface.constants import consts
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
+from haptic_sim.paths import DEFAULT_MODEL
 
 RPM = 60.0 / (2.0 * np.pi)
 #: the motor limits of Fig. 2.10 (REDUNDANCY.md §1.7): motors 1-3 (Kollmorgen 1214), motor 4 (1514)
 C_NOM_NM = (0.311, 0.311, 0.311, 0.386)
 C_MAX_NM = (1.99, 1.99, 1.99, 2.85)
 W_MAX_RPM = (6230.0, 6230.0, 6230.0, 3570.0)
+
+
+#: samples of a motion at which the motor torques are cross-checked against MuJoCo's
+MUJOCO_SAMPLES = 50
 
 
 #: the indices of a row that the step convergence is judged on
@@ -58,6 +69,22 @@ def motor_series(q, qd, qdd, p: HapticInterfaceParams = DEFAULT) -> tuple[np.nda
     return tau, omega
 
 
+@functools.lru_cache(maxsize=None)
+def _mujoco_inverse(p: HapticInterfaceParams):
+    from haptic_sim.devices.haptic_interface.plant import InverseDynamics
+
+    return InverseDynamics(DEFAULT_MODEL, p)
+
+
+def mujoco_torque_difference(q, qd, qdd, tau, p: HapticInterfaceParams = DEFAULT,
+                             samples: int = MUJOCO_SAMPLES) -> float:
+    """max |C_m,mujoco - C_m| [N m] at ``samples`` samples spread evenly over the motion (tau:
+    the analytic C_m at every sample)."""
+    inv = _mujoco_inverse(p)
+    ks = np.unique(np.linspace(0, q.shape[0] - 1, samples).round().astype(int))
+    return max(float(np.abs(inv.motor_torques(q[k], qd[k], qdd[k]) - tau[k]).max()) for k in ks)
+
+
 def ict_series(q: np.ndarray, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
     out = np.empty(q.shape[0])
     red_kern.ict_along(np.ascontiguousarray(q), consts(p), out)
@@ -71,7 +98,7 @@ def indices(motion, p: HapticInterfaceParams = DEFAULT) -> dict:
         nan4 = [float("nan")] * 4
         return {**row, "reason": motion.reason, "ict_mean": float("nan"), "ict_std": float("nan"),
                 "crms_Nm": nan4, "cmax_Nm": nan4, "wmax_rpm": nan4, "theta_m_range_deg": [float("nan")] * 2,
-                "ee_error_max_m": float("nan")}
+                "ee_error_max_m": float("nan"), "tau_mujoco_max_diff_Nm": float("nan")}
     q, qd, qdd = joint_rates(motion.q, motion.dt)
     ict = ict_series(q, p)
     tau, omega = motor_series(q, qd, qdd, p)
@@ -80,4 +107,5 @@ def indices(motion, p: HapticInterfaceParams = DEFAULT) -> dict:
             "crms_Nm": np.sqrt(np.mean(tau**2, axis=0)).tolist(), "cmax_Nm": np.abs(tau).max(axis=0).tolist(),
             "wmax_rpm": (np.abs(omega).max(axis=0) * RPM).tolist(),
             "theta_m_range_deg": [float(th.min()), float(th.max())],
-            "ee_error_max_m": float(np.linalg.norm(motion.P - motion.s, axis=1).max())}
+            "ee_error_max_m": float(np.linalg.norm(motion.P - motion.s, axis=1).max()),
+            "tau_mujoco_max_diff_Nm": mujoco_torque_difference(q, qd, qdd, tau, p)}

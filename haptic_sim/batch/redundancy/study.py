@@ -114,7 +114,8 @@ def row(method: int, trajectory: str, dt: float = 1e-3, params=None, p: HapticIn
     """One row of the comparison: ``method`` (1..9) on the trajectory named ``trajectory``
     (trajectories.TRAJECTORIES) at the step ``dt``: method, trajectory, status, ict_mean,
     ict_std, crms_Nm (4), cmax_Nm (4), wmax_rpm (4), theta_m_range_deg ([min, max]), with
-    dt_s, ee_error_max_m and reason (indices.indices)."""
+    dt_s, ee_error_max_m, tau_mujoco_max_diff_Nm (the MuJoCo cross-check) and reason
+    (indices.indices)."""
     if trajectory not in TRAJECTORIES:
         raise ValueError(f"trajectory must be one of {sorted(TRAJECTORIES)}, got {trajectory!r}")
     return indices(integrate(method, TRAJECTORIES[trajectory], dt, params=params, p=p), p)

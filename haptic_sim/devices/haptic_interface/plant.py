@@ -123,3 +123,46 @@ def ee_rotation_angle(data: mujoco.MjData, ee_body: int) -> float:
     """Rotation angle of the end-effector from its initial (identity) orientation [rad]."""
     qw, *qv = data.xquat[ee_body]
     return 2.0 * float(np.arctan2(np.linalg.norm(qv), abs(qw)))
+
+
+class InverseDynamics:
+    """The motor torques that MuJoCo's own inverse dynamics (``mj_inverse``) gives for a joint
+    motion (q, q_dot, q_ddot) of the thesis' coordinates, on a copy of the compiled MJCF with
+    pin friction and damping off (the thesis' model has none, ch. 5):
+
+    - the full qpos along the path q(s) = q + q_dot s + q_ddot s^2/2 comes from the analytic
+      initialiser (``qpos_for``: every closure met exactly), and the full qvel and qacc from
+      the centred differences of that qpos (``mj_differentiatePos``) at s = -h, 0, h, so both
+      satisfy the closures to O(h^2) (the dependent joints' velocities and accelerations);
+    - ``mj_inverse`` with the constraints disabled gives qfrc = M qacc + qfrc_bias (gravity,
+      Coriolis and centripetal), the constraint forces left out because they do no virtual
+      work along the closures' null space;
+    - the motor torques follow by virtual work on that null space (``velocity_basis``, from
+      MuJoCo's equality rows): V_mot^T C_m = V^T qfrc (eq. 5.32 from the plant's side).
+    """
+
+    def __init__(self, model_path: str | Path, p: HapticInterfaceParams = DEFAULT, h: float = 1e-4):
+        self.model = load_model(model_path)
+        self.model.dof_frictionloss[:] = 0.0
+        self.model.dof_damping[:] = 0.0
+        self.data = mujoco.MjData(self.model)
+        self.idx = Indices(self.model)
+        self.p, self.h = p, h
+
+    def motor_torques(self, q, qd, qdd) -> np.ndarray:
+        """C_m (4,) [N m] for the joint motion (q, q_dot, q_ddot) of theta_11..13, theta_m."""
+        m, d, h = self.model, self.data, self.h
+        q, qd, qdd = (np.asarray(v, dtype=float) for v in (q, qd, qdd))
+        qpos = [qpos_for(m, q + qd * s + qdd * (s * s / 2), self.p) for s in (-h, 0.0, h)]
+        back, fwd = np.zeros(m.nv), np.zeros(m.nv)
+        mujoco.mj_differentiatePos(m, back, h, qpos[0], qpos[1])
+        mujoco.mj_differentiatePos(m, fwd, h, qpos[1], qpos[2])
+        V = velocity_basis(m, d, q, self.idx, self.p)
+        flags = m.opt.disableflags
+        m.opt.disableflags = flags | mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+        try:
+            d.qpos[:], d.qvel[:], d.qacc[:] = qpos[1], (back + fwd) / 2, (fwd - back) / h
+            mujoco.mj_inverse(m, d)
+        finally:
+            m.opt.disableflags = flags
+        return np.linalg.solve(V[self.idx.motor_dq].T, V.T @ d.qfrc_inverse)
