@@ -29,3 +29,14 @@ def test_bad_selection_exits_2(tmp_path, capsys):
     assert "trajectory 'spiral'" in capsys.readouterr().err
     assert main(["redundancy", "--methods", "1.5", "--out", str(tmp_path / "c")]) == 2
     assert not (tmp_path / "a").exists()
+
+
+def test_a_dead_worker_is_a_failed_row():
+    """The sweep backend's row of a worker that died becomes a study row with status 'failed'."""
+    from haptic_sim.batch.redundancy.run import _as_study_row
+    from haptic_sim.batch.sweep.backends import _crash_row
+
+    task = {"run_id": "7_hold", "values": {"method": 7, "trajectory": "hold", "dt_s": 1e-3}}
+    row = _as_study_row(_crash_row(task, "worker process died"))
+    assert (row["run_id"], row["method"], row["trajectory"], row["status"]) == ("7_hold", 7, "hold", "failed")
+    assert len(row["crms_Nm"]) == 4 and row["reason"] == "worker process died"

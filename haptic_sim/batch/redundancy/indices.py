@@ -91,14 +91,20 @@ def ict_series(q: np.ndarray, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
     return out
 
 
+def empty_row(method: int, trajectory: str, dt: float, status: str, reason: str) -> dict:
+    """The row of a motion with no indices (``status`` 'failed' or 'diverged'): NaN throughout."""
+    nan4 = [float("nan")] * 4
+    return {"method": method, "trajectory": trajectory, "status": status, "dt_s": dt, "reason": reason,
+            "ict_mean": float("nan"), "ict_std": float("nan"), "crms_Nm": nan4, "cmax_Nm": nan4, "wmax_rpm": nan4,
+            "theta_m_range_deg": [float("nan")] * 2, "ee_error_max_m": float("nan"),
+            "tau_mujoco_max_diff_Nm": float("nan")}
+
+
 def indices(motion, p: HapticInterfaceParams = DEFAULT) -> dict:
     """The row of §4.7's indices for ``motion`` (study.Motion); NaN where it is not 'ok'."""
     row = {"method": motion.method, "trajectory": motion.trajectory, "status": motion.status, "dt_s": motion.dt}
     if motion.status != "ok" or motion.q.shape[0] < 3:
-        nan4 = [float("nan")] * 4
-        return {**row, "reason": motion.reason, "ict_mean": float("nan"), "ict_std": float("nan"),
-                "crms_Nm": nan4, "cmax_Nm": nan4, "wmax_rpm": nan4, "theta_m_range_deg": [float("nan")] * 2,
-                "ee_error_max_m": float("nan"), "tau_mujoco_max_diff_Nm": float("nan")}
+        return empty_row(motion.method, motion.trajectory, motion.dt, motion.status, motion.reason or "too short")
     q, qd, qdd = joint_rates(motion.q, motion.dt)
     ict = ict_series(q, p)
     tau, omega = motor_series(q, qd, qdd, p)

@@ -1,36 +1,48 @@
 """``haptic-sim redundancy``: the rows of the comparison (study.row) for the chosen methods and
-trajectories, on worker processes, into DIR:
+trajectories, on the sweep machinery (batch/sweep): its process pool (``ProcessPoolBackend``:
+all cores, a worker that dies gives a failed row, not a lost study) and its row store, into DIR:
 
-- ``rows/<method>_<trajectory>.json``: one file per finished row, written atomically; a row
-  file already there is kept, so an interrupted study run again computes only what is missing;
+- ``rows/<method>_<trajectory>.json``: one file per finished row (its ``run_id`` is the file's
+  name), written atomically as it arrives; a row file already there is kept, so an interrupted
+  study run again computes only what is missing; one study at a time per DIR (the sweep lock);
 - ``summary.json``: the list of rows, methods then trajectories in the order asked;
 - ``summary.parquet``: the same rows as a table (the four-motor indices as list columns).
 """
 from __future__ import annotations
 
-import json
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from haptic_sim.batch.sweep.backends import default_workers
-from haptic_sim.outputs.files import atomic_output, write_json_atomic
+from haptic_sim.batch.sweep.backends import ProcessPoolBackend, default_workers
+from haptic_sim.batch.sweep.store import ROWS_DIR, locked, read_rows
+from haptic_sim.outputs.files import atomic_output, prepare_out_dir, write_json_atomic
 
 from .trajectories import TRAJECTORIES
 
-ROWS_DIR, SUMMARY_JSON, SUMMARY_PARQUET = "rows", "summary.json", "summary.parquet"
+SUMMARY_JSON, SUMMARY_PARQUET = "summary.json", "summary.parquet"
 DEFAULT_METHODS = tuple(range(1, 10))
 DEFAULT_TRAJECTORIES = ("sine_1hz", "sine_fast", "sine_fast_5hz", "hold", "helix")
 
 
-def _one(task: tuple[int, str, float]) -> dict:
+def run_id(method: int, trajectory: str) -> str:
+    return f"{method}_{trajectory}"
+
+
+def study_task(task: dict) -> dict:
+    """A worker's task: the row of ``task['values']`` (method, trajectory, dt_s) with its run_id."""
     from .study import row
 
-    method, trajectory, dt = task
-    return row(method, trajectory, dt)
+    v = task["values"]
+    return {"run_id": task["run_id"], **row(v["method"], v["trajectory"], v["dt_s"])}
 
 
-def _row_file(out: Path, method: int, trajectory: str) -> Path:
-    return out / ROWS_DIR / f"{method}_{trajectory}.json"
+def _as_study_row(row: dict) -> dict:
+    """A row of the backend (a study row, or its row of a worker that died) as a study row."""
+    if "method" in row:
+        return row
+    from .indices import empty_row
+
+    v = row["values"]
+    return {"run_id": row["run_id"], **empty_row(v["method"], v["trajectory"], v["dt_s"], "failed", row["reason"])}
 
 
 def check_selection(methods, trajectories) -> None:
@@ -48,20 +60,33 @@ def run_study(out: Path, methods=DEFAULT_METHODS, trajectories=DEFAULT_TRAJECTOR
     """Compute the missing rows into ``out`` and write the summaries; returns the rows."""
     check_selection(methods, trajectories)
     out = Path(out)
-    (out / ROWS_DIR).mkdir(parents=True, exist_ok=True)
-    tasks = [(m, t, dt) for m in methods for t in trajectories]
-    todo = [task for task in tasks if not _row_file(out, task[0], task[1]).exists()]
-    n = workers or default_workers()
-    if todo:
-        with ProcessPoolExecutor(max_workers=min(n, len(todo))) as pool:
-            for task, r in zip(todo, pool.map(_one, todo)):
-                write_json_atomic(_row_file(out, task[0], task[1]), r)
+    prepare_out_dir(out)
+    (out / ROWS_DIR).mkdir(exist_ok=True)
+    with locked(out):
+        done = read_rows(out)
+        tasks = [{"run_id": run_id(m, t), "values": {"method": m, "trajectory": t, "dt_s": dt}}
+                 for m in methods for t in trajectories]
+        todo = [task for task in tasks if task["run_id"] not in done]
+        if todo:
+            def on_row(row: dict) -> None:
+                row = _as_study_row(row)
+                write_json_atomic(out / ROWS_DIR / f"{row['run_id']}.json", row)
+                done[row["run_id"]] = row
                 if log:
-                    log(f"method {task[0]} on {task[1]}: {r['status']}")
-    rows = [json.loads(_row_file(out, m, t).read_text()) for m, t, _ in tasks]
-    write_json_atomic(out / SUMMARY_JSON, rows)
-    import pandas as pd
+                    log(f"method {row['method']} on {row['trajectory']}: {row['status']}")
 
-    with atomic_output(out / SUMMARY_PARQUET) as tmp:
-        pd.DataFrame(rows).to_parquet(tmp, index=False)
+            backend = ProcessPoolBackend(min(workers or default_workers(), len(todo)), task_fn=study_task)
+            try:
+                backend.run(todo, on_row)
+            except KeyboardInterrupt:  # every finished row is kept
+                backend.abort()
+                raise
+            finally:
+                backend.close()
+        rows = [done[task["run_id"]] for task in tasks]
+        write_json_atomic(out / SUMMARY_JSON, rows)
+        import pandas as pd
+
+        with atomic_output(out / SUMMARY_PARQUET) as tmp:
+            pd.DataFrame(rows).to_parquet(tmp, index=False)
     return rows
