@@ -63,3 +63,24 @@ def test_a_value_is_drawn_where_the_limits_put_it(tmp_path):
     assert near(x_of(0.2)) < 60 and near(x_of(0.8)) < 60  # the trace, in its colour
     assert near(x_of(0.5)) > 200  # the gap
     assert np.abs(img[row - 30, int(round(x_of(0.2)))] - red).sum() > 200  # nothing red off the trace
+
+
+def test_a_bar_fills_from_zero_to_its_height(tmp_path):
+    """Two bars of heights 1 and 2 centred on x = 1 and 2 (width 0.5): the x limits take in the
+    bars' edges, the y limits zero; the pixels inside a bar are its colour from y = 0 to its
+    height, and a NaN height draws nothing."""
+    fig = raster.Figure(400, 300)
+    ax = fig.panel((0.2, 0.2, 0.9, 0.8))
+    ax.bar([1.0, 2.0, 3.0], [1.0, 2.0, np.nan], 0.5, color="C2")
+    ax.set_xticks([1, 2, 3])
+    fig.save_png(tmp_path / "b.png")
+    img = np.asarray(Image.open(tmp_path / "b.png").convert("RGB")).astype(int)
+    green = np.array(raster._rgb("C2"))
+    # x limits: (0.75, 3.25) with 5 % margins, y limits (0, 2) with 5 % margins
+    X = lambda v: int(round((0.2 + 0.7 * (v - 0.625) / 2.75) * 400))  # noqa: E731
+    Y = lambda v: int(round((1 - (0.2 + 0.6 * (v + 0.1) / 2.2)) * 300))  # noqa: E731
+    is_green = lambda x, y: np.abs(img[y, x] - green).sum() < 30  # noqa: E731
+    assert is_green(X(1.0), Y(0.5)) and is_green(X(2.0), Y(1.5))
+    assert not is_green(X(1.0), Y(1.5))  # above the first bar
+    assert not is_green(X(1.5), Y(0.5))  # between the bars
+    assert not is_green(X(3.0), Y(0.5))  # the NaN bar

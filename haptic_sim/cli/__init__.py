@@ -147,6 +147,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "(default all)")
     rd.add_argument("--out", default="out/redundancy", help="folder for rows/, summary.json and summary.parquet")
     rd.add_argument("--workers", type=int, metavar="N", help="worker processes (default: all cores)")
+    rd.add_argument("--docs", action="store_true", help="run the study at the step and at half of it (into "
+                    "--out) and write docs/redundancy.md with its charts; flags every figure that moves by more "
+                    "than 2 %% on halving the step")
+    rd.add_argument("--docs-dir", default=str(REPO_ROOT / "docs"), help="folder of redundancy.md (with --docs)")
     rd.set_defaults(func=cmd_redundancy)
 
     ss = sub.add_parser("sweep-summary", help="print a sweep's table and plot its headline metrics")

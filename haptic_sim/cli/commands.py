@@ -327,7 +327,21 @@ def cmd_redundancy(args) -> int:
         check_selection(methods, names or ())
     except ValueError as e:
         return bad_input(str(e))
-    rows = run_study(Path(args.out), methods, *([names] if names else []), workers=args.workers,
-                     log=lambda msg: print(msg, file=sys.stderr))
+    def log(msg):
+        print(msg, file=sys.stderr)
+
+    if args.docs:
+        from haptic_sim.batch.redundancy.page import PAGE, STEP_TOLERANCE, write_docs
+
+        if args.methods or args.trajectories:
+            return bad_input("--docs runs every method on every trajectory: leave out --methods and --trajectories")
+        moved = write_docs(Path(args.docs_dir), Path(args.out), workers=args.workers, log=log)
+        for m in moved:
+            print(f"haptic-sim redundancy: warning: {m.what} moves by {m.change:.1%} (> {STEP_TOLERANCE:.0%}) on "
+                  "halving the step", file=sys.stderr)
+        print(f"wrote {Path(args.docs_dir) / PAGE}; {len(moved)} figure(s) move by more than "
+              f"{STEP_TOLERANCE:.0%} on halving the step")
+        return EXIT_OK
+    rows = run_study(Path(args.out), methods, *([names] if names else []), workers=args.workers, log=log)
     print(f"{len(rows)} rows; wrote {args.out}/summary.json and summary.parquet")
     return EXIT_OK

@@ -1,5 +1,5 @@
 """A small raster plotter on Pillow: the panels of report.png (time traces, horizontal
-reference lines, a grid at "nice" ticks, titles, axis labels, legends).
+reference lines, bar charts, a grid at "nice" ticks, titles, axis labels, legends).
 
 Why not matplotlib: report.png is the last output of ``haptic-sim run`` to be finished,
 and matplotlib spends most of its time importing and laying out the report's texts;
@@ -163,7 +163,8 @@ def limits(values: list[np.ndarray]) -> tuple[float, float]:
 
 @dataclass
 class Line:
-    """A plotted trace (or a horizontal line: ``horizontal``), as it was given."""
+    """A plotted trace (or a horizontal line: ``horizontal``; or bars from 0 to ydata centred on
+    xdata: ``bar_width`` > 0, in data units), as it was given."""
 
     xdata: np.ndarray
     ydata: np.ndarray
@@ -172,6 +173,7 @@ class Line:
     width: float  # points
     style: str
     horizontal: bool = False
+    bar_width: float = 0.0
 
     def get_label(self) -> str | None:
         return self.label
@@ -190,6 +192,7 @@ class Panel:
     xlabel: str = ""
     ylabel: str = ""
     legend_on: bool = False
+    xticks: np.ndarray | None = None
 
     def plot(self, x, y, label: str | None = None, color="C0", lw: float = 1.0, alpha: float = 1.0,
              ls: str = "-") -> Line:
@@ -203,6 +206,17 @@ class Panel:
         line = self.plot([np.nan, np.nan], [y, y], label, color, lw, 1.0, ls)
         line.horizontal = True
         return line
+
+    def bar(self, x, height, width: float = 0.8, color="C0", label: str | None = None) -> Line:
+        """Bars from 0 to ``height`` centred on ``x``, ``width`` wide (data units); a NaN height
+        draws none."""
+        line = self.plot(x, height, label, color, 6.0)
+        line.bar_width = float(width)
+        return line
+
+    def set_xticks(self, ticks) -> None:
+        """Ticks (and grid lines) at these x values instead of the "nice" ones."""
+        self.xticks = np.asarray(ticks, float)
 
     def set_title(self, text: str) -> None:
         self.title = text
@@ -319,8 +333,10 @@ def _draw_panel(img: Image.Image, draw: ImageDraw.ImageDraw, ax: Panel) -> None:
     left, bottom, right, top = ax.box
     x0, x1, y0, y1 = left * W, right * W, (1 - top) * H, (1 - bottom) * H  # pixel box, y down
     traces = [ln for ln in ax.lines if not ln.horizontal]
-    xlim = limits([ln.xdata for ln in traces])
-    ylim = limits([ln.ydata for ln in ax.lines])
+    bars = [ln for ln in traces if ln.bar_width > 0]
+    xlim = limits([ln.xdata for ln in traces] + [np.r_[ln.xdata - ln.bar_width / 2, ln.xdata + ln.bar_width / 2]
+                                                 for ln in bars])
+    ylim = limits([ln.ydata for ln in ax.lines] + [np.zeros(1) for _ in bars])
 
     def X(v):
         return x0 + (np.asarray(v) - xlim[0]) / (xlim[1] - xlim[0]) * (x1 - x0)
@@ -329,7 +345,8 @@ def _draw_panel(img: Image.Image, draw: ImageDraw.ImageDraw, ax: Panel) -> None:
         return y1 - (np.asarray(v) - ylim[0]) / (ylim[1] - ylim[0]) * (y1 - y0)
 
     tick_font, tick_len, thin = font(10), _px(3.5), _thin()
-    xt, yt = nice_ticks(*xlim), nice_ticks(*ylim)
+    xt = nice_ticks(*xlim) if ax.xticks is None else ax.xticks
+    yt = nice_ticks(*ylim)
     for v in X(xt):  # the grid under the data
         draw.line([v, y0, v, y1], fill=_GRID, width=thin)
     for v in Y(yt):
@@ -337,6 +354,13 @@ def _draw_panel(img: Image.Image, draw: ImageDraw.ImageDraw, ax: Panel) -> None:
     clip = Image.new("RGB", (int(math.ceil(x1 - x0)) + 1, int(math.ceil(y1 - y0)) + 1), "white")
     inner = ImageDraw.Draw(clip)  # the data, cut at the frame
     for ln in ax.lines:
+        if ln.bar_width > 0:
+            for x, h in zip(ln.xdata, ln.ydata):
+                if np.isfinite(x) and np.isfinite(h):
+                    xa, xb = sorted((X(x - ln.bar_width / 2) - x0, X(x + ln.bar_width / 2) - x0))
+                    ya, yb = sorted((Y(h) - y0, Y(0.0) - y0))
+                    inner.rectangle([xa, ya, xb, yb], fill=ln.color)
+            continue
         xs = np.array([xlim[0], xlim[1]]) if ln.horizontal else ln.xdata
         xy = np.column_stack((X(xs) - x0, Y(ln.ydata) - y0))
         _draw_polyline(inner, xy, ln.color, _px(ln.width), ln.style)

@@ -27,6 +27,7 @@ import functools
 import numpy as np
 
 from haptic_sim.devices.haptic_interface import dynamics as D
+from haptic_sim.engine.motors import HAPTIC_INTERFACE_MOTORS
 from haptic_sim.devices.haptic_interface import redundancy_kernels as red_kern
 from haptic_sim.devices.haptic_interface import transmission as tr
 from haptic_sim.devices.haptic_interface.constants import consts
@@ -34,10 +35,11 @@ from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceP
 from haptic_sim.paths import DEFAULT_MODEL
 
 RPM = 60.0 / (2.0 * np.pi)
-#: the motor limits of Fig. 2.10 (REDUNDANCY.md §1.7): motors 1-3 (Kollmorgen 1214), motor 4 (1514)
-C_NOM_NM = (0.311, 0.311, 0.311, 0.386)
-C_MAX_NM = (1.99, 1.99, 1.99, 2.85)
-W_MAX_RPM = (6230.0, 6230.0, 6230.0, 3570.0)
+#: the motor limits of Fig. 2.10 (REDUNDANCY.md §1.7, engine/motors.py): motors 1-3 (Kollmorgen
+#: 1214), motor 4 (1514): rated torque, peak torque, rated speed
+C_NOM_NM = tuple(m.C_nom for m in HAPTIC_INTERFACE_MOTORS)
+C_MAX_NM = tuple(m.C_max for m in HAPTIC_INTERFACE_MOTORS)
+W_MAX_RPM = tuple(m.speed_max_rpm for m in HAPTIC_INTERFACE_MOTORS)
 
 
 #: samples of a motion at which the motor torques are cross-checked against MuJoCo's
