@@ -8,6 +8,9 @@ Switching (method 9):
     G_2 = smoothstep of w_4 = ICT from 0 at w_4,min to 1 at w_4,max                               (4.73)
     G_3 = G_1 G_2                                                                                 (4.74)
 
+Methods 7 and 8 (``InternalMotionSpec.method``) are this law with G_3 held at 0 (the ICT branch
+q_ddot_02 alone) and at 1 (the torque branch q_ddot_01 alone), the rest unchanged.
+
 Null-space acceleration reference (4.75-4.77), from the sampled state (q, q_dot, q_ddot):
 
     q_ddot_0   = k_1 G_3 q_ddot_01 + k_2 (1 - G_3) q_ddot_02                                     (4.75)
@@ -130,14 +133,18 @@ def G2_of(w4: float, w4_min: float, w4_max: float) -> float:
 # the scalar gains the compiled core reads, in this order (G1 = -1: from the spectrum)
 _GAINS = ("f_cambio", "G1", "w4_min", "w4_max", "k1", "k2", "alpha", "k01", "k02", "k_molla", "r_smorz",
           "theta_m_bar", "k03", "D_n", "qdd0_max", "theta_m_lo", "theta_m_hi", "range_band", "theta_1_lo",
-          "theta_1_hi", "theta_1_band", "k_range", "ict_h", "configuration")
+          "theta_1_hi", "theta_1_band", "k_range", "ict_h", "configuration", "G3_held")
+#: G3 held by the method (``InternalMotionSpec.method``): 7 the ICT branch alone, 8 the torque
+#: branch alone; method 9 schedules it (-1)
+G3_HELD = {7: 0.0, 8: 1.0, 9: -1.0}
 
 
 def gain_vector(g: InternalMotionSpec) -> np.ndarray:
     values = {**{f: getattr(g, f) for f in _GAINS if hasattr(g, f)},
               "G1": -1.0 if g.G1 is None else g.G1, "theta_m_lo": g.theta_m_range[0], "theta_m_hi": g.theta_m_range[1],
               "theta_1_lo": g.theta_1_range[0], "theta_1_hi": g.theta_1_range[1],
-              "configuration": 1.0 if g.torque_gradient == "configuration" else 0.0}
+              "configuration": 1.0 if g.torque_gradient == "configuration" else 0.0,
+              "G3_held": G3_HELD[getattr(g, "method", 9)]}
     return np.array([float(values[f]) for f in _GAINS])
 
 
@@ -176,7 +183,7 @@ def _tau_n_core(q, qd, J, H, F_ext, fbar, gv, c, s011_acc, n, Qn, sig):
         G1 = gv[1]
     w4 = red_kern.ict(J)
     G2 = G2_of(w4, gv[2], gv[3])
-    G3 = G1 * G2
+    G3 = G1 * G2 if gv[24] < 0.0 else gv[24]
     if not red_kern.null_vector(J, n):
         return kern.SINGULAR
     nn = n[0] * n[0] + n[1] * n[1] + n[2] * n[2] + n[3] * n[3]

@@ -30,12 +30,21 @@ def _switch(term: str, what: str) -> str:
     return f"{t.name} ({t.label}, {t.section}): {what}"
 
 
+#: the redundancy methods the full controller's tau_n runs (controllers/internal_motion.py)
+IN_LOOP_METHODS = (7, 8, 9)
+
+
 class InternalMotionSpec(StrictModel):
     """Parameters of internal-motion control tau_n (§8.1.6) with method 9 (§4.6, eq. 4.67-4.77);
     ``haptic_sim.controllers.internal_motion`` implements it and says where it departs from the
     thesis. The thesis gives none of these values; the defaults and their reasons are below (the
     one place they are declared), checked on the §4.8 experiment (scenarios/method9_*.yaml)."""
 
+    method: int = Field(9, description="redundancy method of ch. 4 feeding the null-space controller (§4.6): 9 "
+                        "the frequency-scheduled blend (eq. 4.67-4.77, G3 = G1 G2), 7 its ICT branch alone (G3 held "
+                        "at 0: q_ddot_0 = k2 q_ddot_02, eq. 4.58-4.59), 8 its torque branch alone (G3 held at 1: "
+                        "q_ddot_0 = k1 q_ddot_01, eq. 4.60-4.66, with the gains below); methods 1-6 (velocity and "
+                        "position level) run only in the offline study, haptic-sim redundancy")
     n_p: int = Field(1024, ge=8, le=65536, multiple_of=2, description="window of end-effector acceleration "
                      "samples (eq. 4.68): 1.024 s at Tc = 1 ms, Delta f = 0.98 Hz, one period of trajectory 1 (1 Hz); "
                      "at most 65536 (65 s at 1 kHz): the sliding DFT costs O(n_p) per sample")
@@ -104,6 +113,10 @@ class InternalMotionSpec(StrictModel):
 
     @model_validator(mode="after")
     def _ordered(self):
+        if self.method not in IN_LOOP_METHODS:
+            raise ValueError(f"method {self.method!r}: the full controller runs methods "
+                             f"{', '.join(map(str, IN_LOOP_METHODS))} (methods 1-6 only offline: haptic-sim "
+                             "redundancy); give method: 7, 8 or 9")
         if not self.w4_min < self.w4_max:
             raise ValueError(f"need w4_min < w4_max, got {self.w4_min} and {self.w4_max}")
         for name in ("theta_m_range", "theta_1_range"):
