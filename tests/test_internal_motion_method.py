@@ -57,3 +57,16 @@ def test_the_cli_refuses_method_4_with_exit_2(tmp_path, capsys):
     assert rc == 2
     err = capsys.readouterr().err
     assert "internal_motion_params" in err and "7, 8 or 9" in err
+
+
+@pytest.mark.slow
+def test_the_in_loop_comparison_gives_a_row_per_scenario_and_method():
+    """batch/redundancy/in_loop.compare: the thesis scenario with the full controller and tau_n
+    of each method, its force error, CRMS per motor and mean ICT."""
+    from haptic_sim.batch.redundancy.in_loop import compare
+
+    rows = compare(methods=(7, 8), names=["transparency"], workers=1)
+    assert [(r["scenario"], r["method"], r["status"]) for r in rows] == [("transparency", 7, "ok"),
+                                                                       ("transparency", 8, "ok")]
+    for r in rows:
+        assert r["force_error_max_N"]["norm"] >= 0 and len(r["motor_torque_rms_Nm"]) == 4 and 0 < r["ict_mean"] <= 1
