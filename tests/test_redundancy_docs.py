@@ -62,6 +62,7 @@ def test_docs_writes_the_page_and_its_charts(tmp_path, capsys):
     assert main(["redundancy", "--docs", "--out", str(tmp_path / "study"), "--docs-dir", str(docs)]) == 0
     text = (docs / "redundancy.md").read_text()
     for section in ("## Step convergence", "## The thesis' claims", "## The §4.8 experiment", "## Errata",
+                    "## In the loop: methods 7, 8 and 9",
                     "## Table (step dt)"):
         assert section in text
     assert len(list((docs / "redundancy").glob("*.png"))) == 2 + 3 * len(TRAJ)

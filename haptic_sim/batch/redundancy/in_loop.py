@@ -1,4 +1,4 @@
-"""The in-loop comparison of the redundancy methods (issue item 5): the six thesis scenarios of
+"""The in-loop comparison of the redundancy methods: the six thesis scenarios of
 §8.3 (scenarios/thesis/) with the full controller of eq. 8.2 (``full_controller_overrides``) and
 tau_n from methods 7, 8 and 9 (``controller.internal_motion_params.method``), one row per
 scenario and method: max |F_d - F_m| (per axis and its norm), CRMS per motor and the mean ICT

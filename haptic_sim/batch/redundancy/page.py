@@ -2,8 +2,8 @@
 
 The study runs at the step dt and at dt/2 (batch/redundancy/run.py, two folders of rows), and
 every figure of the page comes from those rows: the table, the charts (figures.py), the claims
-(claims.py, each with its verdict at both steps), the §4.8 experiment (experiment48.py) and the
-errata (errata.py). Every index that moves by more than STEP_TOLERANCE from dt to dt/2 is
+(claims.py, each with its verdict at both steps), the §4.8 experiment (experiment48.py), the
+errata (errata.py) and the in-loop comparison of methods 7-9 (in_loop.py). Every index that moves by more than STEP_TOLERANCE from dt to dt/2 is
 marked on the page and returned to the caller, which prints it.
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ from pathlib import Path
 from haptic_sim.outputs.files import write_text_atomic
 
 from . import claims as C
-from . import errata, experiment48
+from . import errata, experiment48, in_loop
 from .figures import write_charts
 from .indices import INDEX_KEYS, relative_change
 from .run import DEFAULT_METHODS, DEFAULT_TRAJECTORIES, run_study
@@ -106,6 +106,43 @@ def _verdicts48(runs) -> list[str]:
             f"(largest {drift:.1e} m)."]
 
 
+def _relative(a, b) -> float:
+    if isinstance(a, (list, tuple)):
+        return max(_relative(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict):
+        a, b = a["norm"], b["norm"]
+    return abs(a - b) / abs(b) if b else abs(a - b)
+
+
+def _in_loop(rows, finer) -> tuple[list[str], list[Moved]]:
+    out = ["| scenario | method | status | max \\|F_d - F_m\\| [N] | CRMS motors 1 / 2 / 3 / 4 [N m] | ICT mean | "
+           "largest change at dt/2 |", "|---|---|---|---|---|---|---|"]
+    moved = []
+    for a, b in zip(rows, finer):
+        if a["status"] != "ok" or b["status"] != "ok":
+            out.append(f"| {a['scenario']} | {a['method']} | {a['status']}: {a['reason']} | | | | |")
+            continue
+        ch = {k: _relative(a[k], b[k]) for k in in_loop.KEYS}
+        moved += [Moved(f"in the loop, {k} of method {a['method']} on {a['scenario']}", v) for k, v in ch.items()
+                  if not v < STEP_TOLERANCE]
+        out.append(f"| {a['scenario']} | {a['method']} | ok | {a['force_error_max_N']['norm']:.3f} | "
+                   f"{_fmt(a['motor_torque_rms_Nm'])} | {a['ict_mean']:.3f} | {max(ch.values()):.1%} |")
+    return out, moved
+
+
+def _spread(rows) -> str:
+    """The largest difference between the methods' force errors on one scenario, in words."""
+    by = {}
+    for r in rows:
+        if r["status"] == "ok":
+            by.setdefault(r["scenario"], []).append(r["force_error_max_N"]["norm"])
+    if not by:
+        return "no run finished."
+    name = max(by, key=lambda k: max(by[k]) - min(by[k]))
+    return (f"the largest difference between the methods' max |F_d - F_m| on one scenario is "
+            f"{max(by[name]) - min(by[name]):.3f} N ({name}).")
+
+
 def write_docs(docs_dir: Path, study_dir: Path, dt: float = 1e-3, workers: int | None = None, log=None,
                methods=DEFAULT_METHODS, trajectories=DEFAULT_TRAJECTORIES) -> list[Moved]:
     """Run the study at dt and dt/2 into ``study_dir`` and write the page into ``docs_dir``;
@@ -117,6 +154,10 @@ def write_docs(docs_dir: Path, study_dir: Path, dt: float = 1e-3, workers: int |
     runs, runs_fine = experiment48.experiment(dt), experiment48.experiment(dt / 2)
     lines48, moved48 = _run48(runs, runs_fine)
     moved += moved48
+    loop_rows = in_loop.compare(workers=workers)
+    loop_lines, moved_loop = _in_loop(loop_rows, in_loop.compare(dt_scale=0.5, workers=workers))
+    spread = _spread(loop_rows)
+    moved += moved_loop
     charts = write_charts(rows, list(trajectories), docs_dir / CHARTS_DIR, CHARTS_DIR)
     reading = C.fast_reading(rows)
     used = max(reading, key=reading.get)
@@ -183,6 +224,16 @@ def write_docs(docs_dir: Path, study_dir: Path, dt: float = 1e-3, workers: int |
         "",
         "The project uses the correct forms (kinematics.py, controllers/internal_motion.py); "
         "tests/test_redundancy_errata.py checks each at a configuration where the printed form is wrong.",
+        "",
+        "## In the loop: methods 7, 8 and 9",
+        "",
+        "The six thesis scenarios (scenarios/thesis/) with the full controller of eq. 8.2 and tau_n from each "
+        "method (`controller.internal_motion_params.method`; batch/redundancy/in_loop.py), at the scenarios' "
+        "physics step and at half of it (Tc kept). The in-loop law's defaults keep the self-motion slow while "
+        "the task moves (|nu| <= qdd0_max/D_n, controllers/internal_motion.py), which bounds how far the methods "
+        f"can differ here: {spread}",
+        "",
+        *loop_lines,
         "",
         "## Table (step dt)",
         "",
