@@ -29,6 +29,7 @@ import sys
 import numba
 from numba import types
 from numba.core import cgutils
+from numba.core.registry import CPUDispatcher
 from numba.extending import intrinsic
 from numba.np.arrayobj import make_array, populate_array
 
@@ -51,13 +52,28 @@ def _load_numpy_support_without_blas_check() -> None:
 _load_numpy_support_without_blas_check()
 
 
+class Kernel(CPUDispatcher):
+    """numba's CPU dispatcher, compiled for its callers' argument types without their
+    literal values: a kernel called from another with a constant (``part(words, ENV_PAR)``,
+    a stage code) gets the one signature a call from Python gets, not one compilation per
+    constant. (numba's own dispatcher compiles a callee once for every literal int or bool
+    it is passed; the values still reach LLVM, which folds them into the caller where it
+    inlines the callee.)"""
+
+    def get_call_template(self, args, kws):
+        return super().get_call_template(tuple(types.unliteral(a) for a in args),
+                                         {k: types.unliteral(v) for k, v in kws.items()})
+
+
 def njit(fn=None, *, nogil: bool = True):
-    """``numba.njit(nogil=nogil)`` with numba's on-disk cache stamped by every file the
-    kernel can depend on (engine.kernel_cache.KernelCache; numba's ``cache=True`` stamps the
-    kernel's own file only): compiled once per machine and version of those files (the cache
-    lies beside the source), and without the GIL unless the kernel needs it (object mode)."""
+    """A :class:`Kernel` (``numba.njit(nogil=nogil)`` without literal specialisation) with
+    numba's on-disk cache stamped by every file the kernel can depend on
+    (engine.kernel_cache.KernelCache; numba's ``cache=True`` stamps the kernel's own file
+    only): compiled once per machine and version of those files (the cache lies beside the
+    source, or in ``NUMBA_CACHE_DIR``), and without the GIL unless the kernel needs it
+    (object mode)."""
     def compiled(f):
-        dispatcher = numba.njit(nogil=nogil)(f)
+        dispatcher = Kernel(py_func=f, locals={}, targetoptions={"nopython": True, "nogil": nogil, "boundscheck": None})
         dispatcher._cache = KernelCache(dispatcher.py_func)  # what Dispatcher.enable_caching sets
         return dispatcher
 

@@ -10,14 +10,19 @@ deleted. Here a kernel's stamp is numba's own (its file) together with
 :func:`sources_stamp`: the content of every file of the package that a kernel file imports,
 directly or through other files of the package (a compiled kernel can only call code, and
 read globals, that its module can reach by import). An edit of any of them recompiles the
-kernels on the next run (about a minute on a fresh machine); an edit of a file no kernel
-file reaches (the CLI, the report, the sweeps) does not.
+kernels on the next run; an edit of a file no kernel file reaches (the CLI, the report,
+the sweeps) does not.
+
+A kernel found in no cache is compiled: the first such kernel of a process says so on stderr,
+once (:func:`compiling_notice`), so that a first run on a machine (numba's cache empty or
+stamped by other files) is not taken for a hung one.
 """
 from __future__ import annotations
 
 import hashlib
 import os
 import re
+import sys
 from functools import lru_cache
 from pathlib import Path
 
@@ -25,6 +30,10 @@ from numba.core.caching import CompileResultCacheImpl, FunctionCache
 
 PACKAGE = Path(__file__).resolve().parents[1]
 """The haptic_sim package folder (controllers/ is a link into it, followed)."""
+
+COMPILE_ESTIMATE_S = 20
+"""What the notice announces: the compilation of one run's kernels from an empty cache, on
+one core of a current machine (numba compiles one kernel at a time), rounded up."""
 
 _KERNEL = re.compile(r"\bnjit\b|@intrinsic")
 _FROM = re.compile(r"^[ \t]*from[ \t]+(\.*)([\w.]*)[ \t]+import[ \t]+(?:\(([^)]*)\)|([^\n#;]*))", re.M)
@@ -125,3 +134,22 @@ class KernelCache(FunctionCache):
     a cached kernel is used only while none of the files it can depend on changed."""
 
     _impl_class = _KernelCacheImpl
+
+    def load_overload(self, sig, target_context):
+        """numba's load of a cached overload; a miss (numba compiles it next) prints the
+        process's :func:`compiling_notice` first."""
+        found = super().load_overload(sig, target_context)
+        if found is None:
+            compiling_notice()
+        return found
+
+
+_noticed = False
+
+
+def compiling_notice() -> None:
+    """One line on stderr, the first time a process compiles a kernel (none before it)."""
+    global _noticed
+    if not _noticed:
+        _noticed = True
+        print(f"compiling the simulation kernels once, about {COMPILE_ESTIMATE_S} s", file=sys.stderr, flush=True)
