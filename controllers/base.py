@@ -19,7 +19,8 @@ class Reading:
 class CompiledSample(NamedTuple):
     """A controller's step as a compiled loop (haptic_sim.compiled_loop) takes it itself: the
     package's compiled sample, ``controllers.impedance._sample(WHOLE, words, c, theta_mot,
-    force)``, on the controller's state ``words`` and device constants ``c``; it writes the
+    force, *variant)``, on the controller's state ``words`` and device constants ``c``,
+    compiled for ``variant`` (controllers.impedance.Variant); it writes the
     references into ``i_ref`` and the signals into ``signals`` (the array of
     ``Controller.signals``), and returns 0 or a failure code for ``Controller.error``."""
 
@@ -27,6 +28,7 @@ class CompiledSample(NamedTuple):
     c: np.ndarray
     i_ref: np.ndarray
     signals: np.ndarray
+    variant: tuple  #: controllers.impedance.Variant (dynamics, internal_motion)
 
 
 class Controller(Protocol):

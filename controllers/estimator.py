@@ -12,7 +12,8 @@ Per sample, from the resolver angles theta_mot and the force-sensor reading F_m:
 
 The estimate lives in the controller's state record (controllers/impedance.py), in the
 fields of :data:`FIELDS`; :func:`estimate` is the compiled step, called by the controller's
-compiled sample. The controller never reads the plant's state: only these estimates.
+compiled sample with its variant's ``dynamics`` (None: the dynamics are left out of the
+compiled code). The controller never reads the plant's state: only these estimates.
 """
 from __future__ import annotations
 
@@ -28,7 +29,6 @@ from haptic_sim.engine.lti import DiscreteLTI, advance
 
 #: the estimator's fields of the controller's state record: (name, shape)
 FIELDS = (
-    ("dynamics", ()),  # 1: q_ddot and the dynamics terms are estimated
     ("q", 4), ("P", 3), ("p_rel", 3), ("J", (3, 4)), ("Qg", 4),  # q [rad, m], P, P - O', dP/dq, Q_g
     ("v", 3), ("qdd", 4),  # J q_dot [m/s]; q_ddot = s^2 F(s) q
     # the dynamics terms at (q, q_dot): q and q_dot as given, H, C q_dot, G, J, dJ/dt q_dot, T_v,
@@ -45,9 +45,9 @@ RESOLVERS, DYNAMICS = 10, 20
 
 
 @njit
-def estimate(s, c, theta_mot) -> int:
+def estimate(s, c, theta_mot, dynamics) -> int:
     """One sample's estimate into the record s (module docstring), c the device's constants
-    (kernels.consts); returns kern.OK, or RESOLVERS / DYNAMICS + the kernel's status. (A field
+    (kernels.consts), with q_ddot and the dynamics terms unless ``dynamics`` is None; returns kern.OK, or RESOLVERS / DYNAMICS + the kernel's status. (A field
     is read as ``s.name[:]``: a plain array, so the kernels run as compiled for arrays and not
     once more for a record's.) It allocates nothing: the kernels' scratch arrays are on the
     stack (engine/jit.py stack_empty; tests/test_jit.py counts the sample's allocations)."""
@@ -59,7 +59,7 @@ def estimate(s, c, theta_mot) -> int:
     qd = s.deriv_w[:][2]
     for r in range(3):
         v[r] = J[r, 0] * qd[0] + J[r, 1] * qd[1] + J[r, 2] * qd[2] + J[r, 3] * qd[3]
-    if s.dynamics != 0.0:
+    if dynamics is not None:
         dq, dqd = s.dq[:], s.dqd[:]
         for j in range(4):
             dq[j], dqd[j] = q[j], qd[j]
@@ -84,8 +84,9 @@ def failure_text(st: int, theta_mot, q) -> str:
 
 class Estimator:
     """``Estimator(Tc, velocity_filter_hz, params, dynamics)``: ``dynamics`` switches on
-    q_ddot and the dynamics terms (a term of eq. 8.2 that needs them says so). ``bind(s)``
-    puts its switch and its filters into the fields of the record s."""
+    q_ddot and the dynamics terms (a term of eq. 8.2 that needs them says so; the compiled
+    sample is compiled for it, controllers.impedance.Variant). ``bind(s)`` puts its filters
+    into the fields of the record s."""
 
     def __init__(self, Tc: float, velocity_filter_hz: float, params: HapticInterfaceParams = DEFAULT,
                  dynamics: bool = False):
@@ -96,7 +97,6 @@ class Estimator:
         self.accel = DiscreteLTI.velocity_filter(velocity_filter_hz, Tc, n=4, method="tustin", derivative=2)
 
     def bind(self, s) -> None:
-        s["dynamics"] = 1.0 if self.dynamics else 0.0
         self.deriv.bind(s["deriv_M"], s["deriv_z"], s["deriv_w"])
         self.accel.bind(s["accel_M"], s["accel_z"], s["accel_w"])
 

@@ -27,7 +27,12 @@ One sample is one compiled call (:func:`_sample`, numba): the blocks keep their 
 the fields of one record (a NumPy structured array, :data:`FIELDS` and each block's
 ``FIELDS``), which the Python objects set up (``bind``) and reset, and the compiled sample
 reads and writes. The record's layout is the same whatever the switches (a block switched
-off leaves its fields unread), so the sample compiles once for every scenario. The arrays
+off leaves its fields unread). The blocks that need the dynamics terms (tau_d's inverse
+dynamics, tau_oss, tau_n's internal motion) are most of the sample's code: the sample takes
+two more arguments, its :class:`Variant`, each None or 1, and numba compiles it once per
+variant with the branches of a None left out (its dead-branch pruning of ``x is None`` on
+an argument typed None), so a run compiles only the blocks its variant can call: the
+baseline never compiles the dynamics or the internal motion. The arrays
 whose shapes follow the scenario (:data:`PARTS`: the impedance PID's, by its order, the
 acceleration spectrum's, by its window, the environment law's) follow the record in the
 same float64 array, the controller's state words, at the offsets and shapes of the
@@ -39,7 +44,7 @@ the controller protocol (:meth:`ImpedanceController.compiled`, controllers.base.
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -64,8 +69,8 @@ if TYPE_CHECKING:
 
 
 # the terms' switches in the record's "switches": tau_f on; tau_d 0 off, 1 inverse dynamics, 2 gravity
-# compensation; tau_oss on; tau_n 1 internal motion, 0 the null-space PD
-F_ON, D_MODE, OSS_ON, N_MODE = 0, 1, 2, 3
+# compensation; tau_oss on (tau_n: the Variant's internal_motion)
+F_ON, D_MODE, OSS_ON = 0, 1, 2
 INVERSE_DYNAMICS, GRAVITY = 1.0, 2.0
 # the signal layout: F_d, the estimated P, the commanded torque, every term of eq. 8.2 per motor, the blocks' own
 SIG_F_D, SIG_P, SIG_CMD, SIG_TERMS = 0, 3, 6, 10
@@ -82,7 +87,7 @@ PARTS = ("pid_M", "pid_z", "pid_w", "sp_buf", "sp_k", "sp_X", "sp_tw", "sp_f", "
 PID_M, PID_Z, PID_W, SP_BUF, SP_K, SP_X, SP_TW, SP_F, ENV_PAR, ENV_STATE = range(len(PARTS))
 
 #: the controller's own fields of the state record: (name, shape)
-FIELDS = (("switches", 4), ("F_d", 3), ("Kt", 4), ("i_max", 4), ("clamp", ()), ("tau", 4), ("tau_prev", 4),
+FIELDS = (("switches", 3), ("F_d", 3), ("Kt", 4), ("i_max", 4), ("clamp", ()), ("tau", 4), ("tau_prev", 4),
           ("i_ref", 4), ("term", 4), ("Q", 4), ("sig", SIG_OWN + len(InternalMotionControl.signal_names)),
           ("parts", (len(PARTS), 4)))
 
@@ -179,7 +184,6 @@ class InternalMotion:
         self.signal_names = self.im.signal_names
 
     def bind(self, s) -> None:
-        s["switches"][N_MODE] = 1.0
         self.im.bind(s)
 
     def reset(self, s) -> None:
@@ -197,7 +201,6 @@ class NullSpacePD:
         self.gains = (theta_m_ref, Km, Dm)
 
     def bind(self, s) -> None:
-        s["switches"][N_MODE] = 0.0
         s["pd_gains"] = self.gains
 
     def reset(self, s) -> None:
@@ -262,18 +265,28 @@ def _add(term, i, tau, sig):
         tau[j] += term[j]
 
 
+class Variant(NamedTuple):
+    """What :func:`_sample` is compiled for, each None (left out) or 1: ``dynamics``, q_ddot and
+    the dynamics terms estimated, and the blocks that need them (tau_d's inverse dynamics,
+    tau_oss) compiled; ``internal_motion``, tau_n by the internal motion (else the null-space PD)."""
+
+    dynamics: int | None
+    internal_motion: int | None
+
+
 @njit(nogil=False)  # not nogil: the spectrum's object-mode FFT takes the GIL
-def _sample(stage, words, c, theta_mot, force):
+def _sample(stage, words, c, theta_mot, force, dynamics, internal_motion):
     """One sample of eq. 8.2 on the state ``words`` (:func:`state_words`: the record, then the
     parts; one plain float64 array, dispatched faster than a structured one), c the device's
     constants (stage WHOLE; TERMS_ONLY starts from F_d in the record): the estimate, F_d at
     the estimated P and velocity (the environment's par empty: returns NEEDS_F_D, and the
     caller evaluates it), every term switched on and their sum, i_ref = tau_m / K_t clamped,
-    the signals. Returns kern.OK or a failure code. (Fields are read as ``s.name[:]``, plain
-    arrays: estimator.estimate.)"""
+    the signals; ``dynamics``, ``internal_motion`` the controller's :class:`Variant`. Returns
+    kern.OK or a failure code. (Fields are read as ``s.name[:]``, plain arrays:
+    estimator.estimate.)"""
     s = words[:RECORD_WORDS].view(STATE)[0]
     if stage != TERMS_ONLY:
-        st = estimate(s, c, theta_mot)
+        st = estimate(s, c, theta_mot, dynamics)
         if st != kern.OK:
             return st
         env_par = part(words, ENV_PAR)[0, 0]
@@ -296,7 +309,7 @@ def _sample(stage, words, c, theta_mot, force):
             Q[col] = J[0, col] * u0 + J[1, col] * u1 + J[2, col] * u2
         kern.motor_torques(Q, q3, c, term)
         _add(term, 0, tau, sig)
-    if on[D_MODE] == INVERSE_DYNAMICS:  # tau_d = T^-1 (alpha H q_ddot + C q_dot + G)   (§8.1.1)
+    if dynamics is not None and on[D_MODE] == INVERSE_DYNAMICS:  # tau_d = T^-1 (alpha H q_ddot + C q_dot + G)   (§8.1.1)
         for j in range(4):
             term[j] = s.id_alpha * qdd[j]
         dyn_kern.inverse_dynamics(H, cv, G, dJ, term, stack_empty(0), Q)  # no external force
@@ -305,7 +318,7 @@ def _sample(stage, words, c, theta_mot, force):
     elif on[D_MODE] == GRAVITY:  # tau_d = T^-1 Q_g(q)   (eq. 5.19-5.21)
         kern.motor_torques(s.Qg[:], q3, c, term)
         _add(term, 1, tau, sig)
-    if on[OSS_ON] != 0.0:  # tau_oss = -Q(z) (tau_model - tau_m,prev)   (eq. 8.4-8.5)
+    if dynamics is not None and on[OSS_ON] != 0.0:  # tau_oss = -Q(z) (tau_model - tau_m,prev)   (eq. 8.4-8.5)
         F_op = s.F_op[:]
         for j in range(3):
             F_op[j] = -force[j]  # the operator's force on the end-effector
@@ -321,7 +334,7 @@ def _sample(stage, words, c, theta_mot, force):
             kern.motor_torques(term, q3, c, Q)
             observe(s.dob_M[:], s.dob_z[:], s.dob_w[:], Q, tau_prev, term)
         _add(term, 2, tau, sig)
-    if on[N_MODE] != 0.0:  # tau_n = T^-1 H_hat q_ddot_n   (eq. 8.27)
+    if internal_motion is not None:  # tau_n = T^-1 H_hat q_ddot_n   (eq. 8.27)
         Qn, own = s.im_Qn[:], s.im_sig[:]
         buf, k, X = part(words, SP_BUF)[0], part(words, SP_K)[0, 0], part(words, SP_X)
         tw, f_ext = part(words, SP_TW)[0], part(words, SP_F)[0, 0]
@@ -373,8 +386,9 @@ class ImpedanceController(Controller):
         self.blocks = term_blocks(spec, Tc, params)
         self.estimator = Estimator(Tc, spec.velocity_filter_hz, params,
                                    dynamics=any(b.needs_dynamics for b in self.blocks))
-        pid = next((b.pid for b in self.blocks if isinstance(b, ImpedancePID)), None)
         im = next((b.im for b in self.blocks if isinstance(b, InternalMotion)), None)
+        self.variant = Variant(1 if self.estimator.dynamics else None, None if im is None else 1)
+        pid = next((b.pid for b in self.blocks if isinstance(b, ImpedancePID)), None)
         law = environment if isinstance(environment, environments.Law) else None
         spectrum = im.spectrum if im is not None else None
         # the parts' owners, their parts and the shapes that stand in where an owner is absent
@@ -420,22 +434,22 @@ class ImpedanceController(Controller):
         every term switched on, their sum (eq. 8.2), i_ref = tau_m / K_t clamped. Returns an
         array owned by the controller and overwritten by the next step, as :meth:`signals`:
         copy it to keep it."""
-        st = _sample(WHOLE, self._words, self._c, reading.theta_mot, reading.force)
+        st = _sample(WHOLE, self._words, self._c, reading.theta_mot, reading.force, *self.variant)
         if st == NEEDS_F_D:
             s = self._s
             s["F_d"] = self.env.desired_force(s["P"], s["v"])
-            st = _sample(TERMS_ONLY, self._words, self._c, reading.theta_mot, reading.force)
+            st = _sample(TERMS_ONLY, self._words, self._c, reading.theta_mot, reading.force, *self.variant)
         if st != kern.OK:
             raise self.error(st, reading)
         return self._i_ref
 
     def compiled(self) -> CompiledSample | None:
         """This controller's step as a compiled loop (haptic_sim.compiled_loop) takes it
-        itself, ``_sample(WHOLE, words, c, theta_mot, force)`` (then :meth:`error` on a
+        itself, ``_sample(WHOLE, words, c, theta_mot, force, *variant)`` (then :meth:`error` on a
         failure code); None where the step needs Python (an environment without a compiled law)."""
         if part(self._words, ENV_PAR)[0, 0].size == 0:
             return None
-        return CompiledSample(self._words, self._c, self._i_ref, self._sig)
+        return CompiledSample(self._words, self._c, self._i_ref, self._sig, self.variant)
 
     def error(self, st: int, reading: Reading) -> KinematicsError:
         """The failure of a step that returned code ``st`` on ``reading``."""

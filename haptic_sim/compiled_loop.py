@@ -156,7 +156,7 @@ def _samples(pos, max_samples, hand_first, hand_stop, loop, fast):
             sense(se.F_neg, se.filtered, se.M, se.z, se.w, se.bias, se.force)
         # control: the controller's sample, timed, its references held from now
         t0 = clock.now_ns(fast.clock_fn, fast.clock_id)
-        st = _sample(WHOLE, ctl.words, ctl.c, se.theta, se.force)
+        st = _sample(WHOLE, ctl.words, ctl.c, se.theta, se.force, ctl.variant.dynamics, ctl.variant.internal_motion)
         p.step_us = (clock.now_ns(fast.clock_fn, fast.clock_id) - t0) * 1e-3
         if st != kern.OK:
             p.code = st

@@ -1,4 +1,7 @@
-"""engine/jit.py's stack_empty: the compiled kernels' scratch arrays, on the stack frame."""
+"""engine/jit.py: the kernels' scratch arrays on the stack frame (stack_empty), one signature
+per kernel whatever constants its callers pass (Kernel), the controller's sample compiled
+with only the blocks of its variant, and the notice of a first compilation
+(engine.kernel_cache)."""
 import os
 import subprocess
 import sys
@@ -6,7 +9,8 @@ import sys
 import numba
 import numpy as np
 
-from haptic_sim.engine.jit import stack_empty
+from haptic_sim.engine import kernel_cache
+from haptic_sim.engine.jit import njit, stack_empty
 
 
 @numba.njit
@@ -55,15 +59,15 @@ from haptic_sim.devices.haptic_interface import kinematics as K, transmission as
 from haptic_sim.engine import environments
 
 @numba.njit
-def samples(n, words, c, theta, force):
+def samples(n, words, c, theta, force, variant):
     for _ in range(n):
-        _sample(WHOLE, words, c, theta, force)
+        _sample(WHOLE, words, c, theta, force, variant.dynamics, variant.internal_motion)
 
 q0 = np.array([0.8, 0.82, 0.78, 1.35])
 spec = ImpedanceControllerSpec(inverse_dynamics=True, disturbance_observer=True, internal_motion=True)
 c = ImpedanceController(spec, environments.Spring(800.0, K.forward(q0)), Kt=[0.05] * 4, Tc=1e-3)
 c.reset(Reading(0.0, tr.motor_angles(q0), np.zeros(3)))
-args = (c._words, c._c, tr.motor_angles(q0 + 1e-3), np.array([0.5, -0.2, 1.0]))
+args = (c._words, c._c, tr.motor_angles(q0 + 1e-3), np.array([0.5, -0.2, 1.0]), c.variant)
 samples(1, *args)
 counts = []
 for n in (10, 20):
@@ -83,3 +87,68 @@ def test_the_full_controller_sample_allocates_nothing():
     out = subprocess.run([sys.executable, "-c", _ALLOCATIONS], env=env, capture_output=True, text=True, check=True)
     ten, twenty = map(int, out.stdout.split())
     assert ten == twenty
+
+
+@njit
+def _scaled(x, i):
+    return x * i
+
+
+@njit
+def _with_constants(x):
+    return _scaled(x, 2) + _scaled(x, 3)
+
+
+def test_a_kernel_called_with_constants_compiles_once():
+    """Callers' constants (numba types them as literals) and a call from Python share one
+    signature: the callee is compiled once, not once per constant."""
+    assert _with_constants(1.5) == 7.5 and _scaled(1.5, 4) == 6.0
+    assert len(_scaled.signatures) == 1
+
+
+_VARIANTS = """
+import numpy as np
+from haptic_sim.config.controller import ImpedanceControllerSpec
+from haptic_sim.controllers import impedance, internal_motion
+from haptic_sim.controllers.base import Reading
+from haptic_sim.devices.haptic_interface import dynamics_kernels, kinematics as K, transmission as tr
+from haptic_sim.engine import environments
+
+q0 = np.array([0.8, 0.82, 0.78, 1.35])
+def step(**switches):
+    c = impedance.ImpedanceController(ImpedanceControllerSpec(**switches), environments.Spring(800.0, K.forward(q0)),
+                                      Kt=[0.05] * 4, Tc=1e-3)
+    c.reset(Reading(0.0, tr.motor_angles(q0), np.zeros(3)))
+    c.step(Reading(1e-3, tr.motor_angles(q0 + 1e-3), np.array([0.5, -0.2, 1.0])))
+step()
+print(len(internal_motion.tau_n.signatures), len(dynamics_kernels.dynamics_terms.signatures))
+step(inverse_dynamics=True, disturbance_observer=True, internal_motion=True)
+print(len(impedance._sample.signatures))
+"""
+
+
+def test_the_baseline_sample_leaves_the_dynamics_and_the_internal_motion_out():
+    """The baseline controller's sample (no block needs the dynamics terms, tau_n the
+    null-space PD) neither calls nor compiles the dynamics terms or the internal motion,
+    from a cold cache or a warm one; the full controller's sample is a second signature."""
+    out = subprocess.run([sys.executable, "-c", _VARIANTS], capture_output=True, text=True, check=True)
+    baseline, full = out.stdout.splitlines()
+    assert baseline == "0 0"
+    assert full == "2"
+
+
+def test_the_first_compilation_of_a_process_says_so_once(tmp_path, monkeypatch, capsys):
+    """A kernel in no cache prints the notice on stderr before it compiles; later ones do not."""
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path))  # an empty cache (numba's locator reads it)
+    monkeypatch.setattr(kernel_cache, "_noticed", False)
+
+    def first(x):
+        return x + 1.0
+
+    def second(x):
+        return x - 1.0
+
+    assert njit(first)(1.0) == 2.0
+    assert njit(second)(1.0) == 0.0
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("compiling the simulation kernels once, about ")
