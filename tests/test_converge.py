@@ -25,6 +25,7 @@ def test_richardson_extrapolation_recovers_the_limit_of_a_first_and_second_order
     assert Row("m", (1.0, 1.2, 1.1), 1e-3).order == 1.0
 
 
+@pytest.mark.slow
 def test_converge_exits_3_when_a_run_goes_unstable():
     """The issue's configuration (alpha = 0.5 with the full controller on spring_traj2) goes
     unstable at every dt with the exact mean torque: converge must say so (exit 3)."""

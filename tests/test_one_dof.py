@@ -59,6 +59,7 @@ def _zwidth(tmp_path, scenario, B, K_lo, K_hi, points=2, workers=1):
     return run_zwidth(scenario, tmp_path, spec, workers=workers)
 
 
+@pytest.mark.slow
 def test_textbook_wall_z_width_matches_the_exact_theory(tmp_path):
     """wall.yaml (ZOH only, 20 kHz current loop, Tc = 1 ms): the simulated K_max equals the
     exact boundary of the sampled loop (eigenvalues, Gil et al. 2004) within 1 % at B = 0,

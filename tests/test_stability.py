@@ -1,9 +1,6 @@
 """haptic_sim.engine.stability: instabilities are detected and named (issue 9, item 4)."""
 import json
 import math
-import os
-import subprocess
-import sys
 
 import mujoco
 import numpy as np
@@ -118,18 +115,16 @@ def test_coupled_signals_checks_name_the_bound_the_growth_and_the_limit_cycle():
     assert k == 1501 and why == "contact force F_e |.| = 150.1 N > 150 N at t = 1.5010 s", (k, why)
 
 
-def test_the_issue_9_run_is_unstable_exit_3_outputs_kept(tmp_path):
+def test_the_issue_9_run_is_unstable_exit_3_outputs_kept(tmp_path, run_cli):
     """Issue 9: the full controller with alpha = 0.5 on spring_traj2 at dt = 0.125 ms drives
     all four motors to their peaks and theta_m through its stop; it was reported ok / 0. It
     must end unstable, exit 3, with its outputs."""
     out = tmp_path / "out"
-    env = dict(os.environ, PYTHONPATH=str(REPO_ROOT))
     args = ["run", "scenarios/thesis/spring_traj2.yaml", "--out", str(out), "--no-rrd", "--set", "rates.dt=1.25e-4",
             "--set", "controller.inverse_dynamics_inertia=0.5"]
     for b in ("inverse_dynamics", "disturbance_observer", "internal_motion"):
         args += ["--set", f"controller.{b}=true"]
-    res = subprocess.run([sys.executable, "-m", "haptic_sim.cli", *args], cwd=REPO_ROOT, env=env,
-                         capture_output=True, text=True, timeout=600)
+    res = run_cli(args, REPO_ROOT)
     assert res.returncode == 3, res.stdout + res.stderr
     m = json.loads((out / "metrics.json").read_text())
     assert m["status"] == "unstable" and " at t = " in m["reason"] and m["sim_time_s"] < 2.0

@@ -1,6 +1,6 @@
-"""Sweeps (issue 5, items 1-5): sweep files, expansion and validation, the process pool and
-Dask executors, resumability (including kill -9 of the parent), failure rows and
-determinism across executors."""
+"""Sweeps: sweep files, expansion and validation, resumability and failure rows in this
+process; the process pool and Dask executors, kill -9 of the parent and determinism across
+executors under ``-m slow`` (they start processes)."""
 import hashlib
 import json
 import os
@@ -22,6 +22,7 @@ from haptic_sim.config.scenario import load_scenario, validate_scenario
 from haptic_sim.batch.sweep import (TIMING_COLUMNS, SweepError, expand_axes, load_results, load_sweep, plan_sweep,
                               run_sweep, Axes)
 from haptic_sim.batch.worker import run_task
+from serial_backend import InThisProcess
 
 DEFAULT = str(SCENARIOS_DIR / "default.yaml")
 #: the tiny sweep of the determinism and resume tests: 4 runs of a 0.2 s scenario
@@ -43,9 +44,23 @@ def row_stats(out_dir) -> dict:
     return {f.stem: (f.stat().st_ino, f.stat().st_mtime_ns) for f in (Path(out_dir) / "rows").glob("*.json")}
 
 
+def here(sweep, out, **kw):
+    """run_sweep in this process, quietly."""
+    return run_sweep(plan_sweep(sweep), out, backend=InThisProcess(), progress=False, log=quiet, **kw)
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """The tiny sweep run once in this process (shared, read-only: copy it to change it)."""
+    out = tmp_path_factory.mktemp("tiny") / "here"
+    res = here(TINY, out)
+    assert res.complete and res.ran == 4 and res.counts == {"ok": 4}
+    return out
+
+
 @pytest.fixture(scope="module")
 def tiny_pool2(tmp_path_factory):
-    """The tiny sweep run once on a pool of 2 workers (shared, read-only: copy it to change it)."""
+    """The tiny sweep run once on a pool of 2 workers (shared, read-only)."""
     out = tmp_path_factory.mktemp("tiny") / "pool2"
     res = run_sweep(plan_sweep(TINY), out, workers=2, progress=False, log=quiet)
     assert res.complete and res.ran == 4 and res.counts == {"ok": 4}
@@ -192,8 +207,8 @@ def test_dry_run_lists_the_runs_and_runs_nothing(tmp_path, capsys):
 
 
 # ----------------------------------------------------------------------------- running
-def test_the_table_has_values_metrics_status_and_ids(tiny_pool2):
-    df = pd.read_parquet(tiny_pool2 / "results.parquet")
+def test_the_table_has_values_metrics_status_and_ids(tiny_run):
+    df = pd.read_parquet(tiny_run / "results.parquet")
     plan = plan_sweep(TINY)
     assert list(df["run_id"]) == [r.run_id for r in plan.runs]  # sweep order
     assert list(df.columns[:5]) == ["run_id", "controller.Kp", "environment.K", "status", "reason"]
@@ -208,41 +223,42 @@ def test_the_table_has_values_metrics_status_and_ids(tiny_pool2):
     assert e[(3.0, 150.0)] < e[(1.0, 150.0)] and e[(3.0, 300.0)] < e[(1.0, 300.0)]
 
 
-def test_same_results_with_1_and_2_workers_and_dask(tiny_pool2, tmp_path):
-    one = run_sweep(plan_sweep(TINY), tmp_path / "w1", workers=1, progress=False, log=quiet)
+@pytest.mark.slow
+def test_same_results_with_1_and_2_workers_and_dask(tiny_run, tiny_pool2, tmp_path):
     dask = run_sweep(plan_sweep(TINY), tmp_path / "dask", workers=2, local_cluster=True, progress=False, log=quiet)
-    assert one.counts == dask.counts == {"ok": 4}
-    ref = metric_frame(tiny_pool2)
-    pd.testing.assert_frame_equal(metric_frame(tmp_path / "w1"), ref, check_exact=True)
+    assert dask.counts == {"ok": 4}
+    ref = metric_frame(tiny_run)
+    pd.testing.assert_frame_equal(metric_frame(tiny_pool2), ref, check_exact=True)
     pd.testing.assert_frame_equal(metric_frame(tmp_path / "dask"), ref, check_exact=True)
 
 
-def test_a_scheduler_address_runs_the_sweep_on_that_cluster(tiny_pool2, tmp_path):
+@pytest.mark.slow
+def test_a_scheduler_address_runs_the_sweep_on_that_cluster(tiny_run, tmp_path):
     from dask import distributed
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                                   dashboard_address="127.0.0.1:0") as c:
         res = run_sweep(plan_sweep(TINY), tmp_path / "sched", scheduler=c.scheduler_address, progress=False,
                         log=quiet)
     assert res.counts == {"ok": 4} and f"Dask scheduler at {c.scheduler_address}" in res.backend
-    pd.testing.assert_frame_equal(metric_frame(tmp_path / "sched"), metric_frame(tiny_pool2), check_exact=True)
+    pd.testing.assert_frame_equal(metric_frame(tmp_path / "sched"), metric_frame(tiny_run), check_exact=True)
 
 
-def test_resume_runs_only_the_missing_ids_and_never_rewrites_a_row(tiny_pool2, tmp_path):
+def test_resume_runs_only_the_missing_ids_and_never_rewrites_a_row(tiny_run, tmp_path):
     out = tmp_path / "resume"
-    shutil.copytree(tiny_pool2, out)
+    shutil.copytree(tiny_run, out)
     (out / "results.parquet").unlink()
     ids = sorted(row_stats(out))
     for rid in ids[:2]:
         (out / "rows" / f"{rid}.json").unlink()
     kept = row_stats(out)
-    res = run_sweep(plan_sweep(TINY), out, workers=2, progress=False, log=quiet)
+    res = here(TINY, out)
     assert (res.already, res.ran, res.counts) == (2, 2, {"ok": 4})
     after = row_stats(out)
     assert sorted(after) == ids
     assert {k: after[k] for k in kept} == kept, "finished rows are never rewritten"
     df = pd.read_parquet(out / "results.parquet")
     assert sorted(df["run_id"]) == ids and df["run_id"].is_unique
-    again = run_sweep(plan_sweep(TINY), out, workers=2, progress=False, log=quiet)
+    again = here(TINY, out)
     assert again.ran == 0 and row_stats(out) == after
 
 
@@ -251,7 +267,7 @@ def test_failed_and_diverged_runs_are_rows_and_retry_failed_reruns_them(tmp_path
                                                         "models/haptic_interface/scene.xml"],
                                        "operator.K_T": [2000.0, 2000.0, 1e8]}]}}
     out = tmp_path / "fail"
-    res = run_sweep(plan_sweep(sweep), out, workers=2, progress=False, log=quiet)
+    res = here(sweep, out)
     # the 1e8 N/m contact is numerically unstable: the stability monitor stops it first (a
     # contact force beyond divergence.force_max_N), before the plant's numbers break down
     assert res.complete and res.counts == {"ok": 1, "failed": 1, "unstable": 1}
@@ -263,8 +279,8 @@ def test_failed_and_diverged_runs_are_rows_and_retry_failed_reruns_them(tmp_path
     assert np.isnan(by_status.loc["failed", "force_error_max_N.norm"])
     assert json.loads((out / "rows" / f"{by_status.loc['failed', 'run_id']}.json").read_text())["traceback"]
     before = row_stats(out)
-    assert run_sweep(plan_sweep(sweep), out, workers=2, progress=False, log=quiet).ran == 0
-    res = run_sweep(plan_sweep(sweep), out, workers=2, retry_failed=True, progress=False, log=quiet)
+    assert here(sweep, out).ran == 0
+    res = here(sweep, out, retry_failed=True)
     assert res.ran == 2 and res.counts == {"ok": 1, "failed": 1, "unstable": 1}
     after = row_stats(out)
     ok_id = by_status.loc["ok", "run_id"]
@@ -279,6 +295,7 @@ def crash_when_kp_is_2(task):
     return run_task(task)
 
 
+@pytest.mark.slow
 def test_a_run_that_kills_its_worker_is_a_failed_row_and_the_others_finish(tmp_path):
     sweep = {**TINY, "axes": {"grid": {"controller.Kp": [1.0, 2.0, 3.0, 4.0]}}}
     res = run_sweep(plan_sweep(sweep), tmp_path / "crash", workers=2, task_fn=crash_when_kp_is_2,
@@ -296,6 +313,7 @@ def _children(pid: int) -> set:
         return set()
 
 
+@pytest.mark.slow
 def test_kill_9_of_the_parent_keeps_every_finished_row_and_resume_completes(tmp_path):
     sweep = {**TINY, "set": {"duration": 0.3}, "axes": {"grid": {"controller.Kp": [0.5 * k for k in range(1, 13)]}}}
     f = tmp_path / "s.yaml"
@@ -340,9 +358,9 @@ def test_a_second_sweep_on_the_same_folder_is_refused(tmp_path):
 
 
 # ----------------------------------------------------------------------------- summary
-def test_sweep_summary_rebuilds_the_table_prints_it_and_plots_each_headline_metric(tiny_pool2, tmp_path, capsys):
+def test_sweep_summary_rebuilds_the_table_prints_it_and_plots_each_headline_metric(tiny_run, tmp_path, capsys):
     out = tmp_path / "summary"
-    shutil.copytree(tiny_pool2, out)
+    shutil.copytree(tiny_run, out)
     (out / "results.parquet").unlink()
     assert cli.main(["sweep-summary", str(out)]) == 0
     text = capsys.readouterr().out

@@ -3,8 +3,6 @@ contact, the delay-stability finding, the composed scene and the recording.
 
 The runs are the shipped scenarios (scenarios/teleop/), each simulated once per module."""
 import json
-import subprocess
-import sys
 
 import mujoco
 import numpy as np
@@ -224,12 +222,10 @@ def test_recording_has_both_robots_and_the_force_comparison(tmp_path):
     assert "force z: felt at the master vs contact at the slave [N]" in names
 
 
-def test_bad_teleop_input_names_the_field():
+def test_bad_teleop_input_names_the_field(run_cli):
     with pytest.raises(ScenarioError, match="environment.type"):
         load_scenario(CONTACT, ["environment={type: spring, K: 100}"])
     with pytest.raises(ScenarioError, match="teleop.channel.loss"):
         load_scenario(CONTACT, ["teleop.channel.loss=1.5"])
-    p = subprocess.run([sys.executable, "-m", "haptic_sim.cli", "run", str(CONTACT), "--set",
-                        "teleop.architecture=force_force", "--out", "/nonexistent/x"], capture_output=True, text=True,
-                       cwd=REPO_ROOT)
+    p = run_cli(["run", CONTACT, "--set", "teleop.architecture=force_force", "--out", "/nonexistent/x"], REPO_ROOT)
     assert p.returncode == 2 and "teleop.architecture" in p.stderr and "Traceback" not in p.stderr

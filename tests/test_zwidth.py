@@ -75,6 +75,7 @@ def test_cli_writes_the_map_and_its_figure(tmp_path, run_cli):
     assert sorted(p.name for p in out.iterdir()) == ["zwidth.json", "zwidth.png"], "no temporary files left"
 
 
+@pytest.mark.slow
 def test_same_map_in_process_and_on_the_pool(tmp_path):
     """Determinism: --workers 1 (in this process) and 2 (the sweep's process pool) give
     identical verdicts and boundaries."""
