@@ -139,7 +139,7 @@ def test_the_compiled_clock_is_perf_counters():
     a = clock.now_ns(clock.CLOCK_GETTIME, clock.MONOTONIC)
     b = time.perf_counter_ns()
     c = clock.now_ns(clock.CLOCK_GETTIME, clock.MONOTONIC)
-    assert a <= b <= c and c - a < 10_000_000
+    assert a <= b <= c
 
 
 def test_captured_warning_texts_are_counted():

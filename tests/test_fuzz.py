@@ -478,6 +478,7 @@ def test_fuzz_fast_subset(tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)  # HAPTIC_FUZZ_CASES may ask for more cases
 def test_fuzz_thousand_cases(tmp_path):
     """>= 1000 generated cases, 0 tracebacks, 0 hangs, 0 exit 0 with non-finite metrics."""
     n = int(os.environ.get("HAPTIC_FUZZ_CASES", "1000"))

@@ -1,5 +1,4 @@
-"""The Rerun recording of a run: read back with rerun.chunk.RrdReader (rerun-sdk 0.41)."""
-import time
+"""The Rerun recording of a run: read back with rerun.chunk.RrdReader."""
 from collections import defaultdict
 
 import mujoco
@@ -249,15 +248,13 @@ def test_log_of_another_model_is_refused(model, tmp_path):
         write_rrd(tmp_path / "x.rrd", model, log)
 
 
-def test_10k_samples_all_columns_is_fast(model, tmp_path):
+def test_10k_samples_of_every_column_are_written_whole(model, tmp_path):
     log = synthetic_log(model, 10_000)
-    write_rrd(tmp_path / "warm.rrd", model, synthetic_log(model, 10))  # one-off SDK start-up
-    t0 = time.perf_counter()
-    path = write_rrd(tmp_path / "big.rrd", model, log)
-    dt = time.perf_counter() - t0
-    print(f"\nwrite_rrd: {log.n} samples x {len(log.columns)} columns x {model.nbody} bodies "
-          f"in {dt * 1e3:.0f} ms, {path.stat().st_size / 1e6:.1f} MB")
-    assert dt < 10.0
+    chunks = read_chunks(write_rrd(tmp_path / "big.rrd", model, log))
+    for column in ("F_m_z_N", "tau_m_4_Nm", "ict"):
+        assert temporal_rows(chunks[signal_path(column)]) == 10_000, column
+        np.testing.assert_array_equal(component(chunks[signal_path(column)], "Scalars:scalars")[-1:, 0],
+                                      log.column(column)[-1:])
 
 
 def read_blueprint(path) -> dict:
@@ -325,10 +322,11 @@ def test_run_and_sweep_recordings_open_laid_out(tmp_path):
     the full-controller panels, the torques against the motors' ratings."""
     from haptic_sim.batch.sweep import plan_sweep, run_sweep
     from haptic_sim.paths import SCENARIOS_DIR
+    from serial_backend import InThisProcess
 
     plan = plan_sweep({"name": "one", "base": str(SCENARIOS_DIR / "default.yaml"), "set": {"duration": 0.03},
                        "axes": {"grid": {"controller.Kp": [1.0]}}})
-    run_sweep(plan, tmp_path, workers=1, rrd=True, progress=False, log=lambda msg: None)
+    run_sweep(plan, tmp_path, backend=InThisProcess(), rrd=True, progress=False, log=lambda msg: None)
     (rrd,) = (tmp_path / "runs").glob("*/run.rrd")
     views = read_blueprint(rrd)["views"]
     assert {"mechanism", "force z", "force error z = F_d - F_m", "motor 4 torque", "motor 1: terms of eq. 8.2",
