@@ -78,7 +78,7 @@ def cmd_bench(args) -> int:
         from haptic_sim import bench_e2e
 
         res = bench_e2e.bench_e2e(_existing_file(args.scenario, "scenario"), repeats=args.repeats,
-                                  against=args.against, served=args.served)
+                                  against=args.against)
         print(json.dumps(res, indent=2) if args.json else bench_e2e.format_e2e(res))
         return EXIT_OK
     from haptic_sim.config.scenario import full_controller_overrides
@@ -110,25 +110,15 @@ def cmd_run(args) -> int:
         scn = load_scenario(_existing_file(args.scenario, "scenario"), args.set or ())
     out = Path(args.out) if args.out else Path("out") / safe_name(scn.name)
     created = prepare_out_dir(out, "--out" if args.out else "the output folder (--out)")
-    with ph("import simulation"):  # once the scenario is valid: run_scenario imports the loop's modules after
-        from haptic_sim.run import run_scenario  # it forks report.png's child (outputs.forked_writers)
+    from haptic_sim.run import run_scenario, summary
 
     try:
         m = run_scenario(scn, out, rrd=not args.no_rrd, spawn=args.spawn, live=args.live, report=not args.no_report,
-                         phases=ph, parallel=args.live is None)  # a live stream's threads: no fork
+                         phases=ph)
     except ScenarioError:  # found while building the run: nothing was simulated
         remove_if_empty(created)
         raise
-    rtf = m.get("realtime_factor")
-    if "position_error_free_m" in m:  # a teleoperation run (haptic_sim.teleop.metrics)
-        fe = (f"master-slave error max {1e3 * (m['position_error_free_m']['max'] or 0):.2f} mm free, "
-              f"force ratio in contact {m['force_ratio_contact']}")
-    else:
-        fe = (m.get("force_error_max_N") or {}).get("norm")
-        fe = "no force sensor" if fe is None else f"max |F_d - F_m| = {fe:.3f} N"
-    print(f"{scn.name}: {m['status']}{(' (' + m['reason'] + ')') if m['reason'] else ''}; "
-          f"sim {m['sim_time_s']:.3f} s in {m['wall_time_s']:.2f} s{'' if rtf is None else f' (x{rtf:.1f})'}; "
-          f"{fe}; outputs in {out}/")
+    print(summary(m, out))
     if args.timings:
         Path(args.timings).write_text(json.dumps({"started_epoch_s": _STARTED[0], "phases": ph.times}, indent=1))
     return EXIT_OK if m["status"] == "ok" else EXIT_DIVERGED
@@ -316,6 +306,26 @@ def cmd_zwidth_report(args) -> int:
     return EXIT_OK
 
 
+def cmd_redundancy(args) -> int:
+    from haptic_sim.batch.redundancy.run import check_selection, run_study
+
+    if args.workers is not None and args.workers < 1:
+        return _bad_input(f"--workers {args.workers}: give 1 or more worker processes")
+    methods = _floats(args.methods, "--methods") if args.methods else list(range(1, 10))
+    if not all(float(m).is_integer() for m in methods):
+        return _bad_input(f"--methods {args.methods!r}: give whole method numbers among 1..9, e.g. --methods 1,7,9")
+    methods = [int(m) for m in methods]
+    names = [v.strip() for v in args.trajectories.split(",") if v.strip()] if args.trajectories else None
+    try:
+        check_selection(methods, names or ())
+    except ValueError as e:
+        return _bad_input(str(e))
+    rows = run_study(Path(args.out), methods, *([names] if names else []), workers=args.workers,
+                     log=lambda msg: print(msg, file=sys.stderr))
+    print(f"{len(rows)} rows; wrote {args.out}/summary.json and summary.parquet")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="haptic-sim", description=__doc__)
     ap.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
@@ -392,8 +402,6 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--set", action="append", metavar="PATH=VALUE", help="scenario override, e.g. rates.dt=2.5e-4")
     b.add_argument("--against", metavar="CHECKOUT", help="e2e: also time another haptic-sim checkout (e.g. a "
                    "git worktree of main), interleaved, and print the ratios")
-    b.add_argument("--served", action="store_true", help="e2e: also time the commands answered by a 'haptic-sim "
-                   "serve' of this checkout, started for the benchmark")
     b.add_argument("--json", action="store_true")
     b.set_defaults(func=cmd_bench)
     sw = sub.add_parser("sweep", help="run a sweep file: many scenarios on all cores or a Dask cluster, "
@@ -439,11 +447,14 @@ def build_parser() -> argparse.ArgumentParser:
     zr.add_argument("--workers", type=int, metavar="N", help="worker processes (default: all cores)")
     zr.set_defaults(func=cmd_zwidth_report)
 
-    sv = sub.add_parser("serve", help="keep a warm process that answers 'haptic-sim run' of this checkout (its "
-                        "imports and compiled kernels loaded once): a run then takes half the time")
-    sv.add_argument("--idle", type=float, default=900.0, metavar="SECONDS",
-                    help="stop after this many seconds without a run (default 900)")
-    sv.set_defaults(func=cmd_serve)
+    rd = sub.add_parser("redundancy", help="the nine redundancy methods of thesis ch. 4 on its trajectories "
+                        "(offline, prescribed end-effector motion): one row of indices per method and trajectory")
+    rd.add_argument("--methods", help="comma-separated methods 1..9 (default all)")
+    rd.add_argument("--trajectories", help="comma-separated names: sine_1hz, sine_fast, sine_fast_5hz, hold, helix "
+                    "(default all)")
+    rd.add_argument("--out", default="out/redundancy", help="folder for rows/, summary.json and summary.parquet")
+    rd.add_argument("--workers", type=int, metavar="N", help="worker processes (default: all cores)")
+    rd.set_defaults(func=cmd_redundancy)
 
     ss = sub.add_parser("sweep-summary", help="print a sweep's table and plot its headline metrics")
     ss.add_argument("dir", help="the --out folder of a sweep")
@@ -457,35 +468,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    if argv is None and args.func in (cmd_run, cmd_sweep, cmd_serve):  # the program itself, headless
+    if argv is None and args.func in (cmd_run, cmd_sweep):  # the program itself, headless
         # MuJoCo's own switch: no OpenGL context class, so no GLFW loaded at its import (0.1 s
         # of every run and sweep worker; none of them renders). A value the user set is kept.
         os.environ.setdefault("MUJOCO_GL", "disable")
         # one OpenBLAS thread: the products are of 3-4 element arrays, and the pool NumPy
-        # starts at its import spins on the core the report's child and the other sweep
-        # workers need (0.13-0.16 s of CPU per run)
+        # starts at its import spins on the cores the other sweep workers need
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     if argv is None and args.func is cmd_run and args.live is None:  # the program itself, not a caller
-        from haptic_sim import server
-
-        code = server.forward(sys.argv[1:])  # a warm server of this checkout runs it (haptic-sim serve)
-        if code is None:  # none: run here, then start one for the next run where a user types them
-            code = _main(args)
-            server.autostart()
-        _exit_now(code)
+        _exit_now(_main(args))
     return _main(args)
-
-
-def run_here(argv: list[str]) -> int:
-    """``haptic-sim ARGV`` in this process, as the program runs it, to its exit code: for the
-    worker of ``haptic-sim serve`` (haptic_sim.server), which forwards nothing and exits
-    itself. The phases of ``run --timings`` count from this call."""
-    global _STARTED
-    _STARTED = (time.time(), time.perf_counter(), time.process_time())
-    try:
-        return _main(build_parser().parse_args(argv))
-    except SystemExit as exc:  # argparse and the bad-input paths exit
-        return exc.code if isinstance(exc.code, int) else 1
 
 
 def _exit_now(code: int) -> None:
@@ -496,16 +488,6 @@ def _exit_now(code: int) -> None:
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)
-
-
-def cmd_serve(args) -> int:
-    from haptic_sim import server
-
-    if not server.available():
-        return _bad_input("serve needs fork and UNIX sockets (POSIX)")
-    if not args.idle > 0:
-        return _bad_input(f"--idle {args.idle}: give a number of seconds > 0")
-    return server.serve(run_here, args.idle)
 
 
 def _main(args) -> int:
