@@ -224,7 +224,7 @@ def test_the_table_has_values_metrics_status_and_ids(tiny_run):
 
 
 @pytest.mark.slow
-def test_same_results_with_1_and_2_workers_and_dask(tiny_run, tiny_pool2, tmp_path):
+def test_same_results_in_this_process_on_a_pool_and_on_dask(tiny_run, tiny_pool2, tmp_path):
     dask = run_sweep(plan_sweep(TINY), tmp_path / "dask", workers=2, local_cluster=True, progress=False, log=quiet)
     assert dask.counts == {"ok": 4}
     ref = metric_frame(tiny_run)
