@@ -47,6 +47,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from haptic_sim import signals as S
+from haptic_sim.devices.haptic_interface import dynamics_kernels as dyn_kern
 from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.devices.haptic_interface.kinematics import KinematicsError
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
@@ -61,9 +63,8 @@ from .observers import TorqueDisturbanceObserver, observe
 from .terms import NAMES, TERMS
 
 if TYPE_CHECKING:
-    from haptic_sim.config.scenario import ImpedanceControllerSpec
+    from haptic_sim.config.controller import ImpedanceControllerSpec
 
-AXES = ("x", "y", "z")
 environment_force = njit(environments.force_into)  #: the environments' laws, compiled
 
 # the terms' switches in the record's "switches": tau_f on; tau_d 0 off, 1 inverse dynamics, 2 gravity
@@ -158,7 +159,7 @@ class DisturbanceObserver:
         self.dob = TorqueDisturbanceObserver(T_f, Tc, n=4)
         self.aligned = balance == "aligned"
         # F(s) of eq. 8.30 itself, for the torques the aligned balance weighs against s^2 F(s) q
-        self.align = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=4, method="tustin", derivative=0)
+        self.align = DiscreteLTI.velocity_filter(velocity_filter_hz, Tc, n=4, method="tustin", derivative=0)
 
     def bind(self, s) -> None:
         s["switches"][OSS_ON] = 1.0
@@ -302,7 +303,7 @@ def _sample(stage, words, c, theta_mot, force):
     if on[D_MODE] == INVERSE_DYNAMICS:  # tau_d = T^-1 (alpha H q_ddot + C q_dot + G)   (§8.1.1)
         for j in range(4):
             term[j] = s.id_alpha * qdd[j]
-        kern.inverse_dynamics(H, cv, G, dJ, term, stack_empty(0), Q)  # no external force
+        dyn_kern.inverse_dynamics(H, cv, G, dJ, term, stack_empty(0), Q)  # no external force
         kern.motor_torques(Q, q3, c, term)
         _add(term, 1, tau, sig)
     elif on[D_MODE] == GRAVITY:  # tau_d = T^-1 Q_g(q)   (eq. 5.19-5.21)
@@ -314,13 +315,13 @@ def _sample(stage, words, c, theta_mot, force):
             F_op[j] = -force[j]  # the operator's force on the end-effector
         if s.dob_aligned != 0.0:
             tau_inert, tau_rest = s.tau_inert[:], s.tau_rest[:]
-            kern.motor_side_split(q3, H, qdd, cv, G, dJ, F_op, c, tau_inert, tau_rest)
+            dyn_kern.motor_side_split(q3, H, qdd, cv, G, dJ, F_op, c, tau_inert, tau_rest)
             for j in range(4):
                 term[j] = tau_prev[j] - tau_rest[j]
             advance(s.align_M[:], s.align_z[:], s.align_w[:], term)
             observe(s.dob_M[:], s.dob_z[:], s.dob_w[:], tau_inert, s.align_w[:][2], term)
         else:
-            kern.inverse_dynamics(H, cv, G, dJ, qdd, F_op, term)
+            dyn_kern.inverse_dynamics(H, cv, G, dJ, qdd, F_op, term)
             kern.motor_torques(term, q3, c, Q)
             observe(s.dob_M[:], s.dob_z[:], s.dob_w[:], Q, tau_prev, term)
         _add(term, 2, tau, sig)
@@ -361,7 +362,7 @@ def _sample(stage, words, c, theta_mot, force):
 # ----------------------------------------------------------------------------- the controller
 class ImpedanceController:
     """The controller of eq. 8.2 with the gains and switches of ``spec`` (a
-    ``haptic_sim.config.scenario.ImpedanceControllerSpec``: its fields, defaults and
+    ``haptic_sim.config.controller.ImpedanceControllerSpec``: its fields, defaults and
     reasons are the one place they are declared); ``Kt`` and ``i_max`` per motor, the
     motors' torque constants and current clamps (None: no clamp)."""
 
@@ -400,9 +401,9 @@ class ImpedanceController:
             s["i_max"], s["clamp"] = self.i_max, 1.0
         # the signal layout (the offsets SIG_*): F_d, the estimated P, the commanded torque, every
         # term of eq. 8.2 per motor (those switched off stay zero), then the blocks' own signals
-        motors = range(1, 5)
-        names = [*(f"F_d_{a}_N" for a in AXES), *(f"P_est_{a}_m" for a in AXES),
-                 *(f"tau_cmd_{k}_Nm" for k in motors), *(f"{t}_{k}_Nm" for t in NAMES for k in motors)]
+        n = len(self.Kt)
+        names = [*S.F_D.columns(), *S.P_EST.columns(), *S.TAU_CMD.columns(n),
+                 *(c for t in NAMES for c in S.TERMS[t].columns(n))]
         for b in self.blocks:
             names.extend(b.signal_names)
         self.signal_names = tuple(names)

@@ -59,7 +59,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from haptic_sim.devices.haptic_interface import dexterity as X
-from haptic_sim.devices.haptic_interface import kernels as kern
+from haptic_sim.devices.haptic_interface import redundancy_kernels as red_kern
 from haptic_sim.devices.haptic_interface.kinematics import KinematicsError
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
 
@@ -224,7 +224,7 @@ def pinv_and_projector(J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _null_vector(J: np.ndarray) -> np.ndarray:
     n = np.empty(4)
-    if not kern.null_vector(J, n):
+    if not red_kern.null_vector(J, n):
         raise KinematicsError("J_delta is singular: no null vector with n_4 = 1")
     return n
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from haptic_sim import signals as S
 from haptic_sim.devices.sloth import kinematics as K
 from haptic_sim.devices.sloth.dynamics import Terms
 from haptic_sim.devices.sloth.params import DEFAULT, SlothParams
@@ -26,7 +27,6 @@ from haptic_sim.engine.lti import DiscreteLTI
 
 from .base import Reading
 
-AXES = ("x", "y", "z")
 #: samples of the scenario's reference evaluated per vectorised call
 REFERENCE_BLOCK = 500
 
@@ -38,12 +38,12 @@ class SlaveController:
 
     extra_signals: tuple[str, ...] = ()
 
-    def __init__(self, reference, Tc: float = 1e-3, velocity_filter_hz: float = 200.0, environment=None,
+    def __init__(self, reference, Tc: float, velocity_filter_hz: float = 200.0, environment=None,
                  params: SlothParams = DEFAULT):
         self.reference_spec, self.Tc, self.env, self.p = reference, float(Tc), environment, params
         self.Kt, self.i_max = params.motor.Kt, params.motor.i_peak
         self.ratio, self.q_home = params.screw_ratio, K.home_q(params)
-        self.deriv = DiscreteLTI.velocity_filter(velocity_filter_hz, 0.7, Tc, n=3, method="tustin")
+        self.deriv = DiscreteLTI.velocity_filter(velocity_filter_hz, Tc, n=3, method="tustin")
         self.t = Terms(params)  # at the measured state
         self.t_ref = Terms(params)  # at the reference
         self.trajectory = None
@@ -53,15 +53,14 @@ class SlaveController:
         self.q, self.qd = np.zeros(3), np.zeros(3)
         self.P_d, self.V_d, self.A_d = np.zeros(3), np.zeros(3), np.zeros(3)
         self.q_d, self.qd_d, self.qdd_d = np.zeros(3), np.zeros(3), np.zeros(3)
-        self.signal_names = (*(f"P_ref_{a}_m" for a in AXES), *(f"P_est_{a}_m" for a in AXES),
-                             *(f"q_ref_{k}_m" for k in (1, 2, 3)), *(f"tau_cmd_{k}_Nm" for k in (1, 2, 3)),
+        self.signal_names = (*S.P_REF.columns(), *S.P_EST.columns(), *S.Q_REF.columns(), *S.TAU_CMD.columns(3),
                              *self.extra_signals)
         self._sig = np.zeros(len(self.signal_names))
 
     # ---- reference ------------------------------------------------------------------
     def set_reference(self, P, V=None, A=None) -> None:
         """Track P [m] (velocity V, acceleration A; default 0) from the next step on,
-        instead of the scenario's trajectory (a master's command, the teleoperation issue);
+        instead of the scenario's trajectory (a master's command in teleoperation);
         ``clear_reference()`` returns to the trajectory."""
         z = np.zeros(3)
         self._override = (np.asarray(P, float), z if V is None else np.asarray(V, float),

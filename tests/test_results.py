@@ -3,7 +3,7 @@ import pytest
 
 from haptic_sim.batch import sweep
 from haptic_sim.batch import thesis_report as results
-from haptic_sim.config.scenario import CONTROLLER_BLOCKS
+from haptic_sim.config.controller import CONTROLLER_BLOCKS
 from serial_backend import InThisProcess
 
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from haptic_sim.devices.haptic_interface import dynamics as D
-from haptic_sim.devices.haptic_interface import kernels as kern
+from haptic_sim.devices.haptic_interface import redundancy_kernels as red_kern
 from haptic_sim.devices.haptic_interface import transmission as tr
 from haptic_sim.devices.haptic_interface.constants import consts
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
@@ -60,7 +60,7 @@ def motor_series(q, qd, qdd, p: HapticInterfaceParams = DEFAULT) -> tuple[np.nda
 
 def ict_series(q: np.ndarray, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
     out = np.empty(q.shape[0])
-    kern.ict_along(np.ascontiguousarray(q), consts(p), out)
+    red_kern.ict_along(np.ascontiguousarray(q), consts(p), out)
     return out
 
 

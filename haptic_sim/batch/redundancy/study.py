@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from haptic_sim.config.scenario import InternalMotionSpec
+from haptic_sim.config.controller import InternalMotionSpec
 from haptic_sim.controllers import redundancy_methods as RM
 from haptic_sim.devices import KinematicsError
 from haptic_sim.devices.haptic_interface import dynamics as D

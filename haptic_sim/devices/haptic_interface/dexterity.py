@@ -23,6 +23,7 @@ from haptic_sim.devices import KinematicsError
 from haptic_sim.engine.jit import njit, stack_empty
 
 from . import kernels as kern
+from . import redundancy_kernels as red_kern
 from .constants import consts
 from .params import DEFAULT, HapticInterfaceParams
 
@@ -62,7 +63,7 @@ def index_value(q, kind, c):
     if kind == ICT_DELTA:
         for r in range(3):
             J[r, 3] = 0.0  # [J_delta 0] has the singular values of J_delta
-    return kern.OK, kern.ict(J)
+    return kern.OK, red_kern.ict(J)
 
 
 @njit

@@ -11,10 +11,11 @@ import mujoco
 import numpy as np
 
 from haptic_sim.devices.simulated import JointSignals, SimulatedDevice, bandwidth_of, load_plant, motor_with_overrides
+from haptic_sim import signals as S
 from haptic_sim.engine import motors
 
 from . import friction as hi_friction
-from . import kernels as kern
+from . import redundancy_kernels as red_kern
 from . import plant as hi_plant
 from .constants import consts
 from .params import DEFAULT as HI_PARAMS
@@ -28,8 +29,8 @@ def motor_params(scn) -> list[motors.MotorParams]:
 
 
 class HapticInterface(SimulatedDevice):
-    columns = ("theta_11_rad", "theta_12_rad", "theta_13_rad", "theta_m_rad")
-    post_columns = ("ict",)
+    columns = (*S.THETA_1.columns(), S.THETA_M.column())
+    post_columns = (S.ICT.column(),)
     force_sensor = True
     params = HI_PARAMS
 
@@ -76,15 +77,15 @@ class HapticInterface(SimulatedDevice):
         self.gap_rows = np.arange(idx.n_connect_rows)  # the parallelograms' closures
 
     def finish(self, log) -> None:
-        log.data[: log.n, log.index["ict"]] = ict_series(log)
+        log.data[: log.n, log.index[S.ICT.column()]] = ict_series(log)
 
 
 def ict_series(log) -> np.ndarray:
     """ICT (eq. 4.34) along the plant's logged q (NaN where the kinematics fail), in one
-    compiled pass (kernels.ict_along)."""
+    compiled pass (redundancy_kernels.ict_along)."""
     Q = np.stack([log.column(c) for c in HapticInterface.columns], axis=1)
     out = np.empty(len(Q))
-    kern.ict_along(Q, consts(HI_PARAMS), out)
+    red_kern.ict_along(Q, consts(HI_PARAMS), out)
     return out
 
 
