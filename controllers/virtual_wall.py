@@ -19,9 +19,9 @@ import numpy as np
 from haptic_sim import signals as S
 from haptic_sim.devices.one_dof.params import DEFAULT, OneDofParams
 
-from .base import Reading
+from .base import Controller, Reading
 
-class VirtualWall:
+class VirtualWall(Controller):
     signal_names = (*S.F_D.columns(), *S.P_EST.columns(), S.V_EST.column(), S.TAU_CMD.column(1))
 
     def __init__(self, environment, Kt: float, Tc: float, i_max: float | None = None,
