@@ -44,6 +44,17 @@ FIELDS = (
 RESOLVERS, DYNAMICS = 10, 20
 
 
+#: the record's fields of the dynamics terms, in the order of dynamics_kernels.Terms
+TERMS_FIELDS = ("H", "cv", "G", "dJ", "Jdot_qd", "Tv", "rates")
+
+
+@njit
+def terms_of(s) -> dyn_kern.Terms:
+    """The dynamics terms' fields of the record s (:data:`TERMS_FIELDS`) as the kernel's
+    record, in compiled code (each as ``s.name[:]``, a plain array)."""
+    return dyn_kern.Terms(s.H[:], s.cv[:], s.G[:], s.dJ[:], s.Jdot_qd[:], s.Tv[:], s.rates[:])
+
+
 @njit
 def estimate(s, c, theta_mot) -> int:
     """One sample's estimate into the record s (module docstring), c the device's constants
@@ -63,8 +74,7 @@ def estimate(s, c, theta_mot) -> int:
         dq, dqd = s.dq[:], s.dqd[:]
         for j in range(4):
             dq[j], dqd[j] = q[j], qd[j]
-        st = dyn_kern.dynamics_terms(dq, dqd, p_rel[0], p_rel[1], p_rel[2], 0.0, c, s.H[:], s.cv[:], s.G[:], s.dJ[:],
-                                     s.Jdot_qd[:], s.Tv[:], s.rates[:])
+        st = dyn_kern.dynamics_terms(dq, dqd, p_rel[0], p_rel[1], p_rel[2], 0.0, c, terms_of(s))
         if st != kern.OK:
             return DYNAMICS + st
         advance(s.accel_M[:], s.accel_z[:], s.accel_w[:], q)
@@ -109,8 +119,8 @@ class Estimator:
         if self.dynamics:
             s["dq"], s["dqd"] = q, 0.0
             px, py, pz = s["p_rel"].tolist()
-            st = dyn_kern.dynamics_terms(s["dq"], s["dqd"], px, py, pz, 0.0, self.c, s["H"], s["cv"], s["G"], s["dJ"],
-                                         s["Jdot_qd"], s["Tv"], s["rates"])
+            terms = dyn_kern.Terms(*(s[n] for n in TERMS_FIELDS))
+            st = dyn_kern.dynamics_terms(s["dq"], s["dqd"], px, py, pz, 0.0, self.c, terms)
             if st != kern.OK:
                 raise K.KinematicsError(f"dynamics at q = {q.tolist()}: {kern.STATUS_TEXT[st]}")
             s["qdd"] = 0.0

@@ -48,7 +48,7 @@ class SlaveController(Controller):
         self.t_ref = Terms(params)  # at the reference
         self.trajectory = None
         self._block, self._block_t0 = None, 0.0
-        self._Ru = params.R * params.u
+        self._Ru = K.Ru(params)
         self._override = None
         self.q, self.qd = np.zeros(3), np.zeros(3)
         self.P_d, self.V_d, self.A_d = np.zeros(3), np.zeros(3), np.zeros(3)

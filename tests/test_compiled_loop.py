@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 
+import haptic_sim
 from haptic_sim import compiled_loop, cosim, mujoco_c, mujoco_log
 from haptic_sim.config.controller import full_controller_overrides
 from haptic_sim.config.scenario import load_scenario
@@ -161,19 +162,11 @@ def test_captured_warning_texts_are_counted():
     assert len(texts) == 1 and "QPOS" in texts[0] and texts.number[0] == 1
 
 
-#: the modules whose compiled kernels take their state as records (haptic_sim.loop_state)
-KERNEL_MODULES = ("haptic_sim.cosim", "haptic_sim.loop_kernels", "haptic_sim.compiled_loop", "haptic_sim.mujoco_c",
-                  "haptic_sim.engine", "haptic_sim.controllers")
-
-
 def _kernels():
-    """Every compiled kernel defined in KERNEL_MODULES (and their packages' modules)."""
-    names = set()
-    for name in KERNEL_MODULES:
-        mod = importlib.import_module(name)
-        names.add(name)
-        if hasattr(mod, "__path__"):
-            names.update(m.name for m in pkgutil.walk_packages(mod.__path__, name + "."))
+    """Every compiled kernel defined in the package's modules (haptic_sim and its
+    subpackages, controllers among them; ``__main__`` modules run a command on import)."""
+    names = {"haptic_sim"} | {m.name for m in pkgutil.walk_packages(haptic_sim.__path__, "haptic_sim.")
+                              if not m.name.endswith(".__main__")}
     found = {}
     for name in sorted(names):
         mod = importlib.import_module(name)
@@ -185,12 +178,14 @@ def _kernels():
 
 
 def test_no_compiled_kernel_takes_more_than_12_arguments():
-    """The loop's state goes to its kernels as named records (haptic_sim.loop_state), not as
-    long positional lists: every kernel of the loop, engine/ and controllers/ takes at most 12
-    parameters, counted on its Python signature."""
+    """State goes to the kernels as named records (haptic_sim.loop_state), not as long
+    positional lists: every compiled kernel of the package takes at most 12 parameters,
+    counted on its Python signature."""
     kernels = _kernels()
     assert {"haptic_sim.compiled_loop._samples", "haptic_sim.loop_kernels._record",
-            "haptic_sim.loop_kernels._physics_steps"} <= set(kernels)
+            "haptic_sim.loop_kernels._physics_steps", "haptic_sim.devices.sloth.dynamics.terms_kernel",
+            "haptic_sim.devices.haptic_interface.friction._journal_limits",
+            "haptic_sim.controllers.estimator.estimate"} <= set(kernels)
     long = {k: len(inspect.signature(f).parameters) for k, f in kernels.items()
             if len(inspect.signature(f).parameters) > 12}
     assert not long, long

@@ -135,7 +135,7 @@ def test_journal_friction_follows_the_pin_reaction():
         assert fu.pin_load[k] == pytest.approx(np.linalg.norm(radial), rel=1e-6, abs=1e-9)
     p = scn.device.overrides.friction.pins
     assert m.dof_frictionloss[fu.pin_dofs] == pytest.approx(
-        fu.pin_base + p.mu_static * p.radius_m * fu.pin_load, rel=1e-9)
+        fu.journal.base + p.mu_static * p.radius_m * fu.pin_load, rel=1e-9)
 
 
 def test_no_friction_section_keeps_the_model():
@@ -193,7 +193,8 @@ def test_compiled_limits_are_the_laws():
     axis /= np.linalg.norm(axis, axis=1, keepdims=True)
     load, out = np.zeros(2), np.zeros(8)
     idx, base = np.array([2, 1]), np.array([2e-3, 1e-3])
-    hi_friction._journal_limits(cfrc, axis, qvel, idx, idx, np.array([5, 6]), base, 0.002, 0.15, 0.2, 0.05, load, out)
+    pins = hi_friction.Journals(idx, idx, np.array([5, 6]), base, 0.002, 0.15, 0.2, 0.05)
+    hi_friction._journal_limits(cfrc, axis, qvel, pins, load, out)
     F = cfrc[idx, 3:]
     radial = F - np.sum(F * axis[idx], axis=1, keepdims=True) * axis[idx]
     assert load == pytest.approx(np.linalg.norm(radial, axis=1), rel=1e-12)

@@ -156,8 +156,8 @@ def terms_at(q, qd, p_rel, p: HapticInterfaceParams = DEFAULT, payload_kg: float
     t.q[:] = q
     t.qd[:] = qd
     px, py, pz = p_rel.tolist() if isinstance(p_rel, np.ndarray) else p_rel
-    st = dyn_kern.dynamics_terms(t.q, t.qd, px, py, pz, float(payload_kg), consts(p), t.H, t.c, t.G, t.J,
-                                 t.Jdot_qd, t.Tv, t.lower_rates)
+    st = dyn_kern.dynamics_terms(t.q, t.qd, px, py, pz, float(payload_kg), consts(p),
+                                 dyn_kern.Terms(t.H, t.c, t.G, t.J, t.Jdot_qd, t.Tv, t.lower_rates))
     if st != kern.OK:
         raise K.KinematicsError(f"dynamics at q = {t.q.tolist()}: {kern.STATUS_TEXT[st]}")
     t.Tv_dot_qd[:3] = t.lower_rates[2] * t.qd[3] * t.qd[3]

@@ -7,6 +7,9 @@ constants vector of :mod:`.kernels`; failure is a status code, as there.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
+
+import numpy as np
 
 from haptic_sim.engine.jit import dot, njit, stack_empty
 
@@ -74,12 +77,24 @@ def delta_rates(q, qd, px, py, pz, c, Jd, acc):
     return OK
 
 
+class Terms(NamedTuple):
+    """The arrays :func:`dynamics_terms` fills (a record: numba takes it as one argument,
+    haptic_sim.loop_state)."""
+
+    H: np.ndarray  #: H(q) (4x4)
+    cv: np.ndarray  #: C(q, q_dot) q_dot (4)
+    G: np.ndarray  #: G(q) (4)
+    J: np.ndarray  #: dP/dq (3x4)
+    Jdot_qd: np.ndarray  #: dJ/dt q_dot (3)
+    Tv: np.ndarray  #: T_v = d theta_mot/dq (4x4)
+    rates: np.ndarray  #: (d^2 p_z'/dtheta_m^2, d omega_ing/dtheta_m_dot / dtheta_m, dT_v[i, 3]/dtheta_m) (3)
+
+
 @njit
-def dynamics_terms(q, qd, px, py, pz, payload_kg, c, H, cv, Gv, J, acc, Tv, rates):
-    """H(q) (4x4), C(q, q_dot) q_dot (4), G(q) (4), J (3x4), dJ/dt q_dot (3), T_v (4x4) and
-    (d^2 p_z'/dtheta_m^2, d omega_ing/dtheta_m_dot / dtheta_m, dT_v[i, 3]/dtheta_m) (3)
-    at (q, q_dot), p = (px, py, pz) the position of P relative to O' (eq. 5.6-5.25; the
-    model is described in dynamics.py). Returns a status code."""
+def dynamics_terms(q, qd, px, py, pz, payload_kg, c, out):
+    """The :class:`Terms` ``out`` at (q, q_dot), p = (px, py, pz) the position of P relative
+    to O' (eq. 5.6-5.25; the model is described in dynamics.py). Returns a status code."""
+    H, cv, Gv, J, acc, Tv, rates = out.H, out.cv, out.G, out.J, out.Jdot_qd, out.Tv, out.rates
     Jd = stack_empty((3, 3))
     st = delta_rates(q, qd, px, py, pz, c, Jd, acc)
     if st != OK:

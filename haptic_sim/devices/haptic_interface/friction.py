@@ -25,6 +25,7 @@ it imports nothing from the configuration.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -135,9 +136,12 @@ class FrictionUpdate:
         self.pin_jnts = np.array(jnts if self.pins else [], dtype=int)
         self.pin_dofs = model.jnt_dofadr[self.pin_jnts]
         self.pin_bodies = model.jnt_bodyid[self.pin_jnts]
-        self.pin_base = model.dof_frictionloss[self.pin_dofs].copy()
         self.pin_load = np.zeros(self.pin_jnts.size)  #: last radial reaction per pin [N]
         if self.pins is not None:
+            p = self.pins
+            self.journal = Journals(self.pin_bodies, self.pin_jnts, self.pin_dofs,
+                                    model.dof_frictionloss[self.pin_dofs].copy(), p.radius_m, p.mu_kinetic,
+                                    p.mu_static, p.stribeck_velocity_rad_s)
             model.dof_solref[self.pin_dofs] = solref_of(fr, model.opt.timestep)
             model.dof_solimp[self.pin_dofs] = fr.solimpfriction
         self()
@@ -152,10 +156,7 @@ class FrictionUpdate:
             _stage_limits(d.qvel, self.tdofs, self.tcoefs, self.tc, self.ts, self.ws, self.tids, m.tendon_frictionloss)
         if self.pins is not None:
             mujoco.mj_rnePostConstraint(m, d)
-            p = self.pins
-            _journal_limits(d.cfrc_int, d.xaxis, d.qvel, self.pin_bodies, self.pin_jnts, self.pin_dofs, self.pin_base,
-                            p.radius_m, p.mu_kinetic, p.mu_static, p.stribeck_velocity_rad_s, self.pin_load,
-                            m.dof_frictionloss)
+            _journal_limits(d.cfrc_int, d.xaxis, d.qvel, self.journal, self.pin_load, m.dof_frictionloss)
 
 
 @njit
@@ -167,11 +168,27 @@ def _stage_limits(qvel, dofs, coefs, tc, ts, ws, tids, out):
         out[tids[k]] = tc[k] + (ts[k] - tc[k]) * math.exp(-x * x)
 
 
+class Journals(NamedTuple):
+    """The pins with journal friction, as :func:`_journal_limits` reads them (a record: numba
+    takes it as one argument, haptic_sim.loop_state)."""
+
+    bodies: np.ndarray  #: the rods' body ids (their cfrc_int rows)
+    jnts: np.ndarray  #: the pins' joint ids (their xaxis rows)
+    dofs: np.ndarray  #: the pins' dof addresses
+    base: np.ndarray  #: the constant frictionloss of each pin [N m]
+    radius: float  #: the journal radius r [m]
+    mu_k: float  #: kinetic friction coefficient
+    mu_s: float  #: static friction coefficient
+    omega_s: float  #: Stribeck speed [rad/s]
+
+
 @njit
-def _journal_limits(cfrc_int, xaxis, qvel, bodies, jnts, dofs, base, radius, mu_k, mu_s, omega_s, load, out):
+def _journal_limits(cfrc_int, xaxis, qvel, pins, load, out):
     """load = |radial part of the force on the rod from its parent| (cfrc_int[:, 3:], minus its
     component along the hinge axis); out[dof] = base + mu(omega) r load
-    (engine.friction.journal_limit)."""
+    (engine.friction.journal_limit), for the pins of the :class:`Journals` record."""
+    bodies, jnts, dofs, base = pins.bodies, pins.jnts, pins.dofs, pins.base
+    radius, mu_k, mu_s, omega_s = pins.radius, pins.mu_k, pins.mu_s, pins.omega_s
     for k in range(jnts.size):
         f0, f1, f2 = cfrc_int[bodies[k], 3], cfrc_int[bodies[k], 4], cfrc_int[bodies[k], 5]
         a0, a1, a2 = xaxis[jnts[k], 0], xaxis[jnts[k], 1], xaxis[jnts[k], 2]

@@ -22,18 +22,49 @@ platform. ``terms_kernel`` evaluates M, C q' + G + b q' and G for a controller a
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
-from .kinematics import KinematicsError, _Ru, motion_kernel
+from .kinematics import KinematicsError, Ru, motion_kernel
 from .params import DEFAULT, SlothParams
 from haptic_sim.engine.jit import njit
 
 
+class Masses(NamedTuple):
+    """The constants of (D.2)-(D.4) and of the kinematics, as :func:`terms_kernel` reads them
+    (a record: numba takes it as one argument, haptic_sim.loop_state)."""
+
+    Ru: np.ndarray  #: R u_i rows (3, 3) [m] (kinematics.Ru)
+    L: float  #: rod length [m]
+    m_C: float  #: carriage mass with half its rod [kg]
+    m_rot: float  #: J_axis (2 pi/p)², the rotating parts referred to the carriage [kg]
+    m_P: float  #: platform mass with half the rods [kg]
+    b: float  #: viscous friction of an axis at the carriage [N s/m]
+    g: float  #: gravity [m/s²]
+
+
+class Buffers(NamedTuple):
+    """The arrays :func:`terms_kernel` fills: the kinematics of motion_kernel (K.3-K.5) and
+    M (D.2), h = C q' + G + b q' (D.3, D.4), G."""
+
+    P: np.ndarray
+    Pd: np.ndarray
+    D: np.ndarray
+    Dinv: np.ndarray
+    J: np.ndarray
+    Jdqd: np.ndarray
+    M: np.ndarray
+    h: np.ndarray
+    G: np.ndarray
+
+
 @njit
-def terms_kernel(q, qd, Ru, L, m_C, m_rot, m_P, b, g, P, Pd, D, Dinv, J, Jdqd, M, h, G):
-    """(D.2)-(D.4) at (q, q') into M, h = C q' + G + b q' and G (and the kinematics of
-    motion_kernel into P, Pd, D, Dinv, J, Jdqd); m_rot = J_axis (2 pi/p)².
+def terms_kernel(q, qd, k, out):
+    """(D.2)-(D.4) at (q, q') into the :class:`Buffers` ``out``, with the :class:`Masses` k.
     Returns det D (0: unreachable or singular, nothing written into M, h, G)."""
+    Ru, L, m_C, m_rot, m_P, b, g = k.Ru, k.L, k.m_C, k.m_rot, k.m_P, k.b, k.g
+    P, Pd, D, Dinv, J, Jdqd, M, h, G = out.P, out.Pd, out.D, out.Dinv, out.J, out.Jdqd, out.M, out.h, out.G
     det = motion_kernel(q, qd, Ru, L, P, D, Dinv, J, Jdqd, Pd)
     if det == 0.0:
         return 0.0
@@ -41,8 +72,8 @@ def terms_kernel(q, qd, Ru, L, m_C, m_rot, m_P, b, g, P, Pd, D, Dinv, J, Jdqd, M
     for r in range(3):
         for c in range(3):
             acc = 0.0
-            for k in range(3):
-                acc += J[k, r] * J[k, c]
+            for j in range(3):
+                acc += J[j, r] * J[j, c]
             M[r, c] = m_P * acc + (m_d if r == c else 0.0)
     for r in range(3):
         G[r] = g * (m_C + m_P * J[2, r])
@@ -57,16 +88,14 @@ class Terms:
 
     def __init__(self, p: SlothParams = DEFAULT):
         self.p = p
-        self._Ru = _Ru(p)
-        self._consts = (p.L, p.m_C, p.m_reflected, p.m_P, p.b_carriage, p.gravity)
+        self.masses = Masses(Ru(p), p.L, p.m_C, p.m_reflected, p.m_P, p.b_carriage, p.gravity)
         self.P, self.Pd, self.Jdot_qd = np.zeros(3), np.zeros(3), np.zeros(3)
         self.D, self.Dinv, self.J, self.M = (np.zeros((3, 3)) for _ in range(4))
         self.h, self.G = np.zeros(3), np.zeros(3)
+        self.buffers = Buffers(self.P, self.Pd, self.D, self.Dinv, self.J, self.Jdot_qd, self.M, self.h, self.G)
 
     def update(self, q, qd) -> "Terms":
-        L, m_C, m_rot, m_P, b, g = self._consts
-        if terms_kernel(q, qd, self._Ru, L, m_C, m_rot, m_P, b, g, self.P, self.Pd, self.D, self.Dinv, self.J,
-                        self.Jdot_qd, self.M, self.h, self.G) == 0.0:
+        if terms_kernel(q, qd, self.masses, self.buffers) == 0.0:
             raise KinematicsError(f"q = {np.asarray(q).tolist()} is unreachable or singular")
         return self
 

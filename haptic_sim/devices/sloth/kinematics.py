@@ -40,7 +40,7 @@ from haptic_sim.engine.jit import njit
 from .params import DEFAULT, SlothParams
 
 
-def _Ru(p: SlothParams) -> np.ndarray:
+def Ru(p: SlothParams) -> np.ndarray:
     """R u_i, shape (3, 3) rows (z components 0)."""
     return p.R * p.u
 
@@ -134,7 +134,7 @@ def motion_kernel(q, qd, Ru, L, P, D, Dinv, J, Jdqd, Pd):
 def ik(P, p: SlothParams = DEFAULT) -> np.ndarray:
     """Carriage heights q [m] for the platform point P [m] (K.2)."""
     q = np.empty(3)
-    if not ik_kernel(np.asarray(P, float), _Ru(p), p.L, q):
+    if not ik_kernel(np.asarray(P, float), Ru(p), p.L, q):
         raise KinematicsError(f"P = {np.asarray(P).tolist()} is out of reach (a rod is shorter than the distance)")
     return q
 
@@ -142,14 +142,14 @@ def ik(P, p: SlothParams = DEFAULT) -> np.ndarray:
 def dk(q, p: SlothParams = DEFAULT) -> np.ndarray:
     """Platform point P [m] for the carriage heights q [m] (K.3, the solution below the carriages)."""
     P = np.empty(3)
-    if not dk_kernel(np.asarray(q, float), _Ru(p), p.L, P):
+    if not dk_kernel(np.asarray(q, float), Ru(p), p.L, P):
         raise KinematicsError(f"q = {np.asarray(q).tolist()}: the three chains cannot close")
     return P
 
 
 def rod_vectors(P, q, p: SlothParams = DEFAULT) -> np.ndarray:
     """d_i = P - R u_i - q_i e_z (rows), each of length L at a closed pose."""
-    return np.asarray(P, float)[None, :] - _Ru(p) - np.outer(np.asarray(q, float), [0.0, 0.0, 1.0])
+    return np.asarray(P, float)[None, :] - Ru(p) - np.outer(np.asarray(q, float), [0.0, 0.0, 1.0])
 
 
 def motion(q, qd=None, p: SlothParams = DEFAULT) -> dict:
@@ -158,7 +158,7 @@ def motion(q, qd=None, p: SlothParams = DEFAULT) -> dict:
     qd = np.zeros(3) if qd is None else np.asarray(qd, float)
     P, Pd, Jdqd = np.empty(3), np.empty(3), np.empty(3)
     D, Dinv, J = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
-    if motion_kernel(q, qd, _Ru(p), p.L, P, D, Dinv, J, Jdqd, Pd) == 0.0:
+    if motion_kernel(q, qd, Ru(p), p.L, P, D, Dinv, J, Jdqd, Pd) == 0.0:
         raise KinematicsError(f"q = {q.tolist()} is unreachable or singular")
     return {"P": P, "D": D, "J": J, "Jdot_qd": Jdqd, "Pd": Pd}
 
