@@ -30,7 +30,11 @@ import mujoco
 import numpy as np
 
 from . import mujoco_c
+from . import signals as S
 from .engine.jit import njit
+
+#: the controller's step time: the log column, and the key of its percentiles in a result
+STEP = S.CONTROLLER_STEP.column()
 
 
 def step_cost_us(model: mujoco.MjModel, dt: float, sim_time: float = 0.5, repeats: int = 5) -> float:
@@ -168,7 +172,7 @@ def bench_scenario(scenario_path: str | Path, repeats: int = 5, overrides=()) ->
     for _ in range(repeats):  # loop and bare physics interleaved, so all see the same machine
         res = simulate(scn)
         walls.append(res.wall_time_s)
-        step = res.log.column("controller_step_us")[1:]
+        step = res.log.column(STEP)[1:]
         p50.append(float(np.percentile(step, 50)))
         p99.append(float(np.percentile(step, 99)))
         mujoco.mj_resetDataKeyframe(pl.model, pl.data, key)  # same start, zero torque: it falls
@@ -187,12 +191,12 @@ def bench_scenario(scenario_path: str | Path, repeats: int = 5, overrides=()) ->
         "loop_over_bare_physics": wall / bare_s,
         "replay_mj_step_s": min(replay) if replay else None,
         "loop_over_replay": wall / min(replay) if replay else None,
-        "controller_step_us": {"p50": min(p50), "p99": min(p99)},
+        STEP: {"p50": min(p50), "p99": min(p99)},
         "median": {"realtime_factor": scn.duration / statistics.median(walls),
                    "loop_over_bare_physics": statistics.median(ratios),
                    "loop_over_replay": (statistics.median([w / r for w, r in zip(walls, replay)])
                                         if replay else None),
-                   "controller_step_us": {"p50": statistics.median(p50), "p99": statistics.median(p99)}},
+                   STEP: {"p50": statistics.median(p50), "p99": statistics.median(p99)}},
         "repeats": repeats,
     }
 
@@ -217,8 +221,8 @@ def profile_scenario(scenario_path: str | Path, top: int = 15, overrides=()) -> 
 
 
 def format_scenario(res: dict) -> str:
-    c, med = res["controller_step_us"], res["median"]
-    mc = med["controller_step_us"]
+    c, med = res[STEP], res["median"]
+    mc = med[STEP]
     replay = ("  replay mj_step     n/a (a device that changes its model between steps, pre_step, or no C mj_step)"
               if res["replay_mj_step_s"] is None else
               f"  replay mj_step     {res['replay_mj_step_s']:.3f} s   realtime "

@@ -18,6 +18,7 @@ import sys
 import time
 from pathlib import Path
 
+from haptic_sim import signals as S
 from haptic_sim.paths import MODELS_DIR, REPO_ROOT, SCENARIOS_DIR
 
 #: the devices whose bare physics the page measures, by model file
@@ -106,7 +107,7 @@ def page(res: dict, command: str, when: str, where: str) -> str:
         "|---|---|---|---|---|---|",
     ]
     for name, r in res["loop"].items():
-        med, c, mc = r["median"], r["controller_step_us"], r["median"]["controller_step_us"]
+        med, c, mc = r["median"], r[S.CONTROLLER_STEP.column()], r["median"][S.CONTROLLER_STEP.column()]
         replay = ("n/a" if r["loop_over_replay"] is None
                   else f"{r['loop_over_replay']:.2f} ({med['loop_over_replay']:.2f})")
         lines.append(f"| {name} | ×{r['realtime_factor']:.1f} ({med['realtime_factor']:.1f}) | "

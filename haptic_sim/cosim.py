@@ -38,7 +38,6 @@ from haptic_sim.loop_state import (POSITION, Contact, Divergence, Drive, LogTarg
                                    Rates, Truth, vector)
 from haptic_sim.outputs.runlog import RunLog
 from haptic_sim.phases import NoPhases, Phases
-from haptic_sim.signals import AXES
 
 #: the part of MuJoCo's arena a run may have used (MjData.maxuse_arena) for its steps to run
 #: compiled: the compiled step cannot turn a fatal MuJoCo error, its arena full, into
@@ -133,9 +132,10 @@ class CoSimulation:
         self.controller = None if controller is None else _built("controller", controller, scn, self.environment, pl)
         self._plant_columns = plant_columns(pl)
         #: the columns result() fills after the run (hand reference, force error, the device's)
-        self.post_columns = (*(f"x_ref_{a}_m" for a in AXES), *(f"F_err_{a}_N" for a in AXES), *pl.post_columns)
+        self.post_columns = (*S.X_REF.columns(), *S.F_ERR.columns(), *pl.post_columns)
         self.n_plant = len(self._plant_columns)
-        self._per_sample = slice(self._plant_columns.index("P_x_m"), self._plant_columns.index("eq_gap_m"))
+        self._per_sample = slice(self._plant_columns.index(S.P.column("x")),
+                                 self._plant_columns.index(S.EQ_GAP.column()))
 
         # readers of MuJoCo's buffers (qpos, qvel, ctrl, xfrc_applied, warning keep their memory)
         knob, mot = pl.knob_joints, pl.motor_joints
@@ -193,8 +193,8 @@ class CoSimulation:
         self.log = log = RunLog(list(self._plant_columns) + list(self.signal_names), self.n_samples // decim + 2,
                                 m.nbody, [m.body(b).name for b in range(m.nbody)])
         self.loop = self.loop._replace(log=LogTargets(
-            log.data, log.body_xpos, log.body_xquat, d.xpos, d.xquat, self._per_sample.start, log.index["eq_gap_m"],
-            log.index["controller_step_us"], self.n_plant))
+            log.data, log.body_xpos, log.body_xquat, d.xpos, d.xquat, self._per_sample.start,
+            log.index[S.EQ_GAP.column()], log.index[S.CONTROLLER_STEP.column()], self.n_plant))
         self._no_signals = np.zeros(0)
         self._kernels = bind(self.loop)  # they load (or compile) now
 
@@ -398,7 +398,7 @@ class CoSimulation:
             if self.status == "ok":
                 self.fail(f"the device's post-run columns failed on the logged state: {exc}")
         return RunResult(self.status, self.reason, log, self.model, wall_time_s,
-                         log.column("t_s")[-1] if log.n else 0.0, self.motors, list(self.warnings))
+                         log.column(S.T.column())[-1] if log.n else 0.0, self.motors, list(self.warnings))
 
 
 def simulate(scn: Scenario, progress=None, live=None, phases: Phases | None = None) -> RunResult:
@@ -484,10 +484,15 @@ def _fill_derived(log: RunLog, x_ref, dt: float, signal_names) -> None:
     controller without one) and F_d_true - F_m (the same for a controller without F_d); the
     device fills its own (SimulatedDevice.finish)."""
     col, data = log.index, log.data[: log.n]
-    k_phys = np.rint(data[:, col["t_s"]] / dt).astype(int)
-    data[:, [col[f"x_ref_{a}_m"] for a in AXES]] = x_ref(k_phys)
-    F_m = data[:, [col[f"F_m_{a}_N"] for a in AXES]]
-    F_d = data[:, [col[f"F_d_{a}_N"] for a in AXES]] if "F_d_x_N" in signal_names else 0.0
-    data[:, [col[f"F_err_{a}_N"] for a in AXES]] = F_d - F_m
-    F_d_true = data[:, [col[f"F_d_true_{a}_N"] for a in AXES]] if "F_d_x_N" in signal_names else 0.0
-    data[:, [col[f"F_err_true_{a}_N"] for a in AXES]] = F_d_true - F_m
+
+    def of(sig: S.Signal) -> list[int]:
+        return [col[c] for c in sig.columns()]
+
+    k_phys = np.rint(data[:, col[S.T.column()]] / dt).astype(int)
+    data[:, of(S.X_REF)] = x_ref(k_phys)
+    F_m = data[:, of(S.F_M)]
+    has_F_d = S.F_D.column("x") in signal_names
+    F_d = data[:, of(S.F_D)] if has_F_d else 0.0
+    data[:, of(S.F_ERR)] = F_d - F_m
+    F_d_true = data[:, of(S.F_D_TRUE)] if has_F_d else 0.0
+    data[:, of(S.F_ERR_TRUE)] = F_d_true - F_m

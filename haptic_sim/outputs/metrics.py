@@ -115,8 +115,8 @@ def _compute(result, scenario) -> dict:
         "theta_m_range_deg": (None if theta_m is None else
                               [float(np.degrees(np.min(theta_m))), float(np.degrees(np.max(theta_m)))]),
         "constraint_violation_max_m": _max_abs(log.column(S.EQ_GAP.column())),
-        "controller_step_us": {"p50": float(np.percentile(step, 50)) if step.size else None,
-                               "p99": float(np.percentile(step, 99)) if step.size else None},
+        S.CONTROLLER_STEP.column(): {"p50": float(np.percentile(step, 50)) if step.size else None,
+                                    "p99": float(np.percentile(step, 99)) if step.size else None},
         "samples": int(log.n),
         "mujoco_warnings": list(getattr(result, "mujoco_warnings", [])),
         **tracking_metrics(log, motors),

@@ -15,8 +15,7 @@ from haptic_sim.outputs.files import atomic_output
 from haptic_sim.outputs.panels import envelope, finish, series
 from haptic_sim.outputs.raster import Figure, grid
 from haptic_sim.outputs.runlog import RunLog
-
-_AXES = ("x", "y", "z")
+from haptic_sim import signals as S
 
 
 def build_figure(log: RunLog, force_scale: float, title: str = "") -> Figure:
@@ -27,27 +26,28 @@ def build_figure(log: RunLog, force_scale: float, title: str = "") -> Figure:
     observers W of both ports [J]."""
     fig = Figure(1600, 1200)
     slot = grid(3, 3, left=0.05, right=0.99, bottom=0.05, top=0.94, wspace=0.3, hspace=0.42)
-    for j, a in enumerate(_AXES):
+    for j, a in enumerate(S.AXES):
         ax = fig.panel(slot(0, 1, j, j + 1))
-        series(ax, log, f"F_op_{a}_N", f"F_h,{a} felt", scale=-1.0, color="C0")
-        series(ax, log, f"F_e_{a}_N", f"k_f F_e,{a} contact", scale=force_scale, color="C1", alpha=0.8)
+        series(ax, log, S.F_OP.column(a), f"F_h,{a} felt", scale=-1.0, color="C0")
+        series(ax, log, S.F_E.column(a), f"k_f F_e,{a} contact", scale=force_scale, color="C1", alpha=0.8)
         finish(ax, f"force {a}: felt vs contact", "F [N]")
         ax = fig.panel(slot(1, 2, j, j + 1))
-        series(ax, log, f"x_m_map_{a}_m", f"x_m,map,{a} master", scale=1e3, color="C0")
-        series(ax, log, f"s_P_{a}_m", f"P_s,{a} slave", scale=1e3, color="C1", ls="--")
+        series(ax, log, S.X_M_MAP.column(a), f"x_m,map,{a} master", scale=1e3, color="C0")
+        series(ax, log, S.slave_column(S.P.column(a)), f"P_s,{a} slave", scale=1e3, color="C1", ls="--")
         finish(ax, f"position {a}: master vs slave", "[mm]")
     ax = fig.panel(slot(2, 3, 0, 1))
-    if all(f"{p}_{a}_m" in log.index for p in ("s_P", "x_m_map") for a in _AXES):
-        e = np.linalg.norm([log.column(f"s_P_{a}_m") - log.column(f"x_m_map_{a}_m") for a in _AXES], axis=0)
-        ax.plot(*envelope(log.column("t_s"), 1e3 * e), label="|P_s - x_m,map|", color="C3")
+    slave, master = [S.slave_column(c) for c in S.P.columns()], list(S.X_M_MAP.columns())
+    if all(c in log.index for c in slave + master):
+        e = np.linalg.norm([log.column(s) - log.column(m) for s, m in zip(slave, master)], axis=0)
+        ax.plot(*envelope(log.column(S.T.column()), 1e3 * e), label="|P_s - x_m,map|", color="C3")
     finish(ax, "master-slave position error", "[mm]")
     ax = fig.panel(slot(2, 3, 1, 2))
-    series(ax, log, "age_fwd_s", "forward (at the slave)", scale=1e3, color="C4")
-    series(ax, log, "age_back_s", "backward (at the master)", scale=1e3, color="C5")
+    series(ax, log, S.AGE_FWD.column(), "forward (at the slave)", scale=1e3, color="C4")
+    series(ax, log, S.AGE_BACK.column(), "backward (at the master)", scale=1e3, color="C5")
     finish(ax, "channel: age of the packet held", "[ms]")
     ax = fig.panel(slot(2, 3, 2, 3))
-    series(ax, log, "W_master_J", "W master", color="C0")
-    series(ax, log, "W_slave_J", "W slave", color="C1")
+    series(ax, log, S.W_MASTER.column(), "W master", color="C0")
+    series(ax, log, S.W_SLAVE.column(), "W slave", color="C1")
     finish(ax, "stabiliser: passivity observers", "W [J]")
     if title:
         fig.suptitle(title)

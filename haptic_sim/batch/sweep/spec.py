@@ -8,6 +8,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BeforeValidator, Field, model_validator
 
+from haptic_sim import signals as S
 from haptic_sim.config import yaml_io
 from haptic_sim.config.base import InputError, Line, StrictModel, Text
 
@@ -17,8 +18,8 @@ ID_COLUMN = "run_id"
 STATUS_COLUMNS = ("status", "reason")
 #: timing columns: they differ from run to run of the same scenario (everything else is
 #: deterministic, whatever the executor)
-TIMING_COLUMNS = ("wall_time_s", "realtime_factor", "run_wall_time_s", "controller_step_us.p50",
-                  "controller_step_us.p99")
+TIMING_COLUMNS = ("wall_time_s", "realtime_factor", "run_wall_time_s",
+                  *(f"{S.CONTROLLER_STEP.column()}.{p}" for p in ("p50", "p99")))
 RESERVED_COLUMNS = (ID_COLUMN, *STATUS_COLUMNS, "run_wall_time_s")
 
 
