@@ -15,6 +15,18 @@ import sys
 from haptic_sim.paths import DEFAULT_MODEL, REPO_ROOT, SCENARIOS_DIR
 
 
+def worker_count(text: str) -> int:
+    """``--workers``: a whole number of worker processes, 1 or more (argparse's type: a bad
+    value is argparse's usage error, exit 2)."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: give a whole number of worker processes") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{text}: give 1 or more worker processes")
+    return n
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="haptic-sim", description=__doc__)
     ap.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
@@ -64,7 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "docs/results.md")
     rp.add_argument("--out", help="results page (default docs/results.md)")
     rp.add_argument("--runs", default="out/results", help="folder for the runs (resumable sweep rows and outputs)")
-    rp.add_argument("--workers", type=int, help="worker processes (default: every core)")
+    rp.add_argument("--workers", type=worker_count, help="worker processes (default: every core)")
     rp.add_argument("--resume", action="store_true", help="keep the rows of an interrupted report (same code)")
     rp.add_argument("--set", action="append", metavar="PATH=VALUE", help="override applied to every scenario")
     rp.set_defaults(func=cmd_report)
@@ -101,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
                                       "one table back (resumable)")
     sw.add_argument("sweep", help="sweep file (YAML: base, set, axes; see scenarios/sweeps/example.yaml)")
     sw.add_argument("--out", metavar="DIR", help="output folder: results.parquet, rows/, runs/ (required)")
-    sw.add_argument("--workers", type=int, metavar="N", help="worker processes (default: all cores)")
+    sw.add_argument("--workers", type=worker_count, metavar="N", help="worker processes (default: all cores)")
     where = sw.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS "
                        "(e.g. tcp://host:8786); --workers is then ignored")
@@ -127,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "(default 0.005)")
     z.add_argument("--window", type=float, metavar="S", help="length of the first and last windows of the "
                    "criterion, s (default: a sixth of the scenario's duration)")
-    z.add_argument("--workers", type=int, metavar="N", help="worker processes (default: all cores; 1: in this "
+    z.add_argument("--workers", type=worker_count, metavar="N", help="worker processes (default: all cores; 1: in this "
                    "process)")
     z.add_argument("--set", action="append", metavar="PATH=VALUE", help="scenario override, e.g. rates.Tc=0.002")
     z.add_argument("--rrd", action="store_true", help="also write each run's recording, DIR/runs/<K,B>/run.rrd")
@@ -137,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
                                               "and D/A delay) and write docs/zwidth.md")
     zr.add_argument("--out", help="page (default docs/zwidth.md; figures in docs/zwidth/)")
     zr.add_argument("--runs", default="out/zwidth", help="folder for each map's zwidth.json and zwidth.png")
-    zr.add_argument("--workers", type=int, metavar="N", help="worker processes (default: all cores)")
+    zr.add_argument("--workers", type=worker_count, metavar="N", help="worker processes (default: all cores)")
     zr.set_defaults(func=cmd_zwidth_report)
 
     rd = sub.add_parser("redundancy", help="the nine redundancy methods of thesis ch. 4 on its trajectories "
@@ -146,7 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("--trajectories", help="comma-separated names: sine_1hz, sine_fast, sine_fast_5hz, hold, helix "
                     "(default all)")
     rd.add_argument("--out", default="out/redundancy", help="folder for rows/, summary.json and summary.parquet")
-    rd.add_argument("--workers", type=int, metavar="N", help="worker processes (default: all cores)")
+    rd.add_argument("--workers", type=worker_count, metavar="N", help="worker processes (default: all cores)")
     rd.add_argument("--docs", action="store_true", help="run the study at the step and at half of it (into "
                     "--out) and write docs/redundancy.md with its charts; flags every figure that moves by more "
                     "than 2 %% on halving the step")

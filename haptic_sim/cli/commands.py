@@ -189,8 +189,6 @@ def cmd_report(args) -> int:
     from haptic_sim.batch.thesis_report import DEFAULT_OUT, build_results
     from haptic_sim.config.scenario import ScenarioError
 
-    if args.workers is not None and args.workers < 1:
-        return bad_input(f"--workers {args.workers}: give 1 or more worker processes")
     out = Path(args.out) if args.out else DEFAULT_OUT
     try:
         runs = build_results(out, Path(args.runs), args.set or (), workers=args.workers, resume=args.resume)
@@ -222,8 +220,6 @@ def cmd_schema(args) -> int:
 def cmd_sweep(args) -> int:
     from haptic_sim.batch.sweep import SweepError, load_sweep, run_sweep
 
-    if args.workers is not None and args.workers < 1:
-        return bad_input(f"--workers {args.workers}: give 1 or more worker processes")
     try:
         plan = load_sweep(_existing_file(args.sweep, "sweep file"))
         if args.dry_run:
@@ -277,8 +273,6 @@ def cmd_zwidth(args) -> int:
     from haptic_sim.batch.zwidth.search import ZWidthError, ZWidthSpec, run_zwidth
     from haptic_sim.outputs.files import prepare_out_dir, remove_if_empty
 
-    if args.workers is not None and args.workers < 1:
-        return bad_input(f"--workers {args.workers}: give 1 or more worker processes")
     K = _floats(args.K_range, "--K-range")
     if len(K) != 2:
         return bad_input(f"--K-range {args.K_range!r}: give LOW,HIGH in N/m, e.g. --K-range 500,20000")
@@ -305,8 +299,6 @@ def cmd_zwidth(args) -> int:
 def cmd_zwidth_report(args) -> int:
     from haptic_sim.batch.zwidth.page import DEFAULT_OUT, build_zwidth_docs
 
-    if args.workers is not None and args.workers < 1:
-        return bad_input(f"--workers {args.workers}: give 1 or more worker processes")
     out = Path(args.out) if args.out else DEFAULT_OUT
     build_zwidth_docs(out, Path(args.runs), workers=args.workers, log=lambda msg: print(msg, file=sys.stderr))
     print(f"wrote {out}")
@@ -316,8 +308,6 @@ def cmd_zwidth_report(args) -> int:
 def cmd_redundancy(args) -> int:
     from haptic_sim.batch.redundancy.run import check_selection, run_study
 
-    if args.workers is not None and args.workers < 1:
-        return bad_input(f"--workers {args.workers}: give 1 or more worker processes")
     methods = _floats(args.methods, "--methods") if args.methods else list(range(1, 10))
     if not all(float(m).is_integer() for m in methods):
         return bad_input(f"--methods {args.methods!r}: give whole method numbers among 1..9, e.g. --methods 1,7,9")
