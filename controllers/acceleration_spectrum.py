@@ -82,7 +82,7 @@ def _set_bins(X, bins) -> None:
 
 
 @njit
-def _centroids(X, f, n_p, a_floor, ms_scale, out):
+def spectrum_centroids(X, f, n_p, a_floor, ms_scale, out):
     """f_bar_j of eq. 4.70 into out (3) from the rectangular-window DFT bins X (3, 2, n_p/2 + 1:
     real and imaginary parts) of the segment: Hann-weighted bins X_h (periodic Hann in the
     frequency domain, with X_-1 = conj X_1 and X_{n_p/2+1} = conj X_{n_p/2-1} for a real
@@ -181,7 +181,8 @@ class AccelerationSpectrum:
     @property
     def arrays(self) -> tuple:
         """(buf, k, X, tw, f_ext): the buffer, the next index, the DFT bins and twiddles (real
-        and imaginary parts), the bins' frequencies (for a compiled caller: :func:`push`, :func:`_centroids`)."""
+        and imaginary parts), the bins' frequencies (for a compiled caller: :func:`push`,
+        :func:`spectrum_centroids`)."""
         return self._buf, self._k, self._X, self._tw, self._f_ext
 
     def segment(self) -> np.ndarray:
@@ -199,7 +200,7 @@ class AccelerationSpectrum:
     def update(self) -> np.ndarray:
         """f_bar_j (eq. 4.70) for j = x, y, z [Hz] from the sliding DFT (the controller's way,
         every sample); an array owned by the spectrum, overwritten by the next call."""
-        _centroids(self._X, self._f_ext, self.n_p, self.a_floor, self.ms_scale, self._fbar)
+        spectrum_centroids(self._X, self._f_ext, self.n_p, self.a_floor, self.ms_scale, self._fbar)
         return self._fbar
 
     def centroids(self) -> np.ndarray:
@@ -207,5 +208,5 @@ class AccelerationSpectrum:
         numbers as :meth:`update` but for the sliding DFT's round-off)."""
         X = np.empty_like(self._X)
         _set_bins(X, np.fft.rfft(self.segment(), axis=1))
-        _centroids(X, self._f_ext, self.n_p, self.a_floor, self.ms_scale, self._fbar)
+        spectrum_centroids(X, self._f_ext, self.n_p, self.a_floor, self.ms_scale, self._fbar)
         return self._fbar

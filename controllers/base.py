@@ -18,7 +18,7 @@ class Reading:
 
 class CompiledSample(NamedTuple):
     """A controller's step as a compiled loop (haptic_sim.compiled_loop) takes it itself: the
-    package's compiled sample, ``controllers.impedance._sample(WHOLE, words, c, theta_mot,
+    package's compiled sample, ``controllers.impedance.sample_kernel(WHOLE, words, c, theta_mot,
     force)``, on the controller's state ``words`` and device constants ``c``; it writes the
     references into ``i_ref`` and the signals into ``signals`` (the array of
     ``Controller.signals``), and returns 0 or a failure code for ``Controller.error``."""

@@ -23,7 +23,7 @@ switched on. Every term is exposed per motor as the signals tau_f_k_Nm, tau_d_k_
 tau_oss_k_Nm, tau_n_k_Nm (zero when off; their sum is tau_m before the current clamp);
 the signal layout follows from the blocks.
 
-One sample is one compiled call (:func:`_sample`, numba): the blocks keep their state in
+One sample is one compiled call (:func:`sample_kernel`, numba): the blocks keep their state in
 the fields of one record (a NumPy structured array, :data:`FIELDS` and each block's
 ``FIELDS``), which the Python objects set up (``bind``) and reset, and the compiled sample
 reads and writes. The record's layout is the same whatever the switches (a block switched
@@ -70,7 +70,7 @@ INVERSE_DYNAMICS, GRAVITY = 1.0, 2.0
 # the signal layout: F_d, the estimated P, the commanded torque, every term of eq. 8.2 per motor, the blocks' own
 SIG_F_D, SIG_P, SIG_CMD, SIG_TERMS = 0, 3, 6, 10
 SIG_OWN = SIG_TERMS + 4 * len(TERMS)
-# what _sample does (stage) and what it returns besides kern.OK and the estimator's failures
+# what sample_kernel does (stage) and what it returns besides kern.OK and the estimator's failures
 WHOLE, TERMS_ONLY = 0, 1
 NEEDS_F_D, NULL_SPACE_SINGULAR, INTERNAL_MOTION = -1, 30, 40
 
@@ -263,7 +263,7 @@ def _add(term, i, tau, sig):
 
 
 @njit(nogil=False)  # not nogil: the spectrum's object-mode FFT takes the GIL
-def _sample(stage, words, c, theta_mot, force):
+def sample_kernel(stage, words, c, theta_mot, force):
     """One sample of eq. 8.2 on the state ``words`` (:func:`state_words`: the record, then the
     parts; one plain float64 array, dispatched faster than a structured one), c the device's
     constants (stage WHOLE; TERMS_ONLY starts from F_d in the record): the estimate, F_d at
@@ -385,7 +385,7 @@ class ImpedanceController(Controller):
         shapes = {}
         for owner, names, spare in owners:
             shapes.update(zip(names, [a.shape for a in owner.arrays] if owner is not None else spare))
-        self._words, s, views = state_words(shapes)  # _sample's state
+        self._words, s, views = state_words(shapes)  # sample_kernel's state
         self._s = s
         for owner, names, _ in owners:
             if owner is not None:
@@ -416,22 +416,22 @@ class ImpedanceController(Controller):
         s["tau_prev"] = 0.0
 
     def step(self, reading: Reading) -> np.ndarray:
-        """One sample (:func:`_sample`): the estimate, F_d at the estimated P and velocity,
+        """One sample (:func:`sample_kernel`): the estimate, F_d at the estimated P and velocity,
         every term switched on, their sum (eq. 8.2), i_ref = tau_m / K_t clamped. Returns an
         array owned by the controller and overwritten by the next step, as :meth:`signals`:
         copy it to keep it."""
-        st = _sample(WHOLE, self._words, self._c, reading.theta_mot, reading.force)
+        st = sample_kernel(WHOLE, self._words, self._c, reading.theta_mot, reading.force)
         if st == NEEDS_F_D:
             s = self._s
             s["F_d"] = self.env.desired_force(s["P"], s["v"])
-            st = _sample(TERMS_ONLY, self._words, self._c, reading.theta_mot, reading.force)
+            st = sample_kernel(TERMS_ONLY, self._words, self._c, reading.theta_mot, reading.force)
         if st != kern.OK:
             raise self.error(st, reading)
         return self._i_ref
 
     def compiled(self) -> CompiledSample | None:
         """This controller's step as a compiled loop (haptic_sim.compiled_loop) takes it
-        itself, ``_sample(WHOLE, words, c, theta_mot, force)`` (then :meth:`error` on a
+        itself, ``sample_kernel(WHOLE, words, c, theta_mot, force)`` (then :meth:`error` on a
         failure code); None where the step needs Python (an environment without a compiled law)."""
         if part(self._words, ENV_PAR)[0, 0].size == 0:
             return None

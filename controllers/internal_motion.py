@@ -95,7 +95,7 @@ from haptic_sim.devices.haptic_interface import kinematics as K
 from haptic_sim.devices.haptic_interface.params import DEFAULT, HapticInterfaceParams
 from haptic_sim.engine.jit import dot, matvec, njit, stack_empty
 
-from .acceleration_spectrum import AccelerationSpectrum, _centroids, push
+from .acceleration_spectrum import AccelerationSpectrum, spectrum_centroids, push
 
 if TYPE_CHECKING:
     from haptic_sim.config.controller import InternalMotionSpec
@@ -296,7 +296,7 @@ def tau_n(m, force, sp, gv, c, w, Qn, sig):
         a[j] = dot(J[j], qdd) + m.Jdot_qd[j]
         F_ext[j] = -force[j]  # the operator's force on the end-effector
     push(sp.buf, sp.k, a, sp.X, sp.tw)
-    _centroids(sp.X, sp.f_ext, sp.buf.shape[1] // 2, sp.par[0], sp.par[1], w.fbar)
+    spectrum_centroids(sp.X, sp.f_ext, sp.buf.shape[1] // 2, sp.par[0], sp.par[1], w.fbar)
     s011 = math.nan
     if gv[23] == 0.0 and gv[6] != 0.0:  # torque_gradient 'acceleration' with alpha != 0
         st, s011 = _acceleration_gradient(q, qdd, m.H, m.cv, m.G, J, F_ext, gv, c, w.n)

@@ -11,14 +11,14 @@ MuJoCo's data from the caches).
 
 One sample k, as CoSimulation's check -> sample -> control -> record -> advance:
 
-- the plant's check (loop_kernels._plant_check, on mjData's time and efc_pos read in the
-  struct: mujoco_c.data_fields) and the loop's (loop_kernels._sample_checks);
-- the resolvers (engine.sensors._quantise) and the force sensor (engine.sensors.sense);
+- the plant's check (loop_kernels.plant_check, on mjData's time and efc_pos read in the
+  struct: mujoco_c.data_fields) and the loop's (loop_kernels.sample_checks);
+- the resolvers (engine.sensors.quantise) and the force sensor (engine.sensors.sense);
 - the controller's compiled sample (controllers.base.CompiledSample, the step of
-  controllers.impedance._sample), timed on the monotonic clock (engine.clock), its
+  controllers.impedance.sample_kernel), timed on the monotonic clock (engine.clock), its
   references held (ZOH);
-- the log row (loop_kernels._record), every decimation-th sample;
-- the physics steps to (k + 1) Tc (loop_kernels._physics_steps, the kernel the interpreted
+- the log row (loop_kernels.record_sample), every decimation-th sample;
+- the physics steps to (k + 1) Tc (loop_kernels.physics_steps, the kernel the interpreted
   loop's advance calls).
 
 The call returns to Python (CoSimulation.run_compiled) at the end, when a check or the
@@ -43,13 +43,13 @@ import numpy as np
 
 from haptic_sim import mujoco_c
 from haptic_sim.controllers.base import CompiledSample, Reading
-from haptic_sim.controllers.impedance import WHOLE, _sample
+from haptic_sim.controllers.impedance import WHOLE, sample_kernel
 from haptic_sim.devices.haptic_interface import kernels as kern
-from haptic_sim.devices.simulated import SimulatedDevice, _largest_abs
+from haptic_sim.devices.simulated import SimulatedDevice, largest_abs
 from haptic_sim.engine import clock
 from haptic_sim.engine.jit import njit
-from haptic_sim.engine.sensors import _quantise, sense
-from haptic_sim.loop_kernels import _physics_steps, _plant_check, _record, _sample_checks
+from haptic_sim.engine.sensors import quantise, sense
+from haptic_sim.loop_kernels import physics_steps, plant_check, record_sample, sample_checks
 from haptic_sim.loop_state import Loop
 
 #: samples per compiled call at most: 0.25 s of a 1 kHz loop, so the progress bar, the live
@@ -74,7 +74,7 @@ class Struct(NamedTuple):
 
 class Sensing(NamedTuple):
     """The sensors in compiled form: the resolvers' LSB and reading theta (engine.sensors.
-    _quantise), the force sensor's noise-free kernel (ForceSensor.kernel: filtered, M, z, w,
+    quantise), the force sensor's noise-free kernel (ForceSensor.kernel: filtered, M, z, w,
     bias, force its reading) where ``has_sensor``, else a NaN reading; F_neg the true force
     it measures, -F_op."""
 
@@ -135,28 +135,28 @@ def _samples(pos, max_samples, hand_first, hand_stop, loop, fast):
         ran += 1
         t = k * r.Tc
         # check: the plant (CoSimulation.check), then the loop's checks once per sample
-        gap = _largest_abs(mujoco_c.efc_pos(mj_d, st_.fields, st_.n_rows), st_.gap_rows)
+        gap = largest_abs(mujoco_c.efc_pos(mj_d, st_.fields, st_.n_rows), st_.gap_rows)
         p.gap = gap
-        code, which = _plant_check(k, r.n_samples, mujoco_c.time_of(mj_d, st_.fields), gap,
+        code, which = plant_check(k, r.n_samples, mujoco_c.time_of(mj_d, st_.fields), gap,
                                    k_phys * r.dt - 0.5 * r.dt, dv, st_.texts[0] > dv.n_texts0, True)
         if code != 0:
             p.code, p.which = code, which
             return CHECK_FAILED
         if k > p.k_checked:
             p.k_checked = k
-            code = _sample_checks(k_phys - hand_first, t, c, m, loop.truth, loop.monitor)
+            code = sample_checks(k_phys - hand_first, t, c, m, loop.truth, loop.monitor)
             if code != 0:
                 p.code = code
                 return UNSTABLE
         # sample: the resolvers and the force sensor (what the knob applies on the hand: -F_op)
-        _quantise(qpos, m.q_adr, m.scale, se.lsb, se.theta)
+        quantise(qpos, m.q_adr, m.scale, se.lsb, se.theta)
         if se.has_sensor:
             for a in range(3):
                 se.F_neg[a] = -c.F_op[a]
             sense(se.F_neg, se.filtered, se.M, se.z, se.w, se.bias, se.force)
         # control: the controller's sample, timed, its references held from now
         t0 = clock.now_ns(fast.clock_fn, fast.clock_id)
-        st = _sample(WHOLE, ctl.words, ctl.c, se.theta, se.force)
+        st = sample_kernel(WHOLE, ctl.words, ctl.c, se.theta, se.force)
         p.step_us = (clock.now_ns(fast.clock_fn, fast.clock_id) - t0) * 1e-3
         if st != kern.OK:
             p.code = st
@@ -167,14 +167,15 @@ def _samples(pos, max_samples, hand_first, hand_stop, loop, fast):
         if k % r.decimation == 0:
             for j in range(va.out.size):  # the device's columns: scaled joint positions (JointSignals)
                 va.out[j] = va.s[j] * qpos[va.q[j]]
-            _record(p.log_n, t, gap, p.step_us, ctl.signals, loop.log, c, m, loop.drive, loop.truth, se.force, va.out)
+            record_sample(p.log_n, t, gap, p.step_us, ctl.signals, loop.log, c, m, loop.drive, loop.truth, se.force,
+                          va.out)
             p.log_n += 1
             p.step_us = np.nan
         if k >= r.n_samples:
             return DONE
         # advance: the physics steps to (k + 1) Tc
         end = k_phys + r.n_sub
-        stop = _physics_steps(k_phys, end, hand_first, loop.mj, c, m, loop.drive)
+        stop = physics_steps(k_phys, end, hand_first, loop.mj, c, m, loop.drive)
         p.k_phys = stop
         if stop < end:
             return SATURATED

@@ -32,8 +32,8 @@ from haptic_sim.engine.environments import environment_force
 from haptic_sim.engine.hand import BLOCK_STEPS, HandOnGrid
 from haptic_sim.engine.sensors import ForceSensor, Resolver
 from haptic_sim.engine.stability import StabilityMonitor
-from haptic_sim.loop_kernels import NON_FINITE, VIOLATION, WARNING, _plant_values, bind
-from haptic_sim.loop_parts import _built, _warm_up_key, build_actuators, build_controller, build_plant, warm_up
+from haptic_sim.loop_kernels import NON_FINITE, VIOLATION, WARNING, plant_values_into, bind
+from haptic_sim.loop_parts import built_for, warm_up_key, build_actuators, build_controller, build_plant, warm_up
 from haptic_sim.loop_state import (POSITION, Contact, Divergence, Drive, LogTargets, Loop, Monitor, Motors, MuJoCo,
                                    Rates, Truth, vector)
 from haptic_sim.outputs.runlog import RunLog
@@ -99,19 +99,19 @@ class CoSimulation:
         arriving during the run stops it as diverged."""
         self.scn = scn
         self.warnings = [] if warnings is None else warnings
-        self.pl = pl = _built("device", build_plant, scn) if plant is None else plant
+        self.pl = pl = built_for("device", build_plant, scn) if plant is None else plant
         self.model, self.data = pl.model, pl.data
         d = pl.data
         self.Tc, self.dt, self.n_sub = scn.rates.Tc, scn.rates.dt, scn.rates.substeps
         self.n_samples = int(round(scn.duration / self.Tc))
         self.P0 = P0 = pl.P().copy()
-        self.environment = _built("environment", scn.environment.build, P0, self.Tc)
+        self.environment = built_for("environment", scn.environment.build, P0, self.Tc)
         self._environment_true = scn.environment.build(P0, self.Tc)  # the same at the plant's true P, V
         self.motors = pl.motors
-        self.actuators = _built("actuators", build_actuators, scn, pl)
+        self.actuators = built_for("actuators", build_actuators, scn, pl)
         self.resolver = Resolver(bits=scn.sensors.resolver_bits, n=len(self.motors))
         fs = scn.sensors.force
-        self.force_sensor = (_built("sensors.force", ForceSensor, 3, noise_std=fs.noise_std_N,
+        self.force_sensor = (built_for("sensors.force", ForceSensor, 3, noise_std=fs.noise_std_N,
                                     bias=np.asarray(fs.bias_N), bandwidth_hz=fs.bandwidth_hz, Tc=self.Tc, seed=scn.seed)
                              if pl.force_sensor else None)
 
@@ -120,16 +120,16 @@ class CoSimulation:
         if scn.operator is not None:
             if pl.knob is None:
                 raise ScenarioError(f"operator: the {scn.device.type} device has no knob to hold; set operator: null")
-            trajectory = _built("operator.trajectory", scn.operator.trajectory.build, P0)
+            trajectory = built_for("operator.trajectory", scn.operator.trajectory.build, P0)
             self.K_T, self.R_T = scn.operator.K_T, scn.operator.R_T
         else:
             self.K_T = self.R_T = 0.0
-        self.hand = _built("operator.trajectory", HandOnGrid, trajectory, self.K_T, self.R_T, dt,
+        self.hand = built_for("operator.trajectory", HandOnGrid, trajectory, self.K_T, self.R_T, dt,
                            self.n_samples * n_sub, max(BLOCK_STEPS, n_sub))
 
         # output timing: which physics step a new output becomes active at
         self.delay_steps = (n_sub // 2 if scn.rates.da_delay else 0) + (n_sub if scn.rates.compute_delay else 0)
-        self.controller = None if controller is None else _built("controller", controller, scn, self.environment, pl)
+        self.controller = None if controller is None else built_for("controller", controller, scn, self.environment, pl)
         self._plant_columns = plant_columns(pl)
         #: the columns result() fills after the run (hand reference, force error, the device's)
         self.post_columns = (*S.X_REF.columns(), *S.F_ERR.columns(), *pl.post_columns)
@@ -142,7 +142,7 @@ class CoSimulation:
         self.P_now, self.V_now = knob.position, knob.velocity
         F_knob = d.xfrc_applied[pl.knob, :3] if scn.operator is not None else np.zeros(3)
         self.F_op = np.zeros(3)  # F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5), K_T x_ref + R_T v_ref on the grid
-        self.F_d_true = np.zeros(3)  # of sample 0 now, then by check() (_sample_checks)
+        self.F_d_true = np.zeros(3)  # of sample 0 now, then by check() (sample_checks)
         self.i_hold = np.zeros(n := len(self.motors))
         self._F_hand_side = np.zeros(3)  # -F_op, what the force sensor measures
         env = self._environment_true
@@ -155,7 +155,7 @@ class CoSimulation:
             Contact(self.hand.F, self.K_T, self.R_T, d.qpos, d.qvel, knob.qpos_adr, knob.dof_adr, knob.scale, F_knob,
                     self.F_op),
             Motors(mot.qpos_adr, mot.dof_adr, mot.scale, np.zeros(n), self.i_hold, d.actuator_force[:n], d.ctrl),
-            Drive(*_built("actuators", self.actuators.kernel, dt)),
+            Drive(*built_for("actuators", self.actuators.kernel, dt)),
             Truth(env.par, env.state, np.zeros(3), np.zeros(3), self.F_d_true),
             Monitor(*self.monitor.kernel()),
             Divergence(scn.divergence.max_constraint_violation_m, d.warning.number, d.warning.number.copy(),
@@ -169,7 +169,7 @@ class CoSimulation:
         environment_force(env.par, env.state, self.P_now(), self.V_now(), self.F_d_true)
         self.reading = self._read(0.0)
         if self.force_sensor is not None:
-            _built("sensors.force", self.force_sensor.reset, self.reading.force - np.asarray(fs.bias_N))
+            built_for("sensors.force", self.force_sensor.reset, self.reading.force - np.asarray(fs.bias_N))
             self.reading = self._read(0.0)
         if hasattr(self.actuators, "reset"):
             self.actuators.reset()
@@ -179,7 +179,7 @@ class CoSimulation:
         # the samples of self.reading, of the contact force in self.F_op, of the stability check and F_d_true
         self._k_read = self._k_contact = self._k_checked = 0
         if self.controller is not None:
-            _built("controller", self.controller.reset, self.reading)
+            built_for("controller", self.controller.reset, self.reading)
 
     def log_signals_of(self, source) -> None:
         """Log the signals of ``source`` (a controller: ``signal_names``, ``signals()``; None:
@@ -253,7 +253,7 @@ class CoSimulation:
         return self.status == "ok"
 
     def plant_reason(self, code: int, which: int) -> str:
-        """The reason of a failed :func:`_plant_check` (code, which) at sample k."""
+        """The reason of a failed :func:`plant_check` (code, which) at sample k."""
         t, dv = self.k * self.Tc, self.loop.divergence
         if code == NON_FINITE:
             return f"non-finite or reset state at t = {t:.4f} s"
@@ -307,7 +307,7 @@ class CoSimulation:
         the motors' torques, held references, currents, voltages, speeds, the device's joints."""
         out = np.empty(self._per_sample.stop - self._per_sample.start)
         lp = self.loop
-        _plant_values(out, 0, lp.contact, lp.motors, lp.drive, lp.truth, self.reading.force, self.pl.values())
+        plant_values_into(out, 0, lp.contact, lp.motors, lp.drive, lp.truth, self.reading.force, self.pl.values())
         return out
 
     def record(self) -> None:
@@ -325,7 +325,7 @@ class CoSimulation:
     def advance(self) -> None:
         """The physics substeps from k Tc to (k + 1) Tc: the hand's force on the knob, the
         current loops on the held references (MuJoCo clamps ctrl to ctrlrange = C_max).
-        Compiled (:func:`_physics_steps`) between changes of the held references, up to a
+        Compiled (:func:`physics_steps`) between changes of the held references, up to a
         step whose current loop saturates (:meth:`finish_saturated_step`); one step at a
         time, :func:`_physics_inputs` then the bindings' mj_step, where the device runs a
         ``pre_step`` or past ARENA_COMPILED (a fatal error then raises mujoco.FatalError)."""
@@ -438,7 +438,7 @@ def _simulate(scn: Scenario, progress, live, warnings: list, phases: Phases) -> 
         # the spare gets an environment of its own: its step must not advance the run's (a
         # stateful law, the obstacle's time ramp, would start the run one sample in)
         warm_up(lambda: build_controller(scn, scn.environment.build(sim.P0, sim.Tc), sim.pl), sim.reading,
-                sim.controller, _warm_up_key(scn, sim.controller))
+                sim.controller, warm_up_key(scn, sim.controller))
         sim.compile_samples()  # its kernel loads (haptic_sim.compiled_loop)
     if live is not None:
         live.start(sim)

@@ -8,7 +8,7 @@ A physics step is taken in one of three ways, all on the same inputs kernel
 (:func:`_physics_inputs`: the hand's force, the motor speeds, the actuators' step) and the
 same C mj_step, so a trajectory is the same bit for bit whichever takes it:
 
-- :func:`_physics_steps`, compiled, the C mj_step called from compiled code
+- :func:`physics_steps`, compiled, the C mj_step called from compiled code
   (haptic_sim.mujoco_c): the interpreted loop's advance and the compiled samples both call it;
 - :func:`_physics_inputs` then the bindings' ``mujoco.mj_step`` (CoSimulation.advance): kept
   where Python must run between steps (a device's ``pre_step``) and past the arena guard
@@ -34,7 +34,7 @@ from haptic_sim import mujoco_c
 from haptic_sim.engine import actuators as act
 from haptic_sim.engine.environments import environment_force
 from haptic_sim.engine.jit import njit
-from haptic_sim.engine.stability import _check as _stability_check
+from haptic_sim.engine.stability import instability_check
 from haptic_sim.loop_state import Loop, bound
 
 #: MuJoCo's warning counters are compared every 10 samples (a warning is reported within
@@ -70,27 +70,27 @@ def _physics_inputs(k, contact, motors, drive):
 
 
 @njit
-def _sample_checks(k, t, contact, motors, truth, monitor):
+def sample_checks(k, t, contact, motors, truth, monitor):
     """The numbers of sample k that :meth:`CoSimulation.check` needs, in one compiled call: the
     contact force F_op of physics step k (eq. 8.6, :func:`_contact_force`), the true F_d of the
     environment's compiled law at the knob's true P, V (engine.environments.environment_force,
-    stateful: once per sample), and the instability checks on them (engine.stability._check on
+    stateful: once per sample), and the instability checks on them (engine.stability.instability_check on
     the monitor's record). Returns the check's code."""
     c, tr, mo = contact, truth, monitor
     _contact_force(k, c, c.F_op)
     for a in range(3):
         tr.P[a], tr.V[a] = c.knob_s[a] * c.qpos[c.knob_q[a]], c.knob_s[a] * c.qvel[c.knob_v[a]]
     environment_force(tr.par, tr.state, tr.P, tr.V, tr.F_d)
-    return _stability_check(t, motors.i_hold, mo.i_clamp, mo.sat_since, c.qpos, mo.j_adr, mo.j_lo, mo.j_hi,
+    return instability_check(t, motors.i_hold, mo.i_clamp, mo.sat_since, c.qpos, mo.j_adr, mo.j_lo, mo.j_hi,
                             c.F_op, mo.hist, mo.lim, mo.out)
 
 
-#: the codes of :func:`_plant_check`
+#: the codes of :func:`plant_check`
 NON_FINITE, VIOLATION, WARNING, WARNING_TEXT = 1, 2, 3, 4
 
 
 @njit
-def _plant_check(k, n, time, gap, time_due, divergence, new_text, ok):
+def plant_check(k, n, time, gap, time_due, divergence, new_text, ok):
     """The plant's divergence at sample k of n (:meth:`CoSimulation.check`): (code, which),
     code 0 or the last failure found: NON_FINITE (a non-finite constraint gap, or MuJoCo's
     time behind time_due: it reset mjData), VIOLATION (gap > divergence.bound), WARNING
@@ -114,7 +114,7 @@ def _plant_check(k, n, time, gap, time_due, divergence, new_text, ok):
 
 
 @njit
-def _physics_steps(k, stop, first, mj, contact, motors, drive):
+def physics_steps(k, stop, first, mj, contact, motors, drive):
     """Physics steps k, k + 1, ... up to stop (excluded) in one compiled call: each one
     :func:`_physics_inputs`, then MuJoCo's C mj_step (haptic_sim.mujoco_c.step, on the
     addresses of ``mj``, loop_state.MuJoCo); the contact's F_hand holds the hand's block
@@ -129,7 +129,7 @@ def _physics_steps(k, stop, first, mj, contact, motors, drive):
 
 
 @njit
-def _plant_values(out, i, contact, motors, drive, truth, force, values):
+def plant_values_into(out, i, contact, motors, drive, truth, force, values):
     """The block of :meth:`CoSimulation.plant_values` into out from index i, compiled: P,
     F_op, the force reading, the true F_d, the motors' torques, the held references, the
     currents and voltages (the actuators' state w), the motor speeds, the device's values."""
@@ -150,14 +150,14 @@ def _plant_values(out, i, contact, motors, drive, truth, force, values):
 
 
 @njit
-def _record(n, t, gap, step_us, signals, log, contact, motors, drive, truth, force, values):
+def record_sample(n, t, gap, step_us, signals, log, contact, motors, drive, truth, force, values):
     """Log row n of one sample, compiled (:meth:`CoSimulation.record`), into the arrays of
     ``log`` (loop_state.LogTargets): time, the plant's block from column ``start``
-    (:func:`_plant_values`), the constraint gap, the controller's step time and signals
+    (:func:`plant_values_into`), the constraint gap, the controller's step time and signals
     (from column n_plant); the body poses into their rows n (RunLog's arrays)."""
     row, xpos_row, xquat_row, xpos, xquat = log.rows[n], log.body_xpos[n], log.body_xquat[n], log.xpos, log.xquat
     row[0], row[log.i_gap], row[log.i_us] = t, gap, step_us
-    _plant_values(row, log.start, contact, motors, drive, truth, force, values)
+    plant_values_into(row, log.start, contact, motors, drive, truth, force, values)
     for j in range(signals.size):
         row[log.n_plant + j] = signals[j]
     for b in range(xpos.shape[0]):
@@ -185,7 +185,8 @@ def bind(loop: Loop) -> Kernels:
     compiled, on a machine's first run) now, before a run's clock starts; their vector
     arguments are plain float64 vectors (loop_state.vector)."""
     c, mo, dr, tr, v = loop.contact, loop.motors, loop.drive, loop.truth, np.zeros(0)
-    return Kernels(bound(_physics_steps, 0, 0, 0, loop.mj, c, mo, dr), bound(_physics_inputs, 0, c, mo, dr),
-                   bound(_sample_checks, 0, 0.0, c, mo, tr, loop.monitor),
-                   bound(_plant_check, 0, 0, 0.0, 0.0, 0.0, loop.divergence, False, True),
-                   bound(_record, 0, 0.0, 0.0, 0.0, v, loop.log, c, mo, dr, tr, v, v), bound(_contact_force, 0, c, v))
+    return Kernels(bound(physics_steps, 0, 0, 0, loop.mj, c, mo, dr), bound(_physics_inputs, 0, c, mo, dr),
+                   bound(sample_checks, 0, 0.0, c, mo, tr, loop.monitor),
+                   bound(plant_check, 0, 0, 0.0, 0.0, 0.0, loop.divergence, False, True),
+                   bound(record_sample, 0, 0.0, 0.0, 0.0, v, loop.log, c, mo, dr, tr, v, v),
+                   bound(_contact_force, 0, c, v))

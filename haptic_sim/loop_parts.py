@@ -1,6 +1,6 @@
 """The parts of a co-simulation run built from its scenario (haptic_sim.cosim): the device in
 MuJoCo, the actuators, the controller, each section's bad values reported as bad input
-naming it (:func:`_built`), and the controller's warm-up (:func:`warm_up`: its compiled
+naming it (:func:`built_for`), and the controller's warm-up (:func:`warm_up`: its compiled
 kernels load before a run's clock starts)."""
 from __future__ import annotations
 
@@ -51,7 +51,7 @@ def build_controller(scn: Scenario, environment, pl: SimulatedDevice):
 
 
 
-def _built(section: str, build, *args, **kwargs):
+def built_for(section: str, build, *args, **kwargs):
     """``build(*args)`` for one section of the scenario; a value the schema let through but
     the block's design cannot use (a filter pole that rounds to z = 1, an overflowing gain)
     is bad input naming the section, not a traceback."""
@@ -87,11 +87,11 @@ def warm_up(make, reading: Reading, own=None, key=None) -> None:
         _WARMED.add(key)
 
 
-#: the controllers :func:`warm_up` has stepped in this process, by :func:`_warm_up_key`
+#: the controllers :func:`warm_up` has stepped in this process, by :func:`warm_up_key`
 _WARMED: set = set()
 
 
-def _warm_up_key(scn: Scenario, controller) -> tuple:
+def warm_up_key(scn: Scenario, controller) -> tuple:
     """What decides which kernels a controller's step runs: its class, its section's type and
     switches (the blocks of eq. 8.2 on), the environment's type (numbers such as gains run
     the same kernels)."""

@@ -91,7 +91,7 @@ class Truth(NamedTuple):
 
 class Monitor(NamedTuple):
     """The stability monitor's state and limits (engine.stability.StabilityMonitor.kernel,
-    the arguments of engine.stability._check besides the plant's)."""
+    the arguments of engine.stability.instability_check besides the plant's)."""
 
     i_clamp: np.ndarray
     sat_since: np.ndarray
@@ -104,7 +104,7 @@ class Monitor(NamedTuple):
 
 
 class Divergence(NamedTuple):
-    """What the plant's divergence check compares (loop_kernels._plant_check)."""
+    """What the plant's divergence check compares (loop_kernels.plant_check)."""
 
     bound: float  #: the largest constraint gap allowed [m]
     number: np.ndarray  #: MuJoCo's warning counters (mjData.warning.number)

@@ -182,8 +182,8 @@ def test_no_compiled_kernel_takes_more_than_12_arguments():
     positional lists: every compiled kernel of the package takes at most 12 parameters,
     counted on its Python signature."""
     kernels = _kernels()
-    assert {"haptic_sim.compiled_loop._samples", "haptic_sim.loop_kernels._record",
-            "haptic_sim.loop_kernels._physics_steps", "haptic_sim.devices.sloth.dynamics.terms_kernel",
+    assert {"haptic_sim.compiled_loop._samples", "haptic_sim.loop_kernels.record_sample",
+            "haptic_sim.loop_kernels.physics_steps", "haptic_sim.devices.sloth.dynamics.terms_kernel",
             "haptic_sim.devices.haptic_interface.friction._journal_limits",
             "haptic_sim.controllers.estimator.estimate"} <= set(kernels)
     long = {k: len(inspect.signature(f).parameters) for k, f in kernels.items()

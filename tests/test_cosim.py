@@ -94,8 +94,8 @@ def test_sampling_instants_and_zero_order_hold(monkeypatch, da, comp, shift):
     monkeypatch.setattr(cosim, "build_controller",
                         lambda *a: controllers.append(_Probe(probes[-1].d)) or controllers[-1])
     # the held references each physics step of the plant gets: the compiled steps
-    # (_physics_steps, here one step per call) and the steps taken one at a time
-    real_inputs, real_steps = loop_kernels._physics_inputs, loop_kernels._physics_steps
+    # (physics_steps, here one step per call) and the steps taken one at a time
+    real_inputs, real_steps = loop_kernels._physics_inputs, loop_kernels.physics_steps
 
     def physics_inputs(k, contact, motors, drive):
         seen.append(motors.i_hold.copy())
@@ -110,7 +110,7 @@ def test_sampling_instants_and_zero_order_hold(monkeypatch, da, comp, shift):
         return k
 
     monkeypatch.setattr(loop_kernels, "_physics_inputs", physics_inputs)
-    monkeypatch.setattr(loop_kernels, "_physics_steps", physics_steps)
+    monkeypatch.setattr(loop_kernels, "physics_steps", physics_steps)
     cosim.simulate(scn)
     probe = controllers[0]
     k = np.arange(len(probe.t))

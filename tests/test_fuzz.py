@@ -65,7 +65,7 @@ ODD_VALUES = (".inf", "-.inf", ".nan", "1e999", "1.0e+300", "-1.0e+300", "1.0e-3
 MAX_STEPS = 5_000
 
 
-def _short(doc: dict, duration) -> dict:
+def clipped(doc: dict, duration) -> dict:
     limits = doc.get("limits") if isinstance(doc.get("limits"), dict) else {}
     steps = limits.get("max_steps")
     steps = steps if isinstance(steps, int) and not isinstance(steps, bool) and steps < MAX_STEPS else MAX_STEPS
@@ -146,13 +146,13 @@ def schema_cases(draw):
         device.pop("model", None)
         if draw(st.booleans()):
             device.pop("keyframe", None)
-    return _run({"s.yaml": _dump(_short(doc, draw(st.sampled_from(SHORT_DURATIONS))))})
+    return _run({"s.yaml": _dump(clipped(doc, draw(st.sampled_from(SHORT_DURATIONS))))})
 
 
 @st.composite
 def number_cases(draw):
     base = draw(st.sampled_from(sorted(BASES)))
-    doc = _short(json.loads(json.dumps(BASES[base])), draw(st.sampled_from(SHORT_DURATIONS)))
+    doc = clipped(json.loads(json.dumps(BASES[base])), draw(st.sampled_from(SHORT_DURATIONS)))
     path = draw(st.sampled_from(sorted(_leaves(doc))))
     value = draw(st.sampled_from(ODD_VALUES) | st.floats(allow_nan=False, allow_infinity=False).map(repr)
                  | st.integers(min_value=-(2**70), max_value=2**70).map(str))
@@ -163,7 +163,7 @@ def number_cases(draw):
 
 
 def _valid_text() -> bytes:
-    return _dump(_short(BASES["default.yaml"], SHORT_DURATIONS[0]))
+    return _dump(clipped(BASES["default.yaml"], SHORT_DURATIONS[0]))
 
 
 @st.composite
@@ -234,7 +234,7 @@ def _mappings(data, prefix=()):
 def duplicate_cases(draw):
     """A key of one of the scenario's mappings given twice (block style, the second with a
     value of its own), or a near-duplicate that is an unknown field."""
-    doc = _short(json.loads(json.dumps(BASES[draw(st.sampled_from(sorted(BASES)))])), SHORT_DURATIONS[0])
+    doc = clipped(json.loads(json.dumps(BASES[draw(st.sampled_from(sorted(BASES)))])), SHORT_DURATIONS[0])
     path = draw(st.sampled_from(sorted(_mappings(doc))))
     node = doc
     for k in path:
@@ -280,7 +280,7 @@ def model_path_cases(draw):
                                   "models/haptic_interface/scene.xml"]))
     files = dict(MODEL_FILES)
     path = f"{CASE_DIR}/{model}" if model in MODEL_FILES else model
-    doc = _short(BASES["default.yaml"], SHORT_DURATIONS[0])
+    doc = clipped(BASES["default.yaml"], SHORT_DURATIONS[0])
     doc = {**doc, "device": {**doc["device"], "model": path}}
     if draw(st.booleans()):
         doc["device"]["keyframe"] = draw(st.sampled_from(["work", "nope", "", "home"]))
@@ -299,7 +299,7 @@ def out_path_cases(draw):
         return {**_run(files, out=out)}
     name = draw(st.sampled_from(["../x", "/abs/y", "..", "a/b", "x" * 1000, "ü", "\t", "-", "NUL\0", "COM1",
                                  "." * 300]) | st.text(min_size=1, max_size=40))
-    doc = {**_short(BASES["default.yaml"], SHORT_DURATIONS[0]), "name": name}
+    doc = {**clipped(BASES["default.yaml"], SHORT_DURATIONS[0]), "name": name}
     from haptic_sim.outputs.files import safe_name
 
     return {"files": {"s.yaml": _dump(doc)}, "argv": ["run", "s.yaml", "--no-rrd", "--no-report"],
@@ -333,7 +333,7 @@ def text_cases(draw):
     allowed = "\n\t" if key == "description" else ""
     refused = (key == "name" and not value) or any(
         c not in allowed and unicodedata.category(c) in UNPRINTABLE for c in value)
-    doc = _short(BASES["default.yaml"], SHORT_DURATIONS[0])
+    doc = clipped(BASES["default.yaml"], SHORT_DURATIONS[0])
     doc["logging"] = {**doc["logging"], "rrd": True}
     argv = ["run", "s.yaml", "--out", "o"]
     if draw(st.booleans()):
@@ -399,7 +399,7 @@ def sweep_cases(draw):
                                             + [[f"{path}=[["], [f"{path}"], [7]]))
     else:
         sweep["base"] = draw(st.sampled_from(["missing.yaml", "/etc/hostname", "a_file", "", {"name": "x"},
-                                              _short(BASES["default.yaml"], 0.004)]))
+                                              clipped(BASES["default.yaml"], 0.004)]))
     files = {"s.yaml": _valid_text(), "a_file": b"x", "sw.yaml": json.dumps(sweep, allow_nan=True)
              .replace("NaN", ".nan").replace("-Infinity", "-.inf").replace("Infinity", ".inf").encode()}
     out = draw(st.sampled_from([None, "a_file", "a_file/o"]))
@@ -410,7 +410,7 @@ def sweep_cases(draw):
 
 @st.composite
 def option_cases(draw):
-    files = {"w.yaml": _dump(_short(BASES["one_dof/wall.yaml"], 0.004)), "a_file": b"x"}
+    files = {"w.yaml": _dump(clipped(BASES["one_dof/wall.yaml"], 0.004)), "a_file": b"x"}
     cmd = draw(st.sampled_from(["zwidth", "bench", "check-model", "sweep-summary", "report", "parse"]))
     if cmd == "zwidth":
         bad = draw(st.sampled_from([["--K-range", "nan,1"], ["--K-range", "1,inf"], ["--K-range", "5,1"],

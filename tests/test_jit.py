@@ -49,7 +49,7 @@ _ALLOCATIONS = """
 import numba, numpy as np
 from numba.core.runtime import rtsys
 from haptic_sim.controllers.base import Reading
-from haptic_sim.controllers.impedance import WHOLE, ImpedanceController, _sample
+from haptic_sim.controllers.impedance import WHOLE, ImpedanceController, sample_kernel
 from haptic_sim.config.controller import ImpedanceControllerSpec
 from haptic_sim.devices.haptic_interface import kinematics as K, transmission as tr
 from haptic_sim.engine import environments
@@ -57,7 +57,7 @@ from haptic_sim.engine import environments
 @numba.njit
 def samples(n, words, c, theta, force):
     for _ in range(n):
-        _sample(WHOLE, words, c, theta, force)
+        sample_kernel(WHOLE, words, c, theta, force)
 
 q0 = np.array([0.8, 0.82, 0.78, 1.35])
 spec = ImpedanceControllerSpec(inverse_dynamics=True, disturbance_observer=True, internal_motion=True)

@@ -53,7 +53,7 @@ def test_the_copy_stamps_as_the_package(package_copy):
     assert sources_stamp.__wrapped__(package_copy) == sources_stamp()
 
 
-@pytest.mark.parametrize("kernel", [loop_kernels._physics_steps, actuators.drive, impedance._sample])
+@pytest.mark.parametrize("kernel", [loop_kernels.physics_steps, actuators.drive, impedance.sample_kernel])
 def test_kernels_are_cached_under_the_package_stamp(kernel):
     """Each kernel's cache index carries the package stamp beside numba's stamp of its own file:
     numba discards an index whose stamp differs from the source's (numba.core.caching)."""

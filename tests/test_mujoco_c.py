@@ -85,7 +85,7 @@ def test_the_loop_steps_through_the_bindings_past_half_the_arena_or_without_the_
     n_saturated = len(saturated)
     assert (n_saturated > 0) == (spec is SATURATING)
     calls = []
-    monkeypatch.setattr(loop_kernels, "_physics_steps", lambda *a: calls.append(a) or a[0])
+    monkeypatch.setattr(loop_kernels, "physics_steps", lambda *a: calls.append(a) or a[0])
     if why == "arena":
         monkeypatch.setattr(cosim, "ARENA_COMPILED", 0.0)  # as if the arena were used up
     else:

@@ -161,7 +161,7 @@ def apply_overrides(data: dict, overrides: Iterable[str]) -> dict:
     for item in overrides:
         path, sep, text = item.partition("=")
         keys = path.strip().split(".")
-        shown = yaml_io._short(repr(item), 120)
+        shown = yaml_io.clipped(repr(item), 120)
         if not sep or not all(keys):
             raise ScenarioError(f"override {shown}: expected 'dotted.path=value'")
         if len(keys) > yaml_io.MAX_DEPTH or len(path) > 1000:
@@ -186,7 +186,7 @@ def apply_overrides(data: dict, overrides: Iterable[str]) -> dict:
                     node = node[int(key)]
             else:
                 raise ScenarioError(f"override {shown}: unknown path '{here}' "
-                                    f"('{'.'.join(keys[:depth])}' holds {yaml_io._short(repr(node), 80)})")
+                                    f"('{'.'.join(keys[:depth])}' holds {yaml_io.clipped(repr(node), 80)})")
     return out
 
 
@@ -213,4 +213,5 @@ def load_scenario(path, overrides: Iterable[str] = ()) -> Scenario:
     # overrides apply to the file with its defaults filled in, so that e.g. controller.Kp=5
     # works on a file without a controller section (the section's type is then known)
     base = validate_scenario(data, f"'{path}'").resolved_dict()
-    return validate_scenario(apply_overrides(base, overrides), f"'{path}' with overrides {yaml_io._short(repr(overrides), 200)}")
+    return validate_scenario(apply_overrides(base, overrides),
+                             f"'{path}' with overrides {yaml_io.clipped(repr(overrides), 200)}")

@@ -56,14 +56,14 @@ class _StrictLoader(_Loader):
                 break
             if first is not key_node:
                 raise yaml.constructor.ConstructorError(
-                    None, None, f"key {_short(repr(key))} is given twice (first{_line(first.start_mark)}); "
+                    None, None, f"key {clipped(repr(key))} is given twice (first{_line(first.start_mark)}); "
                     "keep one", key_node.start_mark)
         return super().construct_mapping(node, deep=deep)
 
 
 
 
-def _short(text: str, n: int = 60) -> str:
+def clipped(text: str, n: int = 60) -> str:
     return text if len(text) <= n else text[: n - 3] + "..."
 
 
@@ -144,17 +144,17 @@ def load_text(text: str, what: str) -> Any:
         mark = getattr(exc, "problem_mark", None)
         problem = getattr(exc, "problem", None) or str(exc)
         problem = " ".join(str(problem).split())
-        raise YamlInputError(f"{what} is not valid YAML{_line(mark)}: {_short(problem, 200)}") from None
+        raise YamlInputError(f"{what} is not valid YAML{_line(mark)}: {clipped(problem, 200)}") from None
     except (ValueError, OverflowError) as exc:  # e.g. an integer of more than 4300 digits
         if isinstance(exc, YamlInputError):
             raise
-        raise YamlInputError(f"{what}: a value cannot be read: {_short(str(exc), 200)}") from None
+        raise YamlInputError(f"{what}: a value cannot be read: {clipped(str(exc), 200)}") from None
 
 
 def load_file(path, what: str) -> Any:
     """The YAML document in the file ``path``, bounded and decoded as above."""
     path = Path(path)
-    what = f"{what} '{_short(str(path), 200)}'"
+    what = f"{what} '{clipped(str(path), 200)}'"
     try:
         with path.open("rb") as f:
             raw = f.read(MAX_FILE_BYTES + 1)

@@ -97,7 +97,7 @@ class SimulatedDevice:
     def gap(self) -> float:
         """Largest constraint violation [m] of the last computed position: max |efc_pos| over
         ``gap_rows`` (0: none; NaN where one is NaN)."""
-        return _largest_abs(self.data.efc_pos, self.gap_rows)
+        return largest_abs(self.data.efc_pos, self.gap_rows)
 
     def finish(self, log) -> None:
         """Fill ``post_columns`` of the finished log."""
@@ -168,7 +168,7 @@ def load_plant(scn, adjust: Callable[[mujoco.MjModel], None] | None = None,
 
 
 @njit
-def _largest_abs(x, rows):
+def largest_abs(x, rows):
     """max |x[rows]|, compiled: 0 for no rows, NaN where one is NaN (as numpy's max)."""
     m = 0.0
     for r in rows:

@@ -20,7 +20,7 @@ thesis neglects quantisation (§8.1.8); this makes it a parameter."""
 
 
 @njit
-def _quantise(x, index, scale, lsb, out):
+def quantise(x, index, scale, lsb, out):
     """out = lsb round(scale x[index] / lsb) (round half to even, as numpy.rint), compiled."""
     for i in range(out.size):
         out[i] = np.rint(scale[i] * x[index[i]] / lsb) * lsb
@@ -47,13 +47,13 @@ class Resolver:
 
     def read(self, theta):
         """Quantised angles [rad], shape (n,)."""
-        return _quantise(np.asarray(theta, dtype=float), self._all, self._ones, self.lsb, self._out)
+        return quantise(np.asarray(theta, dtype=float), self._all, self._ones, self.lsb, self._out)
 
     def read_joints(self, x, index, scale):
         """Quantised angles theta = scale x[index] [rad], shape (n,): the motor shafts as
         scaled joint coordinates of the plant (haptic_sim.devices.simulated.JointSignals:
         x its qpos, its qpos_adr, its scale), read without a copy."""
-        return _quantise(x, index, scale, self.lsb, self._out)
+        return quantise(x, index, scale, self.lsb, self._out)
 
 
 @njit

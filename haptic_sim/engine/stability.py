@@ -46,12 +46,12 @@ import numpy as np
 
 from haptic_sim.engine.jit import njit
 
-#: what _check returns: nothing found, or which check failed (its details in out[])
+#: what instability_check returns: nothing found, or which check failed (its details in out[])
 OK, SATURATION, STOP, FORCE, OSCILLATION = 0, 1, 2, 3, 4
 
 
 @njit
-def _check(t, i_ref, i_clamp, sat_since, qpos, j_adr, j_lo, j_hi, F, hist, lim, out):
+def instability_check(t, i_ref, i_clamp, sat_since, qpos, j_adr, j_lo, j_hi, F, hist, lim, out):
     """The checks of the module docstring, compiled (one sample). State: sat_since (per
     motor, NaN when not at the clamp), hist = [F1 x, y, z, F2 x, y, z, envelope now,
     envelope of the last window, growing windows, samples, samples of history]; lim =
@@ -126,21 +126,22 @@ class StabilityMonitor:
         self.lim = np.array([spec.saturation_max_s, spec.stop_penetration_max_rad, spec.force_max_N, win_n,
                              spec.oscillation_growth, spec.oscillation_windows, spec.oscillation_floor_N], float)
         self.out = np.zeros(3)
-        _check(0.0, np.zeros(len(self.i_clamp)), self.i_clamp, self.sat_since.copy(), np.zeros(max(1, model.nq)),
-               self.j_adr, self.j_lo, self.j_hi, np.zeros(3), self.hist.copy(), self.lim, self.out)  # load the kernel
+        instability_check(0.0, np.zeros(len(self.i_clamp)), self.i_clamp, self.sat_since.copy(),
+                          np.zeros(max(1, model.nq)), self.j_adr, self.j_lo, self.j_hi, np.zeros(3), self.hist.copy(),
+                          self.lim, self.out)  # load the kernel
 
     def check(self, t: float, i_ref, qpos, F_op) -> str:
-        return self.reason(_check(t, i_ref, self.i_clamp, self.sat_since, qpos, self.j_adr, self.j_lo, self.j_hi,
-                                  F_op, self.hist, self.lim, self.out), t)
+        return self.reason(instability_check(t, i_ref, self.i_clamp, self.sat_since, qpos, self.j_adr, self.j_lo,
+                                             self.j_hi, F_op, self.hist, self.lim, self.out), t)
 
     def kernel(self) -> tuple:
-        """The monitor's own arguments of :func:`_check` (its state and limits: i_clamp,
+        """The monitor's own arguments of :func:`instability_check` (its state and limits: i_clamp,
         sat_since, j_adr, j_lo, j_hi, hist, lim, out), for a loop that calls it from its own
         compiled code and hands the code to :meth:`reason`."""
         return self.i_clamp, self.sat_since, self.j_adr, self.j_lo, self.j_hi, self.hist, self.lim, self.out
 
     def reason(self, code: int, t: float) -> str:
-        """The reason of a :func:`_check` code at time t ("" for OK)."""
+        """The reason of a :func:`instability_check` code at time t ("" for OK)."""
         if code == OK:
             return ""
         s, o = self.spec, self.out

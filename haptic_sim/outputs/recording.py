@@ -49,7 +49,7 @@ def body_path(model: mujoco.MjModel, body_id: int) -> str:
     return f"/mechanism/{rr.escape_entity_path_part(name)}"
 
 
-def _xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
+def xyzw(quat_wxyz: np.ndarray) -> np.ndarray:
     """MuJoCo (w, x, y, z) quaternions -> Rerun (x, y, z, w)."""
     return np.asarray(quat_wxyz)[..., [1, 2, 3, 0]]
 
@@ -60,14 +60,14 @@ def _z_axis(quat_wxyz: np.ndarray) -> np.ndarray:
     return np.column_stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
 
 
-def _geom_archetypes(model: mujoco.MjModel, body_id: int) -> list:
+def geom_archetypes(model: mujoco.MjModel, body_id: int) -> list:
     """The body's geoms as Rerun primitives in the body frame, one batch per shape."""
     shapes: dict[int, list[int]] = {}
     for g in range(model.body_geomadr[body_id], model.body_geomadr[body_id] + model.body_geomnum[body_id]):
         shapes.setdefault(int(model.geom_type[g]), []).append(g)
     out = []
     for gtype, ids in shapes.items():
-        size, pos, quat = model.geom_size[ids], model.geom_pos[ids], _xyzw(model.geom_quat[ids])
+        size, pos, quat = model.geom_size[ids], model.geom_pos[ids], xyzw(model.geom_quat[ids])
         colors = np.round(np.clip(model.geom_rgba[ids], 0.0, 1.0) * 255).astype(np.uint8)
         if gtype == mujoco.mjtGeom.mjGEOM_CAPSULE:
             # MuJoCo: centred, half-length size[1] along z; Rerun: from origin to +length along z.
@@ -104,7 +104,7 @@ def send_static(rec: rr.RecordingStream, model: mujoco.MjModel, columns) -> None
     frame), the styles of the points, arrows and series of a log with ``columns``."""
     rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     for b in range(model.nbody):
-        for arch in _geom_archetypes(model, b):
+        for arch in geom_archetypes(model, b):
             rec.log(body_path(model, b), arch, static=True)
     has = set(columns).issuperset
     if has(S.X_REF.columns()):
@@ -131,7 +131,7 @@ def send_rows(rec: rr.RecordingStream, model: mujoco.MjModel, log: RunLog, rows:
     sim_time = rr.TimeColumn(TIMELINE, duration=log.column(S.T.column())[rows])
     for b in range(1, model.nbody if poses else 1):
         rec.send_columns(body_path(model, b), indexes=[sim_time], columns=rr.Transform3D.columns(
-            translation=log.body_xpos[: log.n][rows, b], quaternion=_xyzw(log.body_xquat[: log.n][rows, b])))
+            translation=log.body_xpos[: log.n][rows, b], quaternion=xyzw(log.body_xquat[: log.n][rows, b])))
     columns = [c for c in log.columns if c != S.T.column()] if columns is None else columns
     wanted = set(columns)
     p = _vec3(log, S.P, rows)

@@ -28,7 +28,7 @@ import rerun.blueprint as rrb
 
 from haptic_sim import signals as S
 from haptic_sim.outputs.files import atomic_output
-from haptic_sim.outputs.recording import TIMELINE, _geom_archetypes, _xyzw, show
+from haptic_sim.outputs.recording import TIMELINE, geom_archetypes, xyzw, show
 from haptic_sim.signals import AXES
 
 from .scene import MASTER_BASE, SLAVE_BASE, build_scene_spec
@@ -90,7 +90,7 @@ def write_teleop_rrd(path, result, scn, spawn: bool = False) -> Path:
             rec.send_recording_name(scn.name)
             rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
             t = rr.TimeColumn(TIMELINE, duration=log.column(S.T.column()))
-            for arch in _geom_archetypes(scene, 0):
+            for arch in geom_archetypes(scene, 0):
                 rec.log("/scene/fixed", arch, static=True)
             for b in range(1, scene.nbody):
                 name = scene.body(b).name
@@ -100,10 +100,10 @@ def write_teleop_rrd(path, result, scn, spawn: bool = False) -> Path:
                     continue
                 offset = MASTER_BASE if side == "master" else SLAVE_BASE
                 ent = f"/{side}/{rr.escape_entity_path_part(own)}"
-                for arch in _geom_archetypes(scene, b):
+                for arch in geom_archetypes(scene, b):
                     rec.log(ent, arch, static=True)
                 rec.send_columns(ent, indexes=[t], columns=rr.Transform3D.columns(
-                    translation=log.body_xpos[: log.n, k] + offset, quaternion=_xyzw(log.body_xquat[: log.n, k])))
+                    translation=log.body_xpos[: log.n, k] + offset, quaternion=xyzw(log.body_xquat[: log.n, k])))
             P, x_ref = _vec(log, S.P) + MASTER_BASE, _vec(log, S.X_REF) + MASTER_BASE
             P_s = _vec(log, S.P, slave=True) + SLAVE_BASE
             tip = P_s + np.array([0.0, 0.0, -scn.teleop.slave.probe_length_m])

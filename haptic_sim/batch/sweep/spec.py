@@ -211,7 +211,7 @@ def _set_mapping(v):
                 raise ValueError(f"list entries must be 'dotted.path=value' strings (got {item!r})")
             path, _, text = item.partition("=")
             try:
-                out[path.strip()] = yaml_io.load_text(text, f"{yaml_io._short(repr(item), 120)}: the value")
+                out[path.strip()] = yaml_io.load_text(text, f"{yaml_io.clipped(repr(item), 120)}: the value")
             except yaml_io.YamlInputError as exc:
                 raise ValueError(str(exc)) from None
         return out
