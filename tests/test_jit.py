@@ -53,7 +53,7 @@ _ALLOCATIONS = """
 import numba, numpy as np
 from numba.core.runtime import rtsys
 from haptic_sim.controllers.base import Reading
-from haptic_sim.controllers.impedance import WHOLE, ImpedanceController, _sample
+from haptic_sim.controllers.impedance import WHOLE, ImpedanceController, sample_kernel
 from haptic_sim.config.controller import ImpedanceControllerSpec
 from haptic_sim.devices.haptic_interface import kinematics as K, transmission as tr
 from haptic_sim.engine import environments
@@ -61,7 +61,7 @@ from haptic_sim.engine import environments
 @numba.njit
 def samples(n, words, c, theta, force, variant):
     for _ in range(n):
-        _sample(WHOLE, words, c, theta, force, variant.dynamics, variant.internal_motion)
+        sample_kernel(WHOLE, words, c, theta, force, variant.dynamics, variant.internal_motion)
 
 q0 = np.array([0.8, 0.82, 0.78, 1.35])
 spec = ImpedanceControllerSpec(inverse_dynamics=True, disturbance_observer=True, internal_motion=True)
@@ -123,7 +123,7 @@ def step(**switches):
 step()
 print(len(internal_motion.tau_n.signatures), len(dynamics_kernels.dynamics_terms.signatures))
 step(inverse_dynamics=True, disturbance_observer=True, internal_motion=True)
-print(len(impedance._sample.signatures))
+print(len(impedance.sample_kernel.signatures))
 """
 
 
