@@ -59,8 +59,9 @@ def terms_of(s) -> dyn_kern.Terms:
 def estimate(s, c, theta_mot, dynamics) -> int:
     """One sample's estimate into the record s (module docstring), c the device's constants
     (kernels.consts), with q_ddot and the dynamics terms unless ``dynamics`` is None; returns
-    kern.OK, or RESOLVERS / DYNAMICS + the kernel's status. (A field is read as ``s.name[:]``: a plain array, so the kernels run as compiled for arrays and not
-    once more for a record's.) It allocates nothing: the kernels' scratch arrays are on the
+    kern.OK, or RESOLVERS / DYNAMICS + the kernel's status. (A field is read as ``s.name[:]``:
+    a plain array, so the kernels run as compiled for arrays and not once more for a
+    record's.) It allocates nothing: the kernels' scratch arrays are on the
     stack (engine/jit.py stack_empty; tests/test_jit.py counts the sample's allocations)."""
     q, P, p_rel, J, v = s.q[:], s.P[:], s.p_rel[:], s.J[:], s.v[:]
     st = kern.controller_state(theta_mot, c, q, P, p_rel, J, s.Qg[:])
