@@ -22,13 +22,23 @@ start (grad w = [-0.15, -0.15, -0.15, -1.76], n = [-0.92, -0.92, -0.92, 1]) any 
 in-loop law does for s_0 (methods 7-9).
 
 Position level (§4.5, 4.49): Newton-Raphson on the end-effector position from a seed that
-carries the null-space step. The thesis does not write how q_0 enters (REDUNDANCY.md A-14);
-implemented is reading B: seed = q(t - dt) + P dq_0 with P dq_0 = n dt sat(k0 sigma_g), then NR
-with J^+ to ||s - FK(q)|| <= eps. Why B and not A (q = q_NR + P q_0): A adds the whole
-accumulated q_0 through a projector taken at one configuration, which moves the end-effector
-at second order in |q_0| with nothing to remove it, while B keeps the constraint exact to eps
-and makes the saturation a limit on the null-space step, which is what the thesis' "much lower
-saturation thresholds" (§4.7.1) for these methods acts on. The saturation is on the rate of
+carries the null-space motion. The thesis does not write how q_0 enters (REDUNDANCY.md A-14);
+both readings are implemented (``PositionLevelParams.reading``), B by default:
+
+- B: seed = q(t - dt) + P dq_0 with P dq_0 = n dt sat(k0 sigma_g), then NR with J^+ to
+  ||s - FK(q)|| <= eps: the null-space step is taken from the last solution;
+- A: q = q_NR + P q_0, the position analogue of 4.39: q_NR(t) is the task-only solution (the NR
+  from q_NR(t - dt), "the first part of 4.39", §4.5) and P q_0 = n(q_NR) rho with
+  rho = int sat(k0 sigma_g) dt, the accumulated null-space displacement. Taken literally the
+  sum leaves the constraint at second order in rho (P is a tangent at q_NR and the self-motion
+  curves), so q_NR + P q_0 seeds a last NR that removes that error: the end-effector is exact
+  to eps in both readings.
+
+Why B by default: B applies the null-space step where the configuration is, so the saturation
+is a limit on the step of the actual self-motion, which is what the thesis' "much lower
+saturation thresholds" (§4.7.1) for these methods act on; A carries a second solution q_NR
+along (two NR per step) and offsets it by a displacement measured along the tangent at q_NR,
+whose image on the self-motion shrinks as rho grows. In both the saturation is on the rate of
 q_0 (a saturated q_0 itself would stop the self-motion after a fixed displacement y_max,
 wherever the optimum is).
 
@@ -71,6 +81,10 @@ METHODS = {1: ("velocity", "ict"), 2: ("velocity", "ict_delta"), 3: ("velocity",
            7: ("acceleration", "ict"), 8: ("acceleration", "torque"), 9: ("acceleration", "hybrid")}
 
 
+#: the position level's readings of how q_0 enters (REDUNDANCY.md A-14)
+READINGS = ("A", "B")
+
+
 # --------------------------------------------------------------------------- parameters
 @dataclass(frozen=True)
 class VelocityLevelParams:
@@ -94,7 +108,11 @@ class VelocityLevelParams:
 
 @dataclass(frozen=True)
 class PositionLevelParams:
-    """Methods 4-6 (§4.5, eq. 4.49, reading B). The thesis gives no value of any of these."""
+    """Methods 4-6 (§4.5, eq. 4.49). The thesis gives no value of any of these."""
+
+    #: how q_0 enters (A-14; module docstring): "B" seeds the NR with the last solution plus the
+    #: null-space step, "A" offsets the task-only NR solution by the accumulated P q_0
+    reading: str = "B"
 
     #: gain k0 of the gradient (4.49), rad^2/s per unit of w: the null-space rate before
     #: the clamp; on the §4.8 test the ICT slope along the self-motion is ~0.4 per rad at the
@@ -111,6 +129,11 @@ class PositionLevelParams:
     delta: float = 1e-4
     #: rate gain [1/s] pulling theta_m back beyond an end of its range (as method 1's)
     k_range: float = 50.0
+
+    def __post_init__(self):
+        if self.reading not in READINGS:
+            raise ValueError(f"reading {self.reading!r}: give one of {', '.join(READINGS)} "
+                             "(REDUNDANCY.md A-14: 'B' seeds the Newton-Raphson with the null-space step)")
 
 
 @dataclass(frozen=True)
@@ -251,6 +274,12 @@ class _GuardedGradient:
         """n sigma with the working ranges applied to sigma."""
         return n * keep_in_range(sigma, q, n, self._gv)
 
+    def clamped_rate(self, q: np.ndarray, J: np.ndarray) -> tuple[float, np.ndarray]:
+        """(sat(k0 sigma_g) with the working ranges, n): the projected null-space rate."""
+        slope, n = self.projected_slope(q, J)
+        y = self.par.y_max
+        return keep_in_range(min(y, max(-y, self.par.k0 * slope)), q, n, self._gv), n
+
 
 class VelocityLevel(_GuardedGradient):
     """Methods 1-3: the null-space velocity P q_dot_0 with q_dot_0 = sat(int k0 grad w dt)
@@ -274,15 +303,30 @@ class VelocityLevel(_GuardedGradient):
 
 
 class PositionLevel(_GuardedGradient):
-    """Methods 4-6: the null-space step P dq_0 = n dt sat(k0 sigma_g) (4.49, reading B, see the
-    module docstring) that seeds the Newton-Raphson of §2.3."""
+    """Methods 4-6 (4.49; the module docstring for the two readings): reading B's null-space
+    step P dq_0 = n dt sat(k0 sigma_g) that seeds the Newton-Raphson of §2.3 from the last
+    solution, or reading A's offset P q_0 = n(q_NR) rho of the task-only solution q_NR, with
+    rho = int sat(k0 sigma_g) dt (explicit Euler, sigma_g at the actual configuration)."""
 
     level = "position"
 
+    def __init__(self, index: str, params: PositionLevelParams, law_gains: Mapping[str, Any],
+                 p: HapticInterfaceParams = DEFAULT):
+        super().__init__(index, params, law_gains, p)
+        self.rho = 0.0
+
     def null_step(self, q: np.ndarray, J: np.ndarray, dt: float) -> np.ndarray:
-        slope, n = self.projected_slope(q, J)
-        y = self.par.y_max
-        return dt * self.guarded(min(y, max(-y, self.par.k0 * slope)), q, n)
+        """Reading B: P dq_0 at the last solution q (J = J(q))."""
+        rate, n = self.clamped_rate(q, J)
+        return dt * n * rate
+
+    def offset_seed(self, q: np.ndarray, J: np.ndarray, q_nr: np.ndarray, J_nr: np.ndarray,
+                    dt: float) -> np.ndarray:
+        """Reading A: advance rho by the rate at the actual configuration q (J = J(q)) and
+        return q_NR + n(q_NR) rho, the seed of the last NR (J_nr = J(q_NR))."""
+        rate, _ = self.clamped_rate(q, J)
+        self.rho += dt * rate
+        return q_nr + self.rho * _null_vector(J_nr)
 
 
 class AccelerationLevel:

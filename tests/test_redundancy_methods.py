@@ -97,6 +97,39 @@ def test_position_level_keeps_the_end_effector_on_the_trajectory():
     assert np.linalg.norm(mo.P - mo.s, axis=1).max() <= 1e-9
 
 
+@pytest.mark.parametrize("method", [4, 5, 6])
+def test_reading_a_keeps_the_end_effector_fixed_and_climbs(method):
+    """Reading A of 4.49 (q = q_NR + P q_0, then the NR): on the §4.8 hold the end-effector stays
+    within 1e-6 m and the index climbs as with reading B (methods 4, 5, 6: ICT of J, of J_delta,
+    Kim-Khosla); method 4 to the best ICT at the 25 deg bound, as with reading B, later (by 1.5 s,
+    not 1.1 s): rho is measured along the tangent at q_NR, and the self-motion covers less."""
+    a = S.integrate(method, T.still(P48, 1.6), DT, q0=Q48, params=RM.PositionLevelParams(reading="A"))
+    assert a.status == "ok", a.reason
+    assert np.linalg.norm(a.P - P48, axis=1).max() < 1e-6
+    kind = {4: X.ICT, 5: X.ICT_DELTA, 6: X.KIM_KHOSLA}[method]
+    w = np.array([X.value(q, kind) for q in a.q[::100]])
+    assert np.all(np.diff(w) > -1e-9)
+    assert w[-1] > w[0] + 1e-2
+    if method == 4:
+        assert w[-1] == pytest.approx(ICT_BEST, abs=5e-3)
+        assert np.degrees(a.q[:, 3]).min() > 25.0 - 0.05
+
+
+def test_reading_a_without_its_last_newton_raphson_leaves_the_constraint_at_second_order():
+    """The literal sum q_NR + P q_0 (P a tangent at q_NR) moves the end-effector by O(rho^2): the
+    error quadruples when rho doubles, which is why reading A ends with a NR."""
+    J = K.jacobian(Q48)
+    n = -np.linalg.solve(J[:, :3], J[:, 3])
+    errs = [np.linalg.norm(K.forward(Q48 + rho * np.append(n, 1.0)) - P48) for rho in (0.01, 0.02)]
+    assert errs[0] > 1e-6
+    assert errs[1] / errs[0] == pytest.approx(4.0, rel=0.05)
+
+
+def test_an_unknown_reading_names_the_field():
+    with pytest.raises(ValueError, match="reading"):
+        RM.PositionLevelParams(reading="C")
+
+
 def _torque_norm(mo):
     q, qd, qdd = I.joint_rates(mo.q, mo.dt)
     tau, _ = I.motor_series(q, qd, qdd)

@@ -23,16 +23,27 @@ DEFAULT_METHODS = tuple(range(1, 10))
 DEFAULT_TRAJECTORIES = ("sine_1hz", "sine_fast", "sine_fast_5hz", "hold", "helix")
 
 
+def position_methods() -> tuple[int, ...]:
+    """The position-level methods (4-6), the ones with a reading."""
+    from haptic_sim.controllers.redundancy_methods import METHODS
+
+    return tuple(m for m, (level, _) in METHODS.items() if level == "position")
+
+
 def run_id(method: int, trajectory: str) -> str:
     return f"{method}_{trajectory}"
 
 
 def study_task(task: dict) -> dict:
-    """A worker's task: the row of ``task['values']`` (method, trajectory, dt_s) with its run_id."""
+    """A worker's task: the row of ``task['values']`` (method, trajectory, dt_s, reading: the
+    position level's, controllers/redundancy_methods.py) with its run_id."""
+    from haptic_sim.controllers.redundancy_methods import PositionLevelParams
+
     from .study import row
 
     v = task["values"]
-    return {"run_id": task["run_id"], **row(v["method"], v["trajectory"], v["dt_s"])}
+    params = PositionLevelParams(reading=v["reading"]) if v["reading"] != "B" else None
+    return {"run_id": task["run_id"], **row(v["method"], v["trajectory"], v["dt_s"], params=params)}
 
 
 def _as_study_row(row: dict) -> dict:
@@ -45,26 +56,34 @@ def _as_study_row(row: dict) -> dict:
     return {"run_id": row["run_id"], **empty_row(v["method"], v["trajectory"], v["dt_s"], "failed", row["reason"])}
 
 
-def check_selection(methods, trajectories) -> None:
-    """ValueError naming the bad method or trajectory."""
+def check_selection(methods, trajectories, reading: str = "B") -> None:
+    """ValueError naming the bad method, trajectory or reading."""
+    from haptic_sim.controllers.redundancy_methods import READINGS
+
     for m in methods:
         if m not in DEFAULT_METHODS:
             raise ValueError(f"method {m!r}: give methods among 1..9, e.g. --methods 1,7,9")
+    if reading not in READINGS:
+        raise ValueError(f"reading {reading!r}: give one of {', '.join(READINGS)}")
+    if reading != "B" and set(methods) - set(position_methods()):
+        raise ValueError(f"reading {reading!r} is the position level's: give methods among "
+                         f"{', '.join(map(str, position_methods()))}")
     for t in trajectories:
         if t not in TRAJECTORIES:
             raise ValueError(f"trajectory {t!r}: give names among {', '.join(TRAJECTORIES)}")
 
 
 def run_study(out: Path, methods=DEFAULT_METHODS, trajectories=DEFAULT_TRAJECTORIES, workers: int | None = None,
-              dt: float = 1e-3, log=None) -> list[dict]:
-    """Compute the missing rows into ``out`` and write the summaries; returns the rows."""
-    check_selection(methods, trajectories)
+              dt: float = 1e-3, log=None, reading: str = "B") -> list[dict]:
+    """Compute the missing rows into ``out`` and write the summaries; returns the rows.
+    ``reading``: how the position-level methods (4-6, the only ones then allowed) combine q_0."""
+    check_selection(methods, trajectories, reading)
     out = Path(out)
     prepare_out_dir(out)
     (out / ROWS_DIR).mkdir(exist_ok=True)
     with locked(out):
         done = read_rows(out)
-        tasks = [{"run_id": run_id(m, t), "values": {"method": m, "trajectory": t, "dt_s": dt}}
+        tasks = [{"run_id": run_id(m, t), "values": {"method": m, "trajectory": t, "dt_s": dt, "reading": reading}}
                  for m in methods for t in trajectories]
         todo = [task for task in tasks if task["run_id"] not in done]
         if todo:

@@ -7,7 +7,8 @@ The integrators, one per level, at the fixed step dt (the thesis' kinematics rat
 
 - velocity (4.39-4.41): q_dot_k = J^+ (s_dot_k + K_p (s_k - FK(q_k))) + P q_dot_0,
   q_{k+1} = q_k + q_dot_k dt (explicit Euler, the CLIK error of the last step fed back);
-- position (§2.3, 4.49 reading B): q_k = NR(s_k) from q_{k-1} + P dq_0;
+- position (§2.3, 4.49): reading B, q_k = NR(s_k) from q_{k-1} + P dq_0; reading A,
+  q_k = NR(s_k) from q_NR,k + P q_0 with q_NR,k = NR(s_k) from q_NR,k-1 (the task-only track);
 - acceleration (4.54-4.57): q_ddot_k = J^+ (s_ddot_rif - J_dot q_dot) + q_ddot_n with
   s_ddot_rif = s_ddot_k + K_p (s_k - FK(q_k)) + K_d (s_dot_k - J q_dot_k), then
   q_dot_{k+1} = q_dot_k + q_ddot_k dt, q_{k+1} = q_k + q_dot_{k+1} dt (semi-implicit Euler: the
@@ -147,9 +148,14 @@ def _newton_raphson(q, s, par, p):
 
 def _position_steps(block, par, _clik, q, S, _V, _A, dt, Q, P, p, _sig):
     q, P[0] = _newton_raphson(q, S[0], par, p)
-    Q[0] = q
+    Q[0], q_nr = q, q
     for k in range(1, S.shape[0]):
-        seed = q + block.null_step(q, K.jacobian(q, p), dt)
+        J = K.jacobian(q, p)
+        if par.reading == "A":
+            q_nr, _ = _newton_raphson(q_nr, S[k], par, p)
+            seed = block.offset_seed(q, J, q_nr, K.jacobian(q_nr, p), dt)
+        else:
+            seed = q + block.null_step(q, J, dt)
         q, P[k] = _newton_raphson(seed, S[k], par, p)
         Q[k] = q
 
