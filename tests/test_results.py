@@ -22,13 +22,47 @@ def test_one_scenario_in_this_process_gives_its_tables_and_figure(tmp_path, monk
     monkeypatch.setattr(sweep, "ProcessPoolBackend", InThisProcess)
     out = tmp_path / "docs" / "results.md"
     runs = results.build_results(out, tmp_path / "runs", ["duration=0.05"], workers=1, scenarios=["spring_traj2"],
-                                 margins=False)
+                                 margins=False, methods=False)
     assert set(runs) == {"spring_traj2"} and set(runs["spring_traj2"]) == set(results.CONFIGS)
     assert all(row["status"] == "ok" for row in runs["spring_traj2"].values())
     text = out.read_text()
     assert text.count("| spring_traj2 | ") == 1 + len(results.CONFIGS)  # the full table, the ablation table
     assert (out.parent / "results" / "spring_traj2.png").stat().st_size > 0
     assert "## Ablations" in text and "## Stability margin" not in text
+
+
+def test_the_methods_section_runs_each_method_at_both_steps(monkeypatch):
+    """tau_n from methods 7, 8 and 9 on one scenario (50 ms, in this process) at rates.dt and
+    at rates.dt / 2: one table row per method, each with its change at dt/2 and the verdict."""
+    from haptic_sim.batch.redundancy import in_loop
+
+    seen = []
+
+    def task(t):
+        seen.append((t["values"]["method"], t["values"]["dt_scale"], t["overrides"]))
+        return in_loop.in_loop_task(t)
+
+    monkeypatch.setattr(in_loop, "ProcessPoolBackend", lambda workers, task_fn: InThisProcess(workers, task))
+    lines = results._methods_section(["duration=0.05"], 1, ["spring_traj2"])
+    assert sorted(seen) == [(m, s, ["duration=0.05"]) for m in (7, 8, 9) for s in (0.5, 1.0)]
+    rows = [line for line in lines if line.startswith("| spring_traj2 | ")]
+    assert [r.split(" | ")[1:3] for r in rows] == [["7", "ok"], ["8", "ok"], ["9", "ok"]]
+    assert all(r.rstrip(" |").endswith("%") for r in rows)
+    assert "Step convergence:" in lines[2]
+
+
+def test_a_figure_that_moves_two_percent_is_flagged():
+    """in_loop.table marks a figure that moves by 2 % or more at dt/2, and unconverged names it."""
+    from haptic_sim.batch.redundancy import in_loop
+
+    row = {"scenario": "s", "method": 7, "status": "ok", "force_error_max_N": {"norm": 1.0},
+           "motor_torque_rms_Nm": [0.1, 0.1, 0.1, 0.2], "ict_mean": 0.7}
+    finer = {**row, "force_error_max_N": {"norm": 1.0 / 1.03}}
+    (line,) = in_loop.table([row], [finer])[2:]
+    assert "1.000 (moves 3.0%)" in line and "0.700 |" in line
+    assert [w for w, _ in in_loop.unconverged(in_loop.step_changes([row], [finer]))] == [
+        "in the loop, force_error_max_N of method 7 on s"]
+    assert in_loop.unconverged(in_loop.step_changes([row], [row])) == []
 
 
 @pytest.mark.slow
@@ -53,3 +87,4 @@ def test_report_runs_every_configuration_and_writes_the_page(tmp_path):
     assert text.count("| transparency_pin_friction | tau_oss |") == 2
     assert "## Ablations" in text and "Floor: ≤ 2 N on every scenario" in text
     assert "## Each block where it exists for" in text and "## Stability margin" in text
+    assert "## tau_n from methods 7, 8 and 9 (ch. 4)" in text

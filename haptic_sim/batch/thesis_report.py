@@ -8,8 +8,9 @@ gravity compensation and the theta_m PD. The runs go through the sweep machinery
 resumable under RUNS_DIR). The page (default ``docs/results.md``) has the full
 controller's table (force errors per axis, CRMS/CMAX per motor against the nominal/peak
 torques of Fig. 2.10, WMAX against the rated speeds, ICT) next to the thesis' own
-statements, a reading of it computed from the runs, the ablation table, and the full
-controller's report figure per scenario. Speed is not here: the runs share the cores,
+statements, a reading of it computed from the runs, the ablation table, the in-loop
+comparison of tau_n from methods 7, 8 and 9 at rates.dt and at half of it
+(batch/redundancy/in_loop.py), and the full controller's report figure per scenario. Speed is not here: the runs share the cores,
 ``haptic-sim bench`` measures it.
 """
 from __future__ import annotations
@@ -278,13 +279,41 @@ def _reading(full: dict[str, dict], runs: dict[str, dict[str, dict]]) -> list[st
     return lines
 
 
+def _methods_section(overrides, workers: int | None, scenarios) -> list[str]:
+    """The thesis scenarios with tau_n from methods 7, 8 and 9, at rates.dt and rates.dt / 2."""
+    from haptic_sim.batch.redundancy import in_loop
+
+    names = [n for n in in_loop.scenarios() if scenarios is None or n in scenarios]
+    if not names:
+        return []
+    rows = in_loop.compare(workers=workers, names=names, overrides=overrides)
+    finer = in_loop.compare(dt_scale=0.5, workers=workers, names=names, overrides=overrides)
+    moved = in_loop.unconverged(in_loop.step_changes(rows, finer))
+    failed = sum(r["status"] != "ok" for r in [*rows, *finer])
+    verdict = (f"{len(moved)} figure(s) move by {in_loop.STEP_TOLERANCE:.0%} or more at dt/2 (marked): "
+               + "; ".join(f"{what} ({v:.1%})" for what, v in moved) if moved else
+               f"every figure moves by less than {in_loop.STEP_TOLERANCE:.0%} at dt/2")
+    return ["## tau_n from methods 7, 8 and 9 (ch. 4)", "",
+            "The full controller with the null-space acceleration tau_n of method 7 (saturated ICT gradient, "
+            "eq. 4.58-4.59), method 8 (motor-torque norm with the theta_m spring-damper, eq. 4.60-4.66) or method 9 "
+            "(the frequency-scheduled blend of both, eq. 4.67-4.77: the default, as in the tables above), selected "
+            "by `controller.internal_motion_params.method` (batch/redundancy/in_loop.py), at the scenario's "
+            "physics step rates.dt and at half of it (the controller period Tc kept). CRMS per motor against the "
+            f"nominal 0.311 / 0.386 N·m. Step convergence: {verdict}"
+            + (f"; {failed} run(s) did not finish." if failed else ".") + " Between the methods, "
+            + in_loop.spread(rows), "", *in_loop.table(rows, finer), ""]
+
+
 def build_results(out_md: Path, runs_dir: Path = DEFAULT_RUNS, overrides=(), workers: int | None = None,
-                  resume: bool = False, scenarios=None, margins: bool = True) -> dict[str, dict[str, dict]]:
+                  resume: bool = False, scenarios=None, margins: bool = True,
+                  methods: bool = True) -> dict[str, dict[str, dict]]:
     """Run every configuration of every thesis scenario (or of ``scenarios``), the block
-    scenarios and (``margins``) the stability margins, and write the page; returns the rows."""
+    scenarios, (``margins``) the stability margins and (``methods``) the thesis scenarios with
+    tau_n from methods 7, 8 and 9, and write the page; returns the rows."""
     all_runs = run_configurations(runs_dir, overrides, workers, resume, scenarios)
     runs = {n: r for n, r in all_runs.items() if not n.startswith("block:")}
     margin = stability_margins(overrides, workers, scenarios) if margins else {}
+    method_lines = _methods_section(list(overrides), workers, scenarios) if methods else []
     fig_dir = out_md.parent / "results"
     fig_dir.mkdir(parents=True, exist_ok=True)
     full = {name: by_config["full"] for name, by_config in runs.items()}
@@ -332,6 +361,7 @@ def build_results(out_md: Path, runs_dir: Path = DEFAULT_RUNS, overrides=(), wor
         "",
         *_table_ablations(runs),
         "",
+        *method_lines,
         "## Figures (full controller)",
         "",
     ]
