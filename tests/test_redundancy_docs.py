@@ -63,8 +63,11 @@ def test_docs_writes_the_page_and_its_charts(tmp_path, capsys):
     text = (docs / "redundancy.md").read_text()
     for section in ("## Step convergence", "## The thesis' claims", "## The §4.8 experiment", "## Errata",
                     "## In the loop: methods 7, 8 and 9",
-                    "## Table (step dt)"):
+                    "## Table (step dt)", "## The position level's two readings (methods 4-6)"):
         assert section in text
     assert len(list((docs / "redundancy").glob("*.png"))) == 2 + 3 * len(TRAJ)
-    assert "cmax_Nm of method 4 on sine_1hz" in text  # the known non-convergence is on the page
-    assert "cmax_Nm of method 4 on sine_1hz" in capsys.readouterr().err
+    # the known non-convergence is on the page as growing like 1/dt, not as a number
+    assert "| cmax_Nm | 4 | sine_1hz | B |" in text and "not finite (grows as 1/dt)" in text
+    assert "Every finite figure of the page moves by less than the tolerance." in text
+    err = capsys.readouterr().err
+    assert "cmax_Nm of method 4 on sine_1hz" in err and "grows as 1/dt" in err

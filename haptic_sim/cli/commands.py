@@ -337,10 +337,12 @@ def cmd_redundancy(args) -> int:
             return bad_input("--docs runs every method on every trajectory: leave out --methods and --trajectories")
         moved = write_docs(Path(args.docs_dir), Path(args.out), workers=args.workers, log=log)
         for m in moved:
+            grows = " and grows as 1/dt (no finite value)" if m.infinite else ""
             print(f"haptic-sim redundancy: warning: {m.what} moves by {m.change:.1%} (> {STEP_TOLERANCE:.0%}) on "
-                  "halving the step", file=sys.stderr)
-        print(f"wrote {Path(args.docs_dir) / PAGE}; {len(moved)} figure(s) move by more than "
-              f"{STEP_TOLERANCE:.0%} on halving the step")
+                  f"halving the step{grows}", file=sys.stderr)
+        finite = sum(not m.infinite for m in moved)
+        print(f"wrote {Path(args.docs_dir) / PAGE}; {finite} finite figure(s) move by more than "
+              f"{STEP_TOLERANCE:.0%} on halving the step, {len(moved) - finite} grow as 1/dt")
         return EXIT_OK
     rows = run_study(Path(args.out), methods, *([names] if names else []), workers=args.workers, log=log)
     print(f"{len(rows)} rows; wrote {args.out}/summary.json and summary.parquet")

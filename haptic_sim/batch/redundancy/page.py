@@ -1,6 +1,7 @@
 """``haptic-sim redundancy --docs``: docs/redundancy.md and its charts (docs/redundancy/*.png).
 
-The study runs at the step dt and at dt/2 (batch/redundancy/run.py, two folders of rows), and
+The study runs at the step dt and at dt/2 (batch/redundancy/run.py, two folders of rows; methods
+4-6 also with the position level's reading A), what moves also at dt/4 and dt/8 (growth.py), and
 every figure of the page comes from those rows: the table, the charts (figures.py), the claims
 (claims.py, each with its verdict at both steps), the §4.8 experiment (experiment48.py), the
 errata (errata.py) and the in-loop comparison of methods 7-9 (in_loop.py). Every index that moves by more than STEP_TOLERANCE from dt to dt/2 is
@@ -16,11 +17,12 @@ from haptic_sim.outputs.files import write_text_atomic
 
 from . import claims as C
 from . import errata, experiment48, in_loop
+from . import growth as G
 from .figures import write_charts
-from .indices import INDEX_KEYS, relative_change
-from .run import DEFAULT_METHODS, DEFAULT_TRAJECTORIES, run_study
+from .indices import C_MAX_NM, INDEX_KEYS, relative_change
+from .run import DEFAULT_METHODS, DEFAULT_TRAJECTORIES, position_methods, run_study
 
-STEP_TOLERANCE = 0.02
+STEP_TOLERANCE = in_loop.STEP_TOLERANCE
 CHARTS_DIR = "redundancy"
 PAGE = "redundancy.md"
 #: the §4.8 figures held to the step tolerance (the drift is a bound, checked at both steps)
@@ -29,10 +31,12 @@ RUN48_FIGURES = ("ict_end", "t_reach_s", "t_settle_s", "theta_m_min_deg")
 
 @dataclass(frozen=True)
 class Moved:
-    """A figure that moves by more than the tolerance on halving the step."""
+    """A figure that moves by more than the tolerance on halving the step; ``infinite``: it
+    grows as 1/dt (growth.py), no finite quantity of the continuous method."""
 
     what: str
     change: float  #: relative
+    infinite: bool = False
 
 
 def _fmt(v, digits=3) -> str:
@@ -55,16 +59,61 @@ def step_changes(rows, finer) -> tuple[dict, list[Moved]]:
     return changes, moved
 
 
-def _table(rows, changes) -> list[str]:
+def _cell(r, k, ch, infinite) -> str:
+    if (r["method"], r["trajectory"], k) in infinite:
+        return "not finite (grows as 1/dt)"
+    return _fmt(r[k]) + (" (moves {:.0%})".format(ch[k]) if ch.get(k, 0.0) >= STEP_TOLERANCE else "")
+
+
+def _table(rows, changes, infinite=frozenset()) -> list[str]:
+    """The rows with their indices; ``infinite``: the (method, trajectory, index) that grow as 1/dt."""
     head = ["method", "trajectory", "status", *INDEX_KEYS]
     out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         ch = changes.get((r["method"], r["trajectory"]), {})
-        cells = [str(r["method"]), r["trajectory"], r["status"]]
-        for k in INDEX_KEYS:
-            mark = " (moves {:.0%})".format(ch[k]) if ch.get(k, 0.0) >= STEP_TOLERANCE else ""
-            cells.append(_fmt(r[k]) + mark)
+        cells = [str(r["method"]), r["trajectory"], r["status"], *(_cell(r, k, ch, infinite) for k in INDEX_KEYS)]
         out.append("| " + " | ".join(cells) + " |")
+    return out
+
+
+def _readings(rows, rows_a, changes, changes_a, inf_b, inf_a) -> list[str]:
+    """Methods 4-6 with reading B (the default) and reading A, side by side, and the largest
+    relative difference A - B of each index over the rows."""
+    by_b = {(r["method"], r["trajectory"]): r for r in rows}
+    head = ["method", "trajectory", "reading", "status", *INDEX_KEYS]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    diff = {k: 0.0 for k in INDEX_KEYS}
+    for a in rows_a:
+        key = (a["method"], a["trajectory"])
+        b = by_b[key]
+        for reading, r, ch, inf in (("B", b, changes, inf_b), ("A", a, changes_a, inf_a)):
+            cells = [str(r["method"]), r["trajectory"], reading, r["status"],
+                     *(_cell(r, k, ch.get(key, {}), inf) for k in INDEX_KEYS)]
+            out.append("| " + " | ".join(cells) + " |")
+        if a["status"] == b["status"] == "ok":
+            for k, v in relative_change(a, b).items():
+                if (*key, k) not in inf_a | inf_b:
+                    diff[k] = max(diff[k], v)
+    return out + ["", "Largest relative difference of reading A from reading B over these rows (finite indices): "
+                  + ", ".join(f"{k} {v:.1%}" for k, v in diff.items()) + "."]
+
+
+def _peak_step(g) -> str:
+    """For a CMAX growing as c + k/dt: the step below which it passes the motor's peak torque."""
+    if g.key != "cmax_Nm" or not g.one_over_dt:
+        return "–"
+    c = g.values[0] - g.k / g.dts[0]
+    return f"{g.k / (C_MAX_NM[g.component] - c) * 1e3:.3g} ms" if C_MAX_NM[g.component] > c else "every step"
+
+
+def _growth_lines(growths) -> list[str]:
+    out = ["| index | method | trajectory | reading | motor | at dt, dt/2, dt/4, dt/8 | ratio of successive "
+           "increases | k of c + k/dt [index unit x s] | above the peak torque below dt = |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for g in growths:
+        out.append(f"| {g.key} | {g.method} | {g.trajectory} | {g.reading} | {g.component + 1} | "
+                   f"{' / '.join(f'{v:.3g}' for v in g.values)} | {' / '.join(f'{r:.2f}' for r in g.ratios)} | "
+                   f"{g.k:.3g} | {_peak_step(g)} |")
     return out
 
 
@@ -106,62 +155,44 @@ def _verdicts48(runs) -> list[str]:
             f"(largest {drift:.1e} m)."]
 
 
-def _relative(a, b) -> float:
-    if isinstance(a, (list, tuple)):
-        return max(_relative(x, y) for x, y in zip(a, b))
-    if isinstance(a, dict):
-        a, b = a["norm"], b["norm"]
-    return abs(a - b) / abs(b) if b else abs(a - b)
-
-
-def _in_loop(rows, finer) -> tuple[list[str], list[Moved]]:
-    out = ["| scenario | method | status | max \\|F_d - F_m\\| [N] | CRMS motors 1 / 2 / 3 / 4 [N m] | ICT mean | "
-           "largest change at dt/2 |", "|---|---|---|---|---|---|---|"]
-    moved = []
-    for a, b in zip(rows, finer):
-        if a["status"] != "ok" or b["status"] != "ok":
-            out.append(f"| {a['scenario']} | {a['method']} | {a['status']}: {a['reason']} | | | | |")
-            continue
-        ch = {k: _relative(a[k], b[k]) for k in in_loop.KEYS}
-        moved += [Moved(f"in the loop, {k} of method {a['method']} on {a['scenario']}", v) for k, v in ch.items()
-                  if not v < STEP_TOLERANCE]
-        out.append(f"| {a['scenario']} | {a['method']} | ok | {a['force_error_max_N']['norm']:.3f} | "
-                   f"{_fmt(a['motor_torque_rms_Nm'])} | {a['ict_mean']:.3f} | {max(ch.values()):.1%} |")
-    return out, moved
-
-
-def _spread(rows) -> str:
-    """The largest difference between the methods' force errors on one scenario, in words."""
-    by = {}
-    for r in rows:
-        if r["status"] == "ok":
-            by.setdefault(r["scenario"], []).append(r["force_error_max_N"]["norm"])
-    if not by:
-        return "no run finished."
-    name = max(by, key=lambda k: max(by[k]) - min(by[k]))
-    return (f"the largest difference between the methods' max |F_d - F_m| on one scenario is "
-            f"{max(by[name]) - min(by[name]):.3f} N ({name}).")
+def _infinite(growths, reading: str) -> frozenset:
+    return frozenset((g.method, g.trajectory, g.key) for g in growths if g.reading == reading and g.one_over_dt)
 
 
 def write_docs(docs_dir: Path, study_dir: Path, dt: float = 1e-3, workers: int | None = None, log=None,
                methods=DEFAULT_METHODS, trajectories=DEFAULT_TRAJECTORIES) -> list[Moved]:
-    """Run the study at dt and dt/2 into ``study_dir`` and write the page into ``docs_dir``;
-    returns the figures that move by more than STEP_TOLERANCE."""
+    """Run the study at dt and dt/2 into ``study_dir`` (methods 4-6 with both readings; what
+    moves, also at dt/4 and dt/8) and write the page into ``docs_dir``; returns the figures
+    that move by more than STEP_TOLERANCE (``infinite``: those that grow as 1/dt)."""
     docs_dir, study_dir = Path(docs_dir), Path(study_dir)
     rows = run_study(study_dir / f"dt_{dt:g}", methods, trajectories, workers, dt, log)
     finer = run_study(study_dir / f"dt_{dt / 2:g}", methods, trajectories, workers, dt / 2, log)
     changes, moved = step_changes(rows, finer)
+    position = tuple(m for m in methods if m in position_methods())
+    rows_a = run_study(study_dir / f"dt_{dt:g}_reading_A", position, trajectories, workers, dt, log, "A")
+    finer_a = run_study(study_dir / f"dt_{dt / 2:g}_reading_A", position, trajectories, workers, dt / 2, log, "A")
+    changes_a, moved_a = step_changes(rows_a, finer_a)
+    growths = [*G.follow(study_dir, dt, rows, finer, changes, STEP_TOLERANCE, "B", workers, log),
+               *G.follow(study_dir, dt, rows_a, finer_a, changes_a, STEP_TOLERANCE, "A", workers, log)]
+    inf_b, inf_a = _infinite(growths, "B"), _infinite(growths, "A")
+    moved = [Moved(m.what, m.change, m.what in {f"{k} of method {mm} on {t}" for mm, t, k in inf_b}) for m in moved]
+    moved += [Moved(f"reading A: {m.what}", m.change, m.what in {f"{k} of method {mm} on {t}" for mm, t, k in inf_a})
+              for m in moved_a]
     runs, runs_fine = experiment48.experiment(dt), experiment48.experiment(dt / 2)
     lines48, moved48 = _run48(runs, runs_fine)
     moved += moved48
-    loop_rows = in_loop.compare(workers=workers)
-    loop_lines, moved_loop = _in_loop(loop_rows, in_loop.compare(dt_scale=0.5, workers=workers))
-    spread = _spread(loop_rows)
-    moved += moved_loop
-    charts = write_charts(rows, list(trajectories), docs_dir / CHARTS_DIR, CHARTS_DIR)
+    loop_rows, loop_fine = in_loop.compare(workers=workers), in_loop.compare(dt_scale=0.5, workers=workers)
+    loop_lines = in_loop.table(loop_rows, loop_fine, STEP_TOLERANCE)
+    spread = in_loop.spread(loop_rows)
+    moved += [Moved(what, v) for what, v in
+              in_loop.unconverged(in_loop.step_changes(loop_rows, loop_fine), STEP_TOLERANCE)]
+    finite_rows = [{**r, **{k: [math.nan] * 4 for m, t, k in inf_b if (m, t) == (r["method"], r["trajectory"])}}
+                   for r in rows]
+    charts = write_charts(finite_rows, list(trajectories), docs_dir / CHARTS_DIR, CHARTS_DIR)
     reading = C.fast_reading(rows)
     used = max(reading, key=reading.get)
-    worst = max((v for ch in changes.values() for v in ch.values()), default=float("nan"))
+    worst = max((v for (m, t), ch in changes.items() for k, v in ch.items() if (m, t, k) not in inf_b),
+                default=float("nan"))
     mj = max((r["tau_mujoco_max_diff_Nm"] for r in rows if r["status"] == "ok"), default=float("nan"))
     text = [
         "# The redundancy study of thesis ch. 4: nine methods on four trajectories",
@@ -171,25 +202,36 @@ def write_docs(docs_dir: Path, study_dir: Path, dt: float = 1e-3, workers: int |
         "method gives the joint motion, the motor torques come from the ch. 5 inverse dynamics. Do not edit: "
         "rerun the command. The methods, trajectories and indices are specified in REDUNDANCY.md and in the "
         "modules' docstrings; methods 4-6 use reading B of the position-level combination "
-        "(controllers/redundancy_methods.py).",
+        "(controllers/redundancy_methods.py), and reading A is shown beside it below.",
         "",
         "## Step convergence",
         "",
-        f"Largest relative change of any index on halving the step: {worst:.2%} (tolerance {STEP_TOLERANCE:.0%}).",
+        f"Largest relative change of any finite index on halving the step: {worst:.2%} (tolerance "
+        f"{STEP_TOLERANCE:.0%}).",
         "",
     ]
-    if moved:
-        text += ["Figures that move by more than the tolerance (they are marked in the table and do not converge "
-                 "in dt):", ""] + [f"- {m.what}: {m.change:.0%}" for m in moved] + [""]
-        if any(m.what.startswith("cmax_Nm of method") and m.what.endswith("on sine_1hz")
-               and int(m.what.split()[3]) in (4, 5, 6) for m in moved):
-            text += ["CMAX of a position-level method on sine_1hz: where two singular values of J cross, the "
-                     "ICT's gradient is discontinuous, the C^0 self-motion's rate jumps in one step and the "
-                     "differentiated acceleration grows as the step shrinks (REDUNDANCY.md §4.2's warning about "
-                     "differentiating the C^0 methods; tests/test_redundancy_methods.py). Whether a claim's "
-                     "verdict survives it is in the claims' last column.", ""]
+    if growths:
+        text += ["Indices that move by the tolerance or more, followed at dt/4 and dt/8 (growth.py). Where each "
+                 "halving doubles the increase (ratio 2), the index is c + k/dt: **not a finite quantity of the "
+                 "continuous method (it grows as 1/dt)**, and the table says so instead of giving a number (the "
+                 "charts leave its bars out):", "", *_growth_lines(growths), "",
+                 "Why: the position-level rate sat(k0 sigma_g) (4.49) is a memoryless function of the index's "
+                 "gradient, and the ICT of J (of J_delta for method 5) has a cusp where two singular values "
+                 "cross, across which the gradient changes sign with |k0 sigma_g| > y_max on both sides: the "
+                 "joint rate jumps by 2 y_max in one step, the differenced acceleration is that jump over dt, "
+                 "and in the continuous motion it is an impulse. No smooth saturation removes the jump (its "
+                 "input jumps); the velocity level integrates the gradient (4.45) and method 6's Kim-Khosla "
+                 "index is smooth, so their CMAX converges. A central difference of 4.44 wide enough for the "
+                 "step to resolve (delta = 1e-2 rad instead of 1e-4) gives a finite CMAX, set by delta rather "
+                 "than by the method (growth.py, tests/test_redundancy_growth.py). Whether a claim's verdict "
+                 "survives it at dt/2 is in the claims' last column; the continuous method's CMAX is unbounded, so "
+                 "a claim that it stays within the peak torque holds at a step only (last column above).", ""]
+    finite = [m for m in moved if not m.infinite]
+    if finite:
+        text += ["Finite figures that move by more than the tolerance (marked in the table; they do not converge "
+                 "in dt):", ""] + [f"- {m.what}: {m.change:.0%}" for m in finite] + [""]
     else:
-        text += ["Every figure of the page moves by less than the tolerance.", ""]
+        text += ["Every finite figure of the page moves by less than the tolerance.", ""]
     text += [
         "## Cross-check of the motor torques",
         "",
@@ -239,7 +281,21 @@ def write_docs(docs_dir: Path, study_dir: Path, dt: float = 1e-3, workers: int |
         "",
         "Four-motor indices as motor 1 / 2 / 3 / 4; CRMS and CMAX in N m, WMAX in rpm, theta_m range in deg.",
         "",
-        *_table(rows, changes),
+        *_table(rows, changes, inf_b),
+        "",
+        "## The position level's two readings (methods 4-6)",
+        "",
+        "The thesis does not write how q_0 enters the position-level solution (REDUNDANCY.md A-14). Reading B "
+        "(the default) seeds the Newton-Raphson with the last solution plus the null-space step; reading A is "
+        "the position analogue of 4.39, q = q_NR + P q_0, with q_NR the task-only NR solution and P q_0 = "
+        "n(q_NR) rho, rho the integrated rate, followed by a last NR that removes the sum's second-order "
+        "end-effector error (controllers/redundancy_methods.py). Both keep the end-effector exact to 1e-9 m. "
+        "What A changes: its offset is measured along the tangent n(q_NR) of the task-only solution, which "
+        "turns as the task moves, so the joints also move at rho dn/dt (a higher WMAX where rho is large, the "
+        "helix), and the self-motion covers less than rho (the §4.8 ascent is slower). The rate and its jumps "
+        "are the same in both, so is the 1/dt growth of CMAX.",
+        "",
+        *_readings(rows, rows_a, changes, changes_a, inf_b, inf_a),
         "",
         "## Charts (laid out as Figs. 4.14-4.27)",
         "",
