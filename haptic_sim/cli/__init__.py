@@ -5,8 +5,8 @@ from __future__ import annotations
 
 # first: commands.STARTED is the clock at the CLI's start (run --timings)
 from haptic_sim.cli.commands import (EXIT_INTERNAL, bad_input, cmd_bench, cmd_check_model, cmd_converge,
-                                     cmd_export_fmu, cmd_redundancy, cmd_report, cmd_run, cmd_schema, cmd_sweep,
-                                     cmd_sweep_summary, cmd_view, cmd_zwidth, cmd_zwidth_report)
+                                     cmd_export_fmu, cmd_linearize, cmd_redundancy, cmd_report, cmd_run, cmd_schema,
+                                     cmd_sweep, cmd_sweep_summary, cmd_view, cmd_zwidth, cmd_zwidth_report)
 
 import argparse
 import os
@@ -39,6 +39,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="stream the run to a rerun viewer while it runs: a spawned one, or the viewer at ADDRESS "
                         "(e.g. rerun+http://127.0.0.1:9876/proxy)")
     r.set_defaults(func=cmd_run)
+
+    li = sub.add_parser("linearize", help="the plant (multibody model on its constraint manifold, current loops, "
+                        "sensors) linearised at time T of the scenario: DIR/plant.mat, plant.npz, modes.json")
+    li.add_argument("scenario")
+    li.add_argument("--at", type=float, metavar="T", help="operating time, s (default: 0.2 s, after the start-up "
+                    "transients, or the duration if shorter)")
+    li.add_argument("--out", metavar="DIR", help="output folder (default: out/<scenario name>/linear)")
+    li.add_argument("--set", action="append", metavar="PATH=VALUE", help="override a field, e.g. controller.Kp=5")
+    li.set_defaults(func=cmd_linearize)
 
     cv = sub.add_parser("converge", help="run a scenario at dt, dt/2, dt/4 and check that halving dt moves each "
                         "headline metric < 2 %% (exit 1 if not, 3 if a run is not ok)")

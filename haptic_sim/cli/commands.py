@@ -130,6 +130,22 @@ def cmd_run(args) -> int:
     return EXIT_OK if m["status"] == "ok" else EXIT_DIVERGED
 
 
+def cmd_linearize(args) -> int:
+    from haptic_sim.analysis.linearize import format_modes, modes, plant_at, write
+    from haptic_sim.analysis.operating_point import operating_point
+    from haptic_sim.config.scenario import load_scenario
+    from haptic_sim.outputs.files import prepare_out_dir, safe_name
+
+    scn = load_scenario(_existing_file(args.scenario, "scenario"), args.set or ())
+    plant = plant_at(operating_point(scn, args.at))
+    out = Path(args.out) if args.out else Path("out") / safe_name(scn.name) / "linear"
+    prepare_out_dir(out)
+    table = modes(plant)
+    print(format_modes(plant, table))
+    print("wrote " + ", ".join(str(p) for p in write(plant, table, out)))
+    return EXIT_OK
+
+
 def cmd_converge(args) -> int:
     from haptic_sim.batch.converge import REL_FLOOR, format_table, run_converge
     from haptic_sim.config.controller import full_controller_overrides

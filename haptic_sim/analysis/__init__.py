@@ -1,0 +1,1 @@
+"""Frequency-domain analyses of a scenario: the linearised plant (:mod:`.linearize`)."""
