@@ -38,6 +38,10 @@ class OperatingPoint:
     actuators: Actuators  #: the current loops (their parameters; state in ``w``)
     F_op: np.ndarray  #: the hand's force on the knob at t [N]
     force_bandwidth_hz: float | None  #: the force sensor's bandwidth (None: unfiltered)
+    delay_s: float  #: the loop's delay beyond the ZOH: the D/A and computation delays [s]
+    environment: object  #: the run's environment (its law F_d(P, V))
+    P: np.ndarray  #: the knob's position at t [m]
+    V: np.ndarray  #: and its velocity [m/s]
 
 
 def operating_point(scn: Scenario, t: float | None = None) -> OperatingPoint:
@@ -65,4 +69,5 @@ def operating_point(scn: Scenario, t: float | None = None) -> OperatingPoint:
             sim.advance()
     data = copy.copy(sim.data)
     return OperatingPoint(scn, k_end * sim.Tc, sim.Tc, sim.pl, data, sim.actuators, sim.F_op.copy(),
-                          scn.sensors.force.bandwidth_hz)
+                          scn.sensors.force.bandwidth_hz, sim.delay_steps * sim.dt, sim.environment,
+                          sim.pl.P().copy(), sim.pl.V().copy())

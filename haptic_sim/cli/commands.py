@@ -131,18 +131,23 @@ def cmd_run(args) -> int:
 
 
 def cmd_linearize(args) -> int:
+    from haptic_sim.analysis.closed_loop import write_report
     from haptic_sim.analysis.linearize import format_modes, modes, plant_at, write
     from haptic_sim.analysis.operating_point import operating_point
     from haptic_sim.config.scenario import load_scenario
     from haptic_sim.outputs.files import prepare_out_dir, safe_name
 
     scn = load_scenario(_existing_file(args.scenario, "scenario"), args.set or ())
-    plant = plant_at(operating_point(scn, args.at))
+    plant = plant_at(op := operating_point(scn, args.at))
     out = Path(args.out) if args.out else Path("out") / safe_name(scn.name) / "linear"
     prepare_out_dir(out)
     table = modes(plant)
     print(format_modes(plant, table))
-    print("wrote " + ", ".join(str(p) for p in write(plant, table, out)))
+    paths = write(plant, table, out)
+    if (loop := write_report(op, plant, out)) is not None:  # the virtual wall's sampled loop
+        print(loop[0])
+        paths.append(loop[1])
+    print("wrote " + ", ".join(str(p) for p in paths))
     return EXIT_OK
 
 

@@ -173,25 +173,31 @@ class SampledWall:
 
 def k_max_exact(plant: SampledWall, B: float = 0.0, rel_tol: float = 1e-9) -> float:
     """The largest K [N/m] of the stable range (spectral radius < 1) starting at K -> 0+,
-    at virtual damping B [N·s/m]; 0.0 when the loop is unstable for every small K.
-
-    A geometric scan from K = 1e-6 (b + |B| + m/T)/T upwards by factors of 2 brackets the
-    first loss of stability, which bisection refines to rel_tol."""
+    at virtual damping B [N·s/m]; 0.0 when the loop is unstable for every small K
+    (:func:`first_loss_of_stability` from the scale (b + |B| + m/T)/T)."""
     scale = (plant.b + abs(B) + plant.m / plant.T) / plant.T
+    return first_loss_of_stability(lambda K: plant.spectral_radius(K, B), scale, rel_tol)
+
+
+def first_loss_of_stability(radius, scale: float, rel_tol: float = 1e-9) -> float:
+    """The largest gain K of the stable range (``radius(K)`` < 1, a closed loop's spectral
+    radius) starting at K -> 0+; 0.0 when radius(1e-6 scale) >= 1. A geometric scan from
+    K = 1e-6 scale upwards by factors of 2 brackets the first loss of stability, which
+    bisection refines to rel_tol."""
     lo = 1e-6 * scale
-    if plant.spectral_radius(lo, B) >= 1.0:
+    if radius(lo) >= 1.0:
         return 0.0
     hi = lo
     for _ in range(200):
         hi = 2.0 * lo
-        if plant.spectral_radius(hi, B) >= 1.0:
+        if radius(hi) >= 1.0:
             break
         lo = hi
     else:
         raise ArithmeticError("no loss of stability found up to 2^200 times the scale")
     while hi / lo - 1.0 > rel_tol:
         mid = math.sqrt(lo * hi)
-        if plant.spectral_radius(mid, B) < 1.0:
+        if radius(mid) < 1.0:
             lo = mid
         else:
             hi = mid
