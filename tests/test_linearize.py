@@ -49,8 +49,8 @@ def test_one_dof_equals_its_closed_form(name):
 
 
 def _step_errors(path, overrides, di=0.05, horizon=0.05):
-    """Largest |nonlinear - linear| over the horizon per output, relative to its peak, and the
-    peaks: the
+    """Largest |nonlinear - linear| over the horizon per output, relative to its peak, the
+    peaks and the linear plant: the
     plant alone (controller off) from the operating point, i_ref of motor 1 stepped by di
     [A], the nonlinear response the difference of the stepped and the unstepped runs."""
     scn = load_scenario(path, overrides)
@@ -96,20 +96,26 @@ def _step_errors(path, overrides, di=0.05, horizon=0.05):
     # is held to 1e-6 of its group's largest peak (the motor angles, the knob's axes)
     group = np.array([c.split("_")[0] for i, c in enumerate(p.output_names) if i in rows])
     floor = np.array([1e-6 * peak[group == g].max() for g in group])
-    return np.max(np.abs(y_nl - y_lin), axis=0) / np.maximum(peak, floor), peak
+    return np.max(np.abs(y_nl - y_lin), axis=0) / np.maximum(peak, floor), peak, p
 
 
 def test_haptic_interface_step_matches_the_nonlinear_plant():
-    err, peak = _step_errors("scenarios/zwidth/haptic_interface_wall.yaml",
-                             ["controller={type: passive}", "operator=null", "environment={type: none}",
-                              "device.overrides.gravity=false", "device.overrides.frictionloss=0"])
+    err, peak, p = _step_errors("scenarios/zwidth/haptic_interface_wall.yaml",
+                                ["controller={type: passive}", "operator=null", "environment={type: none}",
+                                 "device.overrides.gravity=false", "device.overrides.frictionloss=0"])
     assert np.all(peak > 0) and np.all(err < 0.01), err
+    # 4 degrees of freedom (the Delta's 3 and the median base) and 4 current loops: 2 x 4 + 3 x 4
+    assert len(p.state_names) == 20 and p.state_names[:4] == tuple(f"q_motor_{k}_rad" for k in range(1, 5))
+    # the unfiltered force sensor reads the knob's force on the hand: F_m = -F_op
+    rows = [p.output_names.index(f"F_m_{a}_N") for a in "xyz"]
+    assert np.array_equal(p.D[rows][:, 4:], -np.eye(3)) and not np.any(p.C[rows])
 
 
 def test_sloth_step_matches_the_nonlinear_plant():
-    err, peak = _step_errors("scenarios/sloth/pick_place.yaml",
-                             ["controller={type: passive}", "device.overrides.gravity=false"])
+    err, peak, p = _step_errors("scenarios/sloth/pick_place.yaml",
+                                ["controller={type: passive}", "device.overrides.gravity=false"])
     assert np.all(peak > 0) and np.all(err < 0.01), err
+    assert len(p.state_names) == 15  # 3 degrees of freedom (the motor shafts), 3 current loops
 
 
 def test_bad_time_and_teleop_name_the_field():

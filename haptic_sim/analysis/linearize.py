@@ -63,11 +63,6 @@ class Plant:
     output_names: tuple[str, ...]
     t_s: float  #: the operating point's time in the scenario
 
-    def system(self) -> control.StateSpace:
-        """The continuous plant as python-control's StateSpace, with its signal names."""
-        return control.ss(self.A, self.B, self.C, self.D, states=list(self.state_names),
-                          inputs=list(self.input_names), outputs=list(self.output_names))
-
 
 def _unit(model, dof) -> str:
     """The unit of a dof's coordinate: m for a slide joint, else rad."""
@@ -76,7 +71,7 @@ def _unit(model, dof) -> str:
 
 def plant_at(op: OperatingPoint) -> Plant:
     """The linear plant at the operating point (module docstring)."""
-    pl, act = op.plant, op.actuators
+    pl = op.plant
     mot, knob = pl.motor_joints, pl.knob_joints
     n = len(pl.motors)
     mf = Manifold(pl.model, op.data, mot.dof_adr)
@@ -91,55 +86,54 @@ def plant_at(op: OperatingPoint) -> Plant:
     units = [_unit(mf.m, i) for i in mech.independent]
     states = [f"q_{c}_{u}" for c, u in zip(mech.coordinate_names, units)]
     states += [f"dq_{c}_{u}_per_s" for c, u in zip(mech.coordinate_names, units)]
-    # the motor speeds as functions of v_I, at the operating point (the back-EMF's omega)
-    W = np.stack([mf.velocity(mf.q0, e) for e in np.eye(n_m)], axis=1)  # qvel = W v_I
-    Omega = mot.scale[:, None] * W[mot.dof_adr]
-    Kt = np.asarray(act.Kt, float)
-
-    B_i = mech.B_tau * Kt  # ideal actuators: tau = Kt i_ref
-    if isinstance(act, CurrentLoop):
-        n_x = 2 * n_m + 3 * n
-        A = np.zeros((n_x, n_x))
-        A[: 2 * n_m, : 2 * n_m] = mech.A
-        B_i = np.zeros((n_x, n))
-        for k in range(n):
-            Ae, Be, _ = act.state_space(k)  # x_e = (i, v, z), inputs (i_ref, omega)
-            e = 2 * n_m + 3 * k
-            A[e : e + 3, e : e + 3] = Ae
-            A[e : e + 3, n_m : 2 * n_m] = np.outer(Be[:, 1], Omega[k])
-            A[: 2 * n_m, e] = mech.B_tau[:, k] * Kt[k]
-            B_i[e : e + 3, k] = Be[:, 0]
-            states += [f"i_{k + 1}_A", f"v_{k + 1}_V", f"z_{k + 1}_V"]
-    else:
-        A = mech.A
-        n_x = 2 * n_m
-    B_F = np.zeros((n_x, len(axes)))
+    # the motor speeds as functions of v_I at the operating point (the back-EMF's omega)
+    Omega = mot.scale[:, None] * mf.tangent(mf.q0)[mot.dof_adr]
+    A, B_i, electrical = _with_actuators(mech.A, mech.B_tau, op.actuators, Omega)
+    states += electrical
+    B_F = np.zeros((len(A), len(axes)))
     B_F[: 2 * n_m] = mech.B_F[:, axes]
     B = np.hstack([B_i, B_F])
-    C_th = np.zeros((n, n_x))
-    C_th[:, : 2 * n_m] = C_pos[:n]
-    C_P = np.zeros((len(axes), n_x))
-    C_P[:, : 2 * n_m] = C_pos[[n + a for a in axes]]
-    rows_C, rows_D = [C_th], [np.zeros((n, B.shape[1]))]
+    n_plant = len(A)
     outputs = [S.THETA_MOT.column(k + 1) for k in range(n)]
+    blocks = [(np.pad(C_pos[:n], ((0, 0), (0, n_plant - 2 * n_m))), np.zeros((n, B.shape[1])))]
     if pl.force_sensor:
-        A, B, C_sensor, D_sensor = _force_sensor(A, B, op.force_bandwidth_hz, n, len(axes))
-        if op.force_bandwidth_hz is not None:
-            states += [f"f_{AXES[a]}_N" for a in axes]
-            C_th = np.hstack([C_th, np.zeros((n, len(axes)))])
-            C_P = np.hstack([C_P, np.zeros((len(axes), len(axes)))])
-            rows_C = [C_th]
-        rows_C.append(C_sensor)
-        rows_D.append(D_sensor)
+        A, B, C_f, D_f = _force_sensor(A, B, op.force_bandwidth_hz, n, len(axes))
+        states += [] if op.force_bandwidth_hz is None else [f"f_{AXES[a]}_N" for a in axes]
         outputs += [S.F_M.column(AXES[a]) for a in axes]
-    rows_C.append(C_P)
-    rows_D.append(np.zeros((len(axes), B.shape[1])))
+        blocks.append((C_f, D_f))
+    blocks.append((np.pad(C_pos[[n + a for a in axes]], ((0, 0), (0, n_plant - 2 * n_m))),
+                   np.zeros((len(axes), B.shape[1]))))
     outputs += [S.P.column(AXES[a]) for a in axes]
-    C, D = np.vstack(rows_C), np.vstack(rows_D)
+    C = np.vstack([np.pad(c, ((0, 0), (0, len(A) - c.shape[1]))) for c, _ in blocks])
+    D = np.vstack([d for _, d in blocks])
     inputs = [S.I_REF.column(k + 1) for k in range(n)] + [S.F_OP.column(AXES[a]) for a in axes]
     sysd = control.sample_system(control.ss(A, B, C, D), op.Tc, method="zoh")
     return Plant(A, B, C, D, sysd.A, sysd.B, sysd.C, sysd.D, op.Tc, tuple(states), tuple(inputs),
                  tuple(outputs), op.t)
+
+
+def _with_actuators(A_m, B_tau, act, Omega):
+    """(A, B_i, state names): the mechanics x' = A_m x + B_tau tau driven by the actuators
+    from i_ref. A current loop per motor (CurrentLoop.state_space: x_e = (i, v, z), inputs
+    i_ref and the shaft speed omega = Omega v_I, the back-EMF) gives tau = K_t i; ideal
+    actuators tau = K_t i_ref, no states."""
+    Kt = np.asarray(act.Kt, float)
+    if not isinstance(act, CurrentLoop):
+        return A_m, B_tau * Kt, []
+    n_m2, n = A_m.shape[0], len(Kt)
+    A = np.zeros((n_m2 + 3 * n, n_m2 + 3 * n))
+    A[:n_m2, :n_m2] = A_m
+    B_i = np.zeros((len(A), n))
+    names = []
+    for k in range(n):
+        Ae, Be, _ = act.state_space(k)
+        e = n_m2 + 3 * k
+        A[e : e + 3, e : e + 3] = Ae
+        A[e : e + 3, n_m2 // 2 : n_m2] = np.outer(Be[:, 1], Omega[k])
+        A[:n_m2, e] = B_tau[:, k] * Kt[k]
+        B_i[e : e + 3, k] = Be[:, 0]
+        names += [f"i_{k + 1}_A", f"v_{k + 1}_V", f"z_{k + 1}_V"]
+    return A, B_i, names
 
 
 def _force_sensor(A, B, bandwidth_hz, n, n_axes):
