@@ -5,7 +5,7 @@ from __future__ import annotations
 
 # first: commands.STARTED is the clock at the CLI's start (run --timings)
 from haptic_sim.cli.commands import (EXIT_INTERNAL, bad_input, cmd_bench, cmd_check_model, cmd_converge,
-                                     cmd_export_fmu, cmd_linearize, cmd_redundancy, cmd_report, cmd_run, cmd_schema,
+                                     cmd_export_fmu, cmd_impedance, cmd_linearize, cmd_redundancy, cmd_report, cmd_run, cmd_schema,
                                      cmd_sweep, cmd_sweep_summary, cmd_view, cmd_zwidth, cmd_zwidth_report)
 
 import argparse
@@ -60,6 +60,17 @@ def build_parser() -> argparse.ArgumentParser:
     li.add_argument("--out", metavar="DIR", help="output folder (default: out/<scenario name>/linear)")
     li.add_argument("--set", action="append", metavar="PATH=VALUE", help="override a field, e.g. controller.Kp=5")
     li.set_defaults(func=cmd_linearize)
+
+    im = sub.add_parser("impedance", help="the rendered impedance Z = F_op/V at the knob, measured by a stepped "
+                        "sine of the hand, against Z_d and the linear loop: DIR/impedance.json, impedance.png")
+    im.add_argument("scenario")
+    im.add_argument("--axis", default="z", help="the hand's excitation axis: x, y or z (default z)")
+    im.add_argument("--f-range", default="1,100", metavar="LOW,HIGH", help="frequency band, Hz (default 1,100)")
+    im.add_argument("--points", type=int, default=10, help="frequencies, log-spaced (default 10)")
+    im.add_argument("--amplitude", type=float, default=5e-4, help="the hand's amplitude, m (default 0.5 mm)")
+    im.add_argument("--out", metavar="DIR", help="output folder (default: out/<scenario name>/impedance)")
+    im.add_argument("--set", action="append", metavar="PATH=VALUE", help="override a field, e.g. environment.K=500")
+    im.set_defaults(func=cmd_impedance)
 
     cv = sub.add_parser("converge", help="run a scenario at dt, dt/2, dt/4 and check that halving dt moves each "
                         "headline metric < 2 %% (exit 1 if not, 3 if a run is not ok)")

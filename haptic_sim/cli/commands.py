@@ -151,6 +151,28 @@ def cmd_linearize(args) -> int:
     return EXIT_OK
 
 
+def cmd_impedance(args) -> int:
+    from haptic_sim.analysis.impedance import Excitation, frequencies, measure
+    from haptic_sim.analysis.impedance_report import format_table, report, write
+    from haptic_sim.config.scenario import ScenarioError, load_scenario
+    from haptic_sim.outputs.files import prepare_out_dir, safe_name
+
+    scn = load_scenario(_existing_file(args.scenario, "scenario"), args.set or ())
+    try:
+        low, high = (float(v) for v in args.f_range.split(","))
+    except ValueError:
+        raise ScenarioError(f"--f-range: {args.f_range!r} is not LOW,HIGH in Hz (give e.g. 1,100)") from None
+    if args.points < 1:
+        raise ScenarioError(f"--points: {args.points} must be 1 or more")
+    exc = Excitation(axis=args.axis, amplitude_m=args.amplitude)
+    doc = report(scn, args.axis, *measure(scn, frequencies(low, high, args.points, scn.rates.Tc), exc))
+    out = Path(args.out) if args.out else Path("out") / safe_name(scn.name) / "impedance"
+    prepare_out_dir(out)
+    print(format_table(doc))
+    print("wrote " + ", ".join(str(p) for p in write(doc, out)))
+    return EXIT_OK
+
+
 def cmd_converge(args) -> int:
     from haptic_sim.batch.converge import REL_FLOOR, format_table, run_converge
     from haptic_sim.config.controller import full_controller_overrides
