@@ -122,7 +122,7 @@ def measure_at(scn: Scenario, f: float, exc: Excitation) -> Point:
     P = log.column(S.P.column(exc.axis))[window]
     F = log.column(S.F_OP.column(exc.axis))[window]
     P1, F1 = fundamental(P, M), fundamental(F, M)
-    harm = max(abs(fundamental(F, M, h)) for h in (2, 3) if h * M < N / 2) if 3 * M < N / 2 else 0.0
+    harm = max((abs(fundamental(F, M, h)) for h in (2, 3) if h * M < N / 2), default=0.0)  # below Nyquist
     w, dt = 2.0 * np.pi * f, scn.rates.dt
     held = (1.0 - np.exp(-1j * w * dt)) / (1j * w * dt)  # F_op held over each physics step
     return Point(f, F1 * held / (1j * w * P1), harm / abs(F1))
