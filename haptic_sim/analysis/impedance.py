@@ -11,10 +11,12 @@ samples (t = k Tc) give
     Z(jω) = F_op(jω) / (jω P(jω)),
 
 F_op the hand's force on the knob (eq. 8.6): what the operator feels. The loop evaluates
-F_op at each physics step k dt and holds it over the step, so the force the knob receives
-is the logged one through a ZOH of dt: its fundamental is F_op(jω) (1 - e^{-jω dt})/(jω dt),
-the factor Z carries (without it Z would lead by ω dt/2, a lag of the integration, not
-of the device). The force sensor's
+F_op at each physics step k dt and holds it over the step. RK4 integrates the held force
+exactly, so the knob receives the logged force through a ZOH of dt, whose fundamental is
+F_op(jω) (1 - e^{-jω dt})/(jω dt): Z carries that factor under RK4 (without it Z would lead
+by ω dt/2, a lag of the integration, not of the device). The semi-implicit Euler schemes
+(Euler, implicit, implicitfast) give the mass the centred second difference
+x_{n+1} - 2 x_n + x_{n-1} = dt² F_n/m, with no lag: no factor. The force sensor's
 F_m is the force on the hand, -F_op through the sensor's filter, and the 1-DOF rig has
 none. V(jω) = jω P(jω) holds exactly for the fundamental of the periodic steady state.
 Each frequency is snapped to the grid of Tc so that the window holds a whole number M of
@@ -28,6 +30,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from haptic_sim import signals as S
@@ -124,7 +127,8 @@ def measure_at(scn: Scenario, f: float, exc: Excitation) -> Point:
     P1, F1 = fundamental(P, M), fundamental(F, M)
     harm = max((abs(fundamental(F, M, h)) for h in (2, 3) if h * M < N / 2), default=0.0)  # below Nyquist
     w, dt = 2.0 * np.pi * f, scn.rates.dt
-    held = (1.0 - np.exp(-1j * w * dt)) / (1j * w * dt)  # F_op held over each physics step
+    rk4 = run.model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    held = (1.0 - np.exp(-1j * w * dt)) / (1j * w * dt) if rk4 else 1.0  # F_op held over each step
     return Point(f, F1 * held / (1j * w * P1), harm / abs(F1))
 
 

@@ -112,7 +112,7 @@ def report(scn, axis: str, points: list[Point], lin: Linearity) -> dict:
            "Zd_mag_Ns_per_m": dm, "Zd_phase_deg": dp, "predicted_mag_Ns_per_m": pm, "predicted_phase_deg": pp,
            "transparency_bandwidth_Hz": bandwidth(f, Z, Zd), "min_real_Ns_per_m": float(Z.real.min()),
            "passive": bool(Z.real.min() >= 0.0),
-           "harmonic_ratio_max": float(max(p.harmonic_ratio for p in points)),
+           "harmonic_ratio": [float(p.harmonic_ratio) for p in points],
            "linearity": {"frequency_Hz": lin.frequency_Hz, "amplitudes_m": list(lin.amplitudes_m),
                          "relative_difference": lin.relative_difference}}
     if scn.environment.type == "none":
