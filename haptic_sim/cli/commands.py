@@ -130,6 +130,49 @@ def cmd_run(args) -> int:
     return EXIT_OK if m["status"] == "ok" else EXIT_DIVERGED
 
 
+def cmd_linearize(args) -> int:
+    from haptic_sim.analysis.closed_loop import write_report
+    from haptic_sim.analysis.linearize import format_modes, modes, plant_at, write
+    from haptic_sim.analysis.operating_point import operating_point
+    from haptic_sim.config.scenario import load_scenario
+    from haptic_sim.outputs.files import prepare_out_dir, safe_name
+
+    scn = load_scenario(_existing_file(args.scenario, "scenario"), args.set or ())
+    plant = plant_at(op := operating_point(scn, args.at))
+    out = Path(args.out) if args.out else Path("out") / safe_name(scn.name) / "linear"
+    prepare_out_dir(out)
+    table = modes(plant)
+    print(format_modes(plant, table))
+    paths = write(plant, table, out)
+    if (loop := write_report(op, plant, out)) is not None:  # the virtual wall's sampled loop
+        print(loop[0])
+        paths.append(loop[1])
+    print("wrote " + ", ".join(str(p) for p in paths))
+    return EXIT_OK
+
+
+def cmd_impedance(args) -> int:
+    from haptic_sim.analysis.impedance import Excitation, frequencies, measure
+    from haptic_sim.analysis.impedance_report import format_table, report, write
+    from haptic_sim.config.scenario import ScenarioError, load_scenario
+    from haptic_sim.outputs.files import prepare_out_dir, safe_name
+
+    scn = load_scenario(_existing_file(args.scenario, "scenario"), args.set or ())
+    try:
+        low, high = (float(v) for v in args.f_range.split(","))
+    except ValueError:
+        raise ScenarioError(f"--f-range: {args.f_range!r} is not LOW,HIGH in Hz (give e.g. 1,100)") from None
+    if args.points < 1:
+        raise ScenarioError(f"--points: {args.points} must be 1 or more")
+    exc = Excitation(axis=args.axis, amplitude_m=args.amplitude)
+    doc = report(scn, args.axis, *measure(scn, frequencies(low, high, args.points, scn.rates.Tc), exc))
+    out = Path(args.out) if args.out else Path("out") / safe_name(scn.name) / "impedance"
+    prepare_out_dir(out)
+    print(format_table(doc))
+    print("wrote " + ", ".join(str(p) for p in write(doc, out)))
+    return EXIT_OK
+
+
 def cmd_converge(args) -> int:
     from haptic_sim.batch.converge import REL_FLOOR, format_table, run_converge
     from haptic_sim.config.controller import full_controller_overrides
@@ -327,10 +370,12 @@ def cmd_redundancy(args) -> int:
             return bad_input("--docs runs every method on every trajectory: leave out --methods and --trajectories")
         moved = write_docs(Path(args.docs_dir), Path(args.out), workers=args.workers, log=log)
         for m in moved:
+            grows = " and grows as 1/dt (no finite value)" if m.infinite else ""
             print(f"haptic-sim redundancy: warning: {m.what} moves by {m.change:.1%} (> {STEP_TOLERANCE:.0%}) on "
-                  "halving the step", file=sys.stderr)
-        print(f"wrote {Path(args.docs_dir) / PAGE}; {len(moved)} figure(s) move by more than "
-              f"{STEP_TOLERANCE:.0%} on halving the step")
+                  f"halving the step{grows}", file=sys.stderr)
+        finite = sum(not m.infinite for m in moved)
+        print(f"wrote {Path(args.docs_dir) / PAGE}; {finite} finite figure(s) move by more than "
+              f"{STEP_TOLERANCE:.0%} on halving the step, {len(moved) - finite} grow as 1/dt")
         return EXIT_OK
     rows = run_study(Path(args.out), methods, *([names] if names else []), workers=args.workers, log=log)
     print(f"{len(rows)} rows; wrote {args.out}/summary.json and summary.parquet")
