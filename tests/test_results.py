@@ -3,6 +3,7 @@ import pytest
 
 from haptic_sim.batch import sweep
 from haptic_sim.batch import thesis_report as results
+from haptic_sim.batch.redundancy import in_loop
 from haptic_sim.config.controller import CONTROLLER_BLOCKS
 from serial_backend import InThisProcess
 
@@ -34,7 +35,7 @@ def test_one_scenario_in_this_process_gives_its_tables_and_figure(tmp_path, monk
 def test_the_methods_section_runs_each_method_at_both_steps(monkeypatch):
     """tau_n from methods 7, 8 and 9 on one scenario (50 ms, in this process) at rates.dt and
     at rates.dt / 2: one table row per method, each with its change at dt/2 and the verdict."""
-    from haptic_sim.batch.redundancy import in_loop
+
 
     seen = []
 
@@ -53,7 +54,7 @@ def test_the_methods_section_runs_each_method_at_both_steps(monkeypatch):
 
 def test_a_figure_that_moves_two_percent_is_flagged():
     """in_loop.table marks a figure that moves by 2 % or more at dt/2, and unconverged names it."""
-    from haptic_sim.batch.redundancy import in_loop
+
 
     row = {"scenario": "s", "method": 7, "status": "ok", "force_error_max_N": {"norm": 1.0},
            "motor_torque_rms_Nm": [0.1, 0.1, 0.1, 0.2], "ict_mean": 0.7}
@@ -82,8 +83,8 @@ def test_report_runs_every_configuration_and_writes_the_page(tmp_path):
     text = out.read_text()
     for name in names[:2]:
         assert (out.parent / "results" / f"{name}.png").stat().st_size > 0
-        # the full table, the ablation table, the margin table
-        assert text.count(f"| {name} | ") == 1 + len(results.CONFIGS) + 1
+        # the full table, the ablation table, the margin table, a row per method of tau_n
+        assert text.count(f"| {name} | ") == 1 + len(results.CONFIGS) + 1 + len(in_loop.METHODS)
     assert text.count("| transparency_pin_friction | tau_oss |") == 2
     assert "## Ablations" in text and "Floor: ≤ 2 N on every scenario" in text
     assert "## Each block where it exists for" in text and "## Stability margin" in text
