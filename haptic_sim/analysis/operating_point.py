@@ -42,6 +42,7 @@ class OperatingPoint:
     environment: object  #: the run's environment (its law F_d(P, V))
     P: np.ndarray  #: the knob's position at t [m]
     V: np.ndarray  #: and its velocity [m/s]
+    controller: object  #: the run's controller at t (its state after the sample at t - Tc)
 
 
 def operating_point(scn: Scenario, t: float | None = None) -> OperatingPoint:
@@ -70,4 +71,4 @@ def operating_point(scn: Scenario, t: float | None = None) -> OperatingPoint:
     data = copy.copy(sim.data)
     return OperatingPoint(scn, k_end * sim.Tc, sim.Tc, sim.pl, data, sim.actuators, sim.F_op.copy(),
                           scn.sensors.force.bandwidth_hz, sim.delay_steps * sim.dt, sim.environment,
-                          sim.pl.P().copy(), sim.pl.V().copy())
+                          sim.pl.P().copy(), sim.pl.V().copy(), sim.controller)

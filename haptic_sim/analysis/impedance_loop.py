@@ -1,0 +1,276 @@
+"""The haptic interface's impedance controller (controllers/impedance.py, eq. 8.2-8.3)
+linearised at the operating point and closed around the sampled plant, with the
+operator's hand and the virtual wall.
+
+The controller's state at the operating point is the run's own (its state words): one
+sample of it, ``estimator.estimate`` then ``sample_kernel`` from F_d, is a map
+
+    (x_v, x_p, theta_mot, F_m, F_d) -> (x_v+, x_p+, i_ref, P, v)
+
+with x_v the velocity filter's states (eq. 8.30-8.33, 2 per joint) and x_p the impedance
+PID's (eq. 8.3, one per I or D term and force axis). It is differentiated by central
+differences about the point: exact in the LTI blocks (their rows are the DiscreteLTI
+matrices, kron'ed over the channels; tests/test_impedance_loop.py checks it), to the
+differences' error in the rest (the kinematics q(theta), P(q), J(q), the gravity torques
+T^-1 Q_g(q), J(q)^T (PID + F_d) and the null-space PD). The resolver quantisation is left
+out (it is not differentiable; its step 2 pi / 2^bits rad is far below the amplitudes of a
+wall's oscillation). The environment is a static gain of (P, v): the law's derivatives at
+the estimated P, v (a wall: F_d = (-K s - B v_n) n inside it, so dF_d = -n n^T (K dP + B dv)).
+The force sensor's discrete filter (engine/sensors.py, DiscreteLTI.lowpass1) sits at the
+controller's force input, on F_raw = -F_op.
+
+The hand is part of the continuous plant: F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5)
+acts on every physics step, so about the point F_op = -K_T P - R_T V with V = C_P A x (P has no
+feedthrough). The continuous plant's own force-sensor states, if any, are dropped: the loop
+reads -F_op through the sensor's discrete filter instead.
+"""
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from haptic_sim import signals as S
+from haptic_sim.config.controller import ImpedanceControllerSpec
+from haptic_sim.config.scenario import ScenarioError
+from haptic_sim.controllers import impedance as imp
+from haptic_sim.controllers.estimator import estimate
+from haptic_sim.devices.haptic_interface import kernels as kern
+from haptic_sim.engine.environments import Wall
+from haptic_sim.engine.lti import DiscreteLTI
+from haptic_sim.signals import AXES
+
+from .closed_loop import sampled_plant
+from .linearize import Plant
+from .operating_point import OperatingPoint
+
+#: central-difference steps: the LTI states and readings [rad, N, state units]
+H = 1e-6
+#: and of the environment's law: position [m], velocity [m/s]
+H_X, H_V = 1e-7, 1e-6
+
+
+@dataclass(frozen=True)
+class ControllerMap:
+    """The controller's sample linearised: rows (x_v+, x_p+, i_ref, P, v), columns (x_v, x_p,
+    theta_mot, F_m, F_d); the operating point's F_d0, P0, v0."""
+
+    M: np.ndarray
+    n_v: int  #: velocity-filter states
+    n_p: int  #: PID states
+    n_mot: int
+    F_d0: np.ndarray
+    P0: np.ndarray
+    v0: np.ndarray
+
+
+def _check(op: OperatingPoint):
+    if not isinstance(op.scenario.controller, ImpedanceControllerSpec):
+        raise ScenarioError(f"controller: the impedance loop is linearised for the impedance controller "
+                            f"(got {op.scenario.controller.type!r})")
+    spec = op.scenario.controller
+    off = [n for n, on in (("disturbance_observer", spec.disturbance_observer),
+                           ("internal_motion", spec.internal_motion),
+                           ("inverse_dynamics", spec.inverse_dynamics)) if on]
+    if off:
+        raise ScenarioError(f"controller.{off[0]}: the linearised impedance loop covers tau_f, the gravity "
+                            "compensation and the null-space PD; set it to false")
+    if op.controller is None or op.controller.compiled() is None:
+        raise ScenarioError("environment: the impedance loop is linearised for an environment with a compiled "
+                            "law (a wall, a spring); choose one of those")
+
+
+def controller_map(op: OperatingPoint) -> ControllerMap:
+    """The controller's sample at the operating point, differentiated (module docstring)."""
+    _check(op)
+    cs = op.controller.compiled()
+    words0, c = cs.words.copy(), cs.c
+    rec0 = words0[:imp.RECORD_WORDS].view(imp.STATE)[0]
+    n_mot = rec0["q"].size
+    ns_v = rec0["deriv_z"].shape[0] - 1
+    pid_z0 = imp.part(words0, imp.PID_Z)[0]
+    ns_p = pid_z0.shape[0] - 1
+    theta0 = np.asarray(op.data.qpos[op.plant.motor_joints.qpos_adr] * op.plant.motor_joints.scale, float)
+    F_m0 = -np.asarray(op.F_op, float)
+    xv0 = rec0["deriv_z"][:ns_v].ravel().copy()
+    xp0 = pid_z0[:ns_p].ravel().copy()
+
+    def sample(xv, xp, theta, F_m, F_d=None):
+        w = words0.copy()
+        s = w[:imp.RECORD_WORDS].view(imp.STATE)[0]
+        s["deriv_z"][:ns_v] = xv.reshape(ns_v, -1)
+        imp.part(w, imp.PID_Z)[0][:ns_p] = xp.reshape(ns_p, -1)
+        if estimate(s, c, theta) != kern.OK:
+            raise ScenarioError("--at: the estimate fails at the operating point (no assembly)")
+        P, v = s["P"].copy(), s["v"].copy()
+        s["F_d"] = op.environment.desired_force(P, v) if F_d is None else F_d
+        st = imp.sample_kernel(imp.TERMS_ONLY, w, c, theta, F_m)
+        if st != kern.OK:
+            raise ScenarioError(f"--at: the controller's sample fails at the operating point (code {st})")
+        out = np.concatenate([s["deriv_z"][:ns_v].ravel(), imp.part(w, imp.PID_Z)[0][:ns_p].ravel(),
+                              s["i_ref"][:n_mot], P, v])
+        return out, s["F_d"].copy()
+
+    _, F_d0 = sample(xv0, xp0, theta0, F_m0)
+    x0 = np.concatenate([xv0, xp0, theta0, F_m0, F_d0])
+    cuts = np.cumsum([xv0.size, xp0.size, n_mot, 3])
+
+    def f(x):
+        xv, xp, th, fm, fd = np.split(x, cuts)
+        return sample(xv, xp, th, fm, fd)[0]
+
+    M = np.empty((f(x0).size, x0.size))
+    for j in range(x0.size):
+        e = np.zeros_like(x0)
+        e[j] = H * max(1.0, abs(x0[j]))
+        M[:, j] = (f(x0 + e) - f(x0 - e)) / (2 * e[j])
+    y0 = f(x0)
+    return ControllerMap(M, xv0.size, xp0.size, n_mot, F_d0, y0[-6:-3], y0[-3:])
+
+
+def environment_gains(law, P, v) -> tuple[np.ndarray, np.ndarray]:
+    """(dF_d/dP, dF_d/dv) of the environment's law at (P, v), central differences."""
+    G = np.zeros((3, 6))
+    for j in range(6):
+        e = np.zeros(6)
+        e[j] = H_X if j < 3 else H_V
+        G[:, j] = (law.desired_force(P + e[:3], v + e[3:]) - law.desired_force(P - e[:3], v - e[3:])) / (2 * e[j])
+    return G[:, :3], G[:, 3:]
+
+
+def wall_gains(op: OperatingPoint, K: float, B: float) -> tuple[np.ndarray, np.ndarray]:
+    """The scenario's wall with stiffness K and damping B: its gains at the estimated point
+    (which lies inside it: the linear law holds there)."""
+    env = op.environment
+    if not isinstance(env, Wall):
+        raise ScenarioError("environment: the wall boundary is predicted for a wall (set environment: {type: wall})")
+    cm_P = op.P
+    if env.penetration(cm_P) >= 0.0:
+        raise ScenarioError("--at: the knob is outside the wall at the operating point; the wall's law is not "
+                            "linear there (give a time when it presses the wall)")
+    return environment_gains(Wall(K, B, env.point, env.normal), cm_P, op.V)
+
+
+def controller_ss(op: OperatingPoint, cm: ControllerMap, W_P, W_v) -> control.StateSpace:
+    """The discrete controller over Tc: inputs theta_mot and F_raw = -F_op (named as F_m:
+    the sensor's filter is inside), output i_ref; states (sensor filter, x_v, x_p)."""
+    n_v, n_p, n = cm.n_v, cm.n_p, cm.n_mot
+    M = cm.M
+    r = np.cumsum([0, n_v, n_p, n, 3, 3])
+    c = np.cumsum([0, n_v, n_p, n, 3, 3])
+    rows = lambda i: slice(r[i], r[i + 1])
+    cols = lambda j: slice(c[j], c[j + 1])
+    # F_d = W_P P + W_v v, P and v = (x, theta) rows without F_d or F_m: fold the wall in
+    W = np.hstack([W_P, W_v])
+    Pv = M[r[3]:r[5]]
+    M2 = M[:r[3], :c[4]] + M[:r[3], cols(4)] @ W @ Pv[:, :c[4]]
+    nx = n_v + n_p
+    A, B_th, B_f = M2[:nx, :nx], M2[:nx, nx:nx + n], M2[:nx, nx + n:]
+    C, D_th, D_f = M2[nx:, :nx], M2[nx:, nx:nx + n], M2[nx:, nx + n:]
+    if op.force_bandwidth_hz is None:
+        As, Bs, Cs, Ds = np.zeros((0, 0)), np.zeros((0, 3)), np.zeros((3, 0)), np.eye(3)
+    else:
+        lp = DiscreteLTI.lowpass1(1.0 / (2 * np.pi * op.force_bandwidth_hz), op.Tc, 3, "tustin")
+        As, Bs, Cs, Ds = (np.kron(np.eye(3), m) for m in (lp.Ad, lp.Bd, lp.Cd, lp.Dd))
+    ns = As.shape[0]
+    Ac = np.block([[As, np.zeros((ns, nx))], [B_f @ Cs, A]])
+    Bc = np.block([[np.zeros((ns, n)), Bs], [B_th, B_f @ Ds]])
+    Cc = np.hstack([D_f @ Cs, C])
+    Dc = np.hstack([D_th, D_f @ Ds])
+    axes = AXES[:3]
+    return control.ss(Ac, Bc, Cc, Dc, op.Tc, inputs=[S.THETA_MOT.column(k + 1) for k in range(n)]
+                      + [S.F_M.column(a) for a in axes], outputs=[S.I_REF.column(k + 1) for k in range(n)])
+
+
+def hand_plant(op: OperatingPoint, plant: Plant) -> Plant:
+    """The plant with the hand's spring-damper closed on the knob (module docstring): inputs
+    i_ref, outputs theta_mot and F_raw = -F_op (named F_m_<axis>_N), the continuous
+    force-sensor states dropped."""
+    if op.scenario.operator is None:
+        raise ScenarioError("operator: the impedance loop is closed through the hand; give an operator")
+    K_T, R_T = op.scenario.operator.K_T, op.scenario.operator.R_T
+    n = len(op.plant.motors)
+    keep = [i for i, s in enumerate(plant.state_names) if not s.startswith("f_")]
+    A, B, Cfull = plant.A[np.ix_(keep, keep)], plant.B[keep], plant.C[:, keep]
+    p_rows = [plant.output_names.index(S.P.column(a)) for a in AXES[:3]]
+    f_cols = [plant.input_names.index(S.F_OP.column(a)) for a in AXES[:3]]
+    C_P = Cfull[p_rows]
+    C_V = C_P @ A
+    F_op = -(K_T * C_P + R_T * C_V)
+    A_h = A + B[:, f_cols] @ F_op
+    C = np.vstack([Cfull[:n], -F_op])
+    names = tuple(S.THETA_MOT.column(k + 1) for k in range(n)) + tuple(S.F_M.column(a) for a in AXES[:3])
+    return dataclasses.replace(plant, A=A_h, B=B[:, :n], C=C, D=np.zeros((C.shape[0], n)),
+                               state_names=tuple(plant.state_names[i] for i in keep),
+                               input_names=plant.input_names[:n], output_names=names)
+
+
+@dataclass(frozen=True)
+class ImpedanceLoop:
+    """The closed loop at one wall: its poles (z plane) and, per motor, the gain margin
+    (ratio) and phase margin [deg] of the loop broken at that motor's current reference
+    with the other motors' loops closed (loop-at-a-time margins at the plant input)."""
+
+    poles: np.ndarray
+    gain_margins: tuple[float, ...]
+    phase_margins_deg: tuple[float, ...]
+
+    @property
+    def stable(self) -> bool:
+        return bool(np.max(np.abs(self.poles)) < 1.0)
+
+
+def wire(Gd: control.StateSpace, Cd: control.StateSpace) -> control.StateSpace:
+    """The closed loop: Cd's outputs drive Gd's inputs of the same names, Gd's outputs feed Cd
+    (Cd carries its own sign), by python-control's interconnect."""
+    return control.interconnect([Gd.copy(name="plant"), Cd.copy(name="controller")],
+                                inplist=[], outlist=list(Cd.output_labels), check_unused=False)
+
+
+def _margins(Gd, Cd):
+    """Loop-at-a-time margins at the plant input (:class:`ImpedanceLoop`)."""
+    G = Gd[list(Cd.input_labels), list(Cd.output_labels)]
+    Hs = Cd * G  # u -> the controller's next u (D = 0: the sampled plant is strictly proper)
+    A, B, C = Hs.A, Hs.B, Hs.C
+    gms, pms = [], []
+    for k in range(B.shape[1]):
+        o = [j for j in range(B.shape[1]) if j != k]
+        Lk = control.ss(A + B[:, o] @ C[o], B[:, [k]], -C[[k]], 0.0, Gd.dt)
+        gm, pm, *_ = control.stability_margins(Lk, method="frd")
+        gms.append(float(gm))
+        pms.append(float(pm))
+    return tuple(gms), tuple(pms)
+
+
+class WallLoop:
+    """The sampled plant with the hand and the controller's map at the operating point,
+    closed through a wall of any (K, B)."""
+
+    def __init__(self, op: OperatingPoint, plant: Plant):
+        self.op = op
+        self.cm = controller_map(op)
+        self.Gd = sampled_plant(hand_plant(op, plant), op.delay_s, len(op.plant.motors))
+        if np.any(self.Gd.D):
+            raise ValueError("the sampled plant has a direct feedthrough")
+
+    def controller(self, K: float, B: float) -> control.StateSpace:
+        return controller_ss(self.op, self.cm, *wall_gains(self.op, K, B))
+
+    def closed(self, K: float, B: float) -> control.StateSpace:
+        return wire(self.Gd, self.controller(K, B))
+
+    def radius(self, K: float, B: float) -> float:
+        return float(np.max(np.abs(np.linalg.eigvals(self.closed(K, B).A))))
+
+    def loop(self, K: float, B: float) -> ImpedanceLoop:
+        Cd = self.controller(K, B)
+        gm, pm = _margins(self.Gd, Cd)
+        return ImpedanceLoop(np.asarray(wire(self.Gd, Cd).poles()), gm, pm)
+
+    def boundary(self, B: float, rel_tol: float = 1e-4) -> float:
+        """K_max [N/m] at damping B: the first loss of stability going up in K (theory's scan
+        and bisection on the spectral radius), from 1e-6 of a 1 MN/m scale."""
+        from haptic_sim.batch.zwidth.theory import first_loss_of_stability
+        return first_loss_of_stability(lambda K: self.radius(K, B), 1e6, rel_tol)
