@@ -50,6 +50,8 @@ from .operating_point import OperatingPoint
 H = 1e-6
 #: and of the environment's law: position [m], velocity [m/s]
 H_X, H_V = 1e-7, 1e-6
+#: frequencies of the margins' grid
+MARGIN_GRID = 4000
 
 
 @dataclass(frozen=True)
@@ -216,6 +218,7 @@ class ImpedanceLoop:
     poles: np.ndarray
     gain_margins: tuple[float, ...]
     phase_margins_deg: tuple[float, ...]
+    open_loop_unstable: tuple[int, ...]  #: L_k's poles outside the unit circle
 
     @property
     def stable(self) -> bool:
@@ -230,18 +233,36 @@ def wire(Gd: control.StateSpace, Cd: control.StateSpace) -> control.StateSpace:
 
 
 def _margins(Gd, Cd):
-    """Loop-at-a-time margins at the plant input (:class:`ImpedanceLoop`)."""
+    """Loop-at-a-time margins at the plant input (:class:`ImpedanceLoop`): the return ratio
+    L_k of motor k with the other motors' loops closed, on a log grid of frequencies up to
+    Nyquist; the gain margin 1/|L_k| where its phase crosses -180 deg (the smallest), the
+    phase margin 180 deg + arg L_k where |L_k| crosses 1 (the smallest); and L_k's poles
+    outside the unit circle (with any, the margins are read against the Nyquist count)."""
     G = Gd[list(Cd.input_labels), list(Cd.output_labels)]
     Hs = Cd * G  # u -> the controller's next u (D = 0: the sampled plant is strictly proper)
-    A, B, C = Hs.A, Hs.B, Hs.C
-    gms, pms = [], []
+    A, B, C, T = Hs.A, Hs.B, Hs.C, Gd.dt
+    f = np.geomspace(1e-2, 0.5 / T, MARGIN_GRID)
+    z = np.exp(2j * np.pi * f * T)
+    out = []
     for k in range(B.shape[1]):
         o = [j for j in range(B.shape[1]) if j != k]
-        Lk = control.ss(A + B[:, o] @ C[o], B[:, [k]], -C[[k]], 0.0, Gd.dt)
-        gm, pm, *_ = control.stability_margins(Lk, method="frd")
-        gms.append(float(gm))
-        pms.append(float(pm))
-    return tuple(gms), tuple(pms)
+        Ak = A + B[:, o] @ C[o]
+        Lk = np.array([-(C[k] @ np.linalg.solve(zi * np.eye(len(Ak)) - Ak, B[:, k])) for zi in z])
+        mag, ph = np.abs(Lk), np.unwrap(np.angle(Lk))
+        gm = [1.0 / mag[i] for i in _crossings(np.mod(ph + np.pi, 2 * np.pi) - np.pi, wrap=True)]
+        pm = [np.degrees(np.mod(ph[i], 2 * np.pi) - np.pi) for i in _crossings(np.log(mag))]
+        n_unstable = int(np.sum(np.abs(np.linalg.eigvals(Ak)) > 1.0))
+        out.append((min(gm, default=np.inf), min(pm, key=abs, default=np.inf), n_unstable))
+    return tuple(zip(*out))
+
+
+def _crossings(x, wrap=False):
+    """Indices where x changes sign (a phase wrapped to (-pi, pi]: its jumps across pi)."""
+    s = np.sign(x)
+    i = np.nonzero(s[:-1] * s[1:] < 0)[0]
+    if wrap:  # a jump of the wrapped phase through +-pi, not through 0
+        i = i[np.abs(x[i] - x[i + 1]) > np.pi]
+    return i
 
 
 class WallLoop:
@@ -266,11 +287,50 @@ class WallLoop:
 
     def loop(self, K: float, B: float) -> ImpedanceLoop:
         Cd = self.controller(K, B)
-        gm, pm = _margins(self.Gd, Cd)
-        return ImpedanceLoop(np.asarray(wire(self.Gd, Cd).poles()), gm, pm)
+        return ImpedanceLoop(np.asarray(wire(self.Gd, Cd).poles()), *_margins(self.Gd, Cd))
 
     def boundary(self, B: float, rel_tol: float = 1e-4) -> float:
         """K_max [N/m] at damping B: the first loss of stability going up in K (theory's scan
         and bisection on the spectral radius), from 1e-6 of a 1 MN/m scale."""
         from haptic_sim.batch.zwidth.theory import first_loss_of_stability
         return first_loss_of_stability(lambda K: self.radius(K, B), 1e6, rel_tol)
+
+
+def report(op: OperatingPoint, plant: Plant) -> dict:
+    """The impedance loop at the scenario's own wall (JSON-ready): the wall's K, B, the poles
+    ([re, im]), the margins per motor, and the predicted K_max at the wall's B."""
+    wl = WallLoop(op, plant)
+    env = op.environment
+    K, B = env.K, env.B
+    loop = wl.loop(K, B)
+
+    def finite(x):
+        return float(x) if np.isfinite(x) else None
+
+    return {"t_s": op.t, "controller": "impedance", "K_N_per_m": K, "B_Ns_per_m": B, "stable": loop.stable,
+            "spectral_radius": float(np.max(np.abs(loop.poles))),
+            "poles": [[float(z.real), float(z.imag)] for z in loop.poles],
+            "margins": [{"input": S.I_REF.column(k + 1), "gain_margin": finite(g), "phase_margin_deg": finite(p),
+                         "open_loop_unstable_poles": u}
+                        for k, (g, p, u) in enumerate(zip(loop.gain_margins, loop.phase_margins_deg,
+                                                          loop.open_loop_unstable))],
+            "margins_note": "loop at a time: motor k's reference broken, the other motors' loops closed",
+            "K_max_N_per_m": wl.boundary(B, rel_tol=1e-6),
+            "left_out": "the resolver quantisation, the current clamps"}
+
+
+def write_report(op: OperatingPoint, plant: Plant, out) -> tuple[str, object] | None:
+    """DIR/closed_loop.json (:func:`report`) and its summary line for an impedance-controlled
+    scenario with a wall; None for another controller or environment."""
+    import json
+
+    if not isinstance(op.scenario.controller, ImpedanceControllerSpec) or not isinstance(op.environment, Wall):
+        return None
+    doc = report(op, plant)
+    (out / "closed_loop.json").write_text(json.dumps(doc, indent=2) + "\n")
+    m = ", ".join(f"{d['gain_margin']:.4g} / {d['phase_margin_deg']:.4g} deg" if d["gain_margin"] and
+                  d["phase_margin_deg"] else "-" for d in doc["margins"])
+    line = (f"closed loop (impedance controller, wall K = {doc['K_N_per_m']:.6g} N/m, B = {doc['B_Ns_per_m']:.6g} "
+            f"N s/m): {'stable' if doc['stable'] else 'unstable'}, spectral radius {doc['spectral_radius']:.6f}; "
+            f"gain / phase margins per motor input {m}; K_max = {doc['K_max_N_per_m']:.6g} N/m at this B")
+    return line, out / "closed_loop.json"

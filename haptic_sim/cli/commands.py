@@ -131,6 +131,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_linearize(args) -> int:
+    from haptic_sim.analysis import impedance_loop
     from haptic_sim.analysis.closed_loop import write_report
     from haptic_sim.analysis.linearize import format_modes, modes, plant_at, write
     from haptic_sim.analysis.operating_point import operating_point
@@ -144,7 +145,8 @@ def cmd_linearize(args) -> int:
     table = modes(plant)
     print(format_modes(plant, table))
     paths = write(plant, table, out)
-    if (loop := write_report(op, plant, out)) is not None:  # the virtual wall's sampled loop
+    loop = write_report(op, plant, out) or impedance_loop.write_report(op, plant, out)  # the sampled loop
+    if loop is not None:
         print(loop[0])
         paths.append(loop[1])
     print("wrote " + ", ".join(str(p) for p in paths))
