@@ -104,11 +104,11 @@ def controller_map(op: OperatingPoint) -> ControllerMap:
         s = w[:imp.RECORD_WORDS].view(imp.STATE)[0]
         s["deriv_z"][:ns_v] = xv.reshape(ns_v, -1)
         imp.part(w, imp.PID_Z)[0][:ns_p] = xp.reshape(ns_p, -1)
-        if estimate(s, c, theta) != kern.OK:
+        if estimate(s, c, theta, cs.variant[0]) != kern.OK:
             raise ScenarioError("--at: the estimate fails at the operating point (no assembly)")
         P, v = s["P"].copy(), s["v"].copy()
         s["F_d"] = op.environment.desired_force(P, v) if F_d is None else F_d
-        st = imp.sample_kernel(imp.TERMS_ONLY, w, c, theta, F_m)
+        st = imp.sample_kernel(imp.TERMS_ONLY, w, c, theta, F_m, *cs.variant)
         if st != kern.OK:
             raise ScenarioError(f"--at: the controller's sample fails at the operating point (code {st})")
         out = np.concatenate([s["deriv_z"][:ns_v].ravel(), imp.part(w, imp.PID_Z)[0][:ns_p].ravel(),
