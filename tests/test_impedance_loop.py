@@ -2,6 +2,8 @@
 against the DiscreteLTI blocks it contains and the simulated Z-width map."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -26,6 +28,18 @@ CONVERGED_B0 = 12897.0
 def loop():
     op = operating_point(load_scenario(SCENARIO))
     return il.WallLoop(op, plant_at(op))
+
+
+def test_report_of_the_scenarios_wall(loop, tmp_path):
+    """closed_loop.json for the scenario's wall (K = 2000 N/m, B = 0): stable, a margin per
+    motor input, its K_max that of the boundary search."""
+    line, path = il.write_report(loop.op, plant_at(loop.op), tmp_path)
+    doc = json.loads(path.read_text())
+    assert doc["controller"] == "impedance" and doc["stable"] is True and doc["K_N_per_m"] == 2000.0
+    assert doc["spectral_radius"] == pytest.approx(max(abs(complex(*z)) for z in doc["poles"]))
+    assert [m["input"] for m in doc["margins"]] == [f"i_ref_{k}_A" for k in range(1, 5)]
+    assert doc["K_max_N_per_m"] == pytest.approx(loop.boundary(0.0), rel=1e-3)
+    assert "stable" in line
 
 
 def test_lti_rows_are_the_blocks_matrices(loop):

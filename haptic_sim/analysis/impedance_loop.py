@@ -23,6 +23,13 @@ The hand is part of the continuous plant: F_op = K_T (x_ref - P) + R_T (v_ref - 
 acts on every physics step, so about the point F_op = -K_T P - R_T V with V = C_P A x (P has no
 feedthrough). The continuous plant's own force-sensor states, if any, are dropped: the loop
 reads -F_op through the sensor's discrete filter instead.
+
+The loop: the plant sampled by the loop's ZOH with its D/A and computation delays
+(:func:`.closed_loop.sampled_plant`), wired to the controller by python-control's
+``interconnect``. Its wall boundary K_max(B) is the first K where the closed loop's
+spectral radius reaches 1. Its margins are taken at the plant input, one motor at a time
+(:class:`ImpedanceLoop`). Left out with the plant's own omissions (dry friction, the
+clamps): the resolver quantisation.
 """
 from __future__ import annotations
 
@@ -321,11 +328,15 @@ def report(op: OperatingPoint, plant: Plant) -> dict:
 
 def write_report(op: OperatingPoint, plant: Plant, out) -> tuple[str, object] | None:
     """DIR/closed_loop.json (:func:`report`) and its summary line for an impedance-controlled
-    scenario with a wall; None for another controller or environment."""
+    scenario with a wall (the line alone, and no file, where the knob is outside the wall at
+    the operating point); None for another controller or environment."""
     import json
 
     if not isinstance(op.scenario.controller, ImpedanceControllerSpec) or not isinstance(op.environment, Wall):
         return None
+    if op.environment.penetration(op.P) >= 0.0:
+        return (f"closed loop: not linearised, the knob is outside the wall at t = {op.t:g} s (give --at a time "
+                "when it presses the wall)", None)
     doc = report(op, plant)
     (out / "closed_loop.json").write_text(json.dumps(doc, indent=2) + "\n")
     m = ", ".join(f"{d['gain_margin']:.4g} / {d['phase_margin_deg']:.4g} deg" if d["gain_margin"] and

@@ -148,7 +148,7 @@ def cmd_linearize(args) -> int:
     loop = write_report(op, plant, out) or impedance_loop.write_report(op, plant, out)  # the sampled loop
     if loop is not None:
         print(loop[0])
-        paths.append(loop[1])
+        paths += [loop[1]] if loop[1] is not None else []
     print("wrote " + ", ".join(str(p) for p in paths))
     return EXIT_OK
 
