@@ -63,13 +63,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     im = sub.add_parser("impedance", help="the rendered impedance Z = F_op/V at the knob, measured by a stepped "
                         "sine of the hand, against Z_d and the linear loop: DIR/impedance.json, impedance.png")
-    im.add_argument("scenario")
+    im.add_argument("scenario", nargs="?", help="scenario file (leave out with --docs)")
     im.add_argument("--axis", default="z", help="the hand's excitation axis: x, y or z (default z)")
     im.add_argument("--f-range", default="1,100", metavar="LOW,HIGH", help="frequency band, Hz (default 1,100)")
     im.add_argument("--points", type=int, default=10, help="frequencies, log-spaced (default 10)")
     im.add_argument("--amplitude", type=float, default=5e-4, help="the hand's amplitude, m (default 0.5 mm)")
     im.add_argument("--out", metavar="DIR", help="output folder (default: out/<scenario name>/impedance)")
     im.add_argument("--set", action="append", metavar="PATH=VALUE", help="override a field, e.g. environment.K=500")
+    im.add_argument("--docs", nargs="?", const=str(REPO_ROOT / "docs"), metavar="DIR",
+                    help="measure the thesis' spring and transparency cases (full controller, baseline, without "
+                    "tau_d, without tau_oss) at dt and dt/2 and write DIR/impedance.md with its plots in "
+                    "DIR/impedance/ (default docs/)")
     im.set_defaults(func=cmd_impedance)
 
     cv = sub.add_parser("converge", help="run a scenario at dt, dt/2, dt/4 and check that halving dt moves each "

@@ -157,6 +157,10 @@ def cmd_impedance(args) -> int:
     from haptic_sim.config.scenario import ScenarioError, load_scenario
     from haptic_sim.outputs.files import prepare_out_dir, safe_name
 
+    if args.docs is not None:
+        return _impedance_docs(args)
+    if args.scenario is None:
+        return bad_input("impedance: give a scenario file, or --docs to write docs/impedance.md")
     scn = load_scenario(_existing_file(args.scenario, "scenario"), args.set or ())
     try:
         low, high = (float(v) for v in args.f_range.split(","))
@@ -170,6 +174,18 @@ def cmd_impedance(args) -> int:
     prepare_out_dir(out)
     print(format_table(doc))
     print("wrote " + ", ".join(str(p) for p in write(doc, out)))
+    return EXIT_OK
+
+
+def _impedance_docs(args) -> int:
+    from haptic_sim.analysis.impedance_page import write_page
+    from haptic_sim.outputs.files import prepare_out_dir
+
+    if args.scenario is not None or args.set:
+        return bad_input("impedance --docs measures the page's own cases: leave out the scenario and --set")
+    docs = Path(args.docs)
+    prepare_out_dir(docs, "--docs")
+    print(f"wrote {write_page(docs, log=lambda msg: print(msg, file=sys.stderr))}")
     return EXIT_OK
 
 

@@ -1,0 +1,232 @@
+"""``haptic-sim impedance --docs``: docs/impedance.md and its Bode plots (docs/impedance/*.png).
+
+Each case is a thesis scenario (the spring of spring_traj1 about its start point, and
+transparency, Z_d = 0) under one controller configuration of batch/thesis_report.CONFIGS
+(the full controller, the baseline tau_f alone, and the full controller without tau_d or
+without tau_oss). Per case and frequency the stepped sine of :mod:`.impedance` runs three
+times:
+
+- at the page's dt (``DT``): the figures on the page (:func:`.impedance_report.report`);
+- at dt/2: the halving check; a frequency whose |Z| moves by ``CONVERGED_MAG`` or more, or
+  whose phase moves by ``CONVERGED_DEG`` or more, is marked not converged, with its change;
+- at half the amplitude: with the harmonic ratio (harmonics 2 and 3 of F_op over its
+  fundamental), the linearity check. A frequency is linear where the harmonic ratio is below
+  ``LINEAR_HARMONIC`` and halving the amplitude moves Z by less than ``LINEAR_HALF``
+  (relative). The summary of a case (transparency bandwidth, min Re Z, passivity, the
+  residual m, b, k fit) and its plot use the linear frequencies only; the table lists every
+  frequency and flags the others.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from haptic_sim.config.scenario import load_scenario
+from haptic_sim.outputs.files import write_text_atomic
+from haptic_sim.paths import SCENARIOS_DIR
+
+from .impedance import Excitation, Linearity, frequencies, measure_at
+from .impedance_report import desired, plot, report
+
+PAGE = "impedance.md"
+FIGURES_DIR = "impedance"
+#: the page's physics step [s] (its halving is checked), the hand's amplitude [m], the band [Hz]
+DT, AMPLITUDE_M, F_RANGE_HZ, POINTS = 1.25e-4, 2e-3, (2.0, 100.0), 8
+#: a figure is converged when halving dt moves |Z| by less than CONVERGED_MAG (relative) and
+#: the phase by less than CONVERGED_DEG
+CONVERGED_MAG, CONVERGED_DEG = 0.02, 2.0
+#: a frequency is linear below these: harmonic ratio, relative change of Z at half the amplitude
+LINEAR_HARMONIC, LINEAR_HALF = 0.05, 0.05
+CONFIG_NAMES = ("full", "baseline", "without tau_d", "without tau_oss")
+SCENARIOS = ("spring_traj1", "transparency")
+
+
+@dataclass(frozen=True)
+class Case:
+    """One page section: a scenario file, the label of its controller configuration, and the
+    --set overrides that make it."""
+
+    scenario: Path
+    config: str
+    overrides: tuple[str, ...]
+
+    @property
+    def label(self) -> str:
+        return f"{self.scenario.stem}, {self.config}"
+
+    @property
+    def slug(self) -> str:
+        return "_".join([self.scenario.stem, *"".join(c if c.isalnum() else " " for c in self.config).split()])
+
+
+def thesis_cases() -> list[Case]:
+    """SCENARIOS x CONFIG_NAMES, each configuration's blocks switched on or off explicitly."""
+    from haptic_sim.batch.thesis_report import CONFIGS
+    from haptic_sim.config.controller import CONTROLLER_BLOCKS
+
+    return [Case(SCENARIOS_DIR / "thesis" / f"{s}.yaml", c,
+                 tuple(f"{path}={'true' if block in CONFIGS[c] else 'false'}"
+                       for block, path in CONTROLLER_BLOCKS.items()))
+            for s in SCENARIOS for c in CONFIG_NAMES]
+
+
+@dataclass(frozen=True)
+class Row:
+    """One frequency of a case: Z at dt, Z_d (None: the environment has no LTI law), the
+    halving's change (|Z| relative, phase [deg]), the harmonic ratio and the half-amplitude
+    change."""
+
+    frequency_Hz: float
+    Z: complex
+    Zd: complex | None
+    halving_mag: float
+    halving_deg: float
+    harmonic_ratio: float
+    half_amplitude: float
+
+    @property
+    def linear(self) -> bool:
+        return self.harmonic_ratio < LINEAR_HARMONIC and self.half_amplitude < LINEAR_HALF
+
+    @property
+    def converged(self) -> bool:
+        return self.halving_mag < CONVERGED_MAG and abs(self.halving_deg) < CONVERGED_DEG
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    case: Case
+    rows: list[Row]
+    doc: dict | None  #: impedance_report.report over the linear rows (None: no linear row)
+
+
+def measure_case(case: Case, freqs: list[float], exc: Excitation, dt: float) -> CaseResult:
+    """The three runs per frequency (module docstring) and the report of the linear ones."""
+    scn = load_scenario(case.scenario, [*case.overrides, f"rates.dt={dt!r}"])
+    fine = load_scenario(case.scenario, [*case.overrides, f"rates.dt={dt / 2!r}"])
+    half = replace(exc, amplitude_m=exc.amplitude_m / 2)
+    rows, points = [], []
+    for f in freqs:
+        p, q, h = measure_at(scn, f, exc), measure_at(fine, f, exc), measure_at(scn, f, half)
+        points.append(p)
+        zd = desired(scn.environment, [p.frequency_Hz])
+        rows.append(Row(p.frequency_Hz, p.Z, None if zd is None else complex(zd[0]), abs(abs(q.Z) / abs(p.Z) - 1.0), float(np.angle(q.Z / p.Z, deg=True)),
+                        p.harmonic_ratio, abs(h.Z - p.Z) / abs(p.Z)))
+    keep = [(p, r) for p, r in zip(points, rows) if r.linear]
+    if not keep:
+        return CaseResult(case, rows, None)
+    mid = keep[len(keep) // 2][1]
+    lin = Linearity(mid.frequency_Hz, (exc.amplitude_m, half.amplitude_m), mid.half_amplitude)
+    return CaseResult(case, rows, report(scn, exc.axis, [p for p, _ in keep], lin))
+
+
+def _g(v, nd=4) -> str:
+    return "–" if v is None else f"{v:.{nd}g}"
+
+
+def case_section(res: CaseResult, figure: str | None) -> str:
+    """The markdown of one case: the table, its summary and its figure."""
+    lines = [f"### {res.case.label}", "",
+             "| f [Hz] | \\|Z\\| [N s/m] | phase [deg] | \\|Z_d\\| [N s/m] | dt/2: Δ\\|Z\\| | dt/2: Δphase [deg] "
+             "| harmonics | A/2: ΔZ | |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|:---|"]
+    for r in res.rows:
+        notes = [n for n, bad in (("not linear", not r.linear), ("not converged", not r.converged)) if bad]
+        lines.append(f"| {r.frequency_Hz:.4g} | {abs(r.Z):.4g} | {np.angle(r.Z, deg=True):.1f} | "
+                     f"{_g(None if r.Zd is None else abs(r.Zd))} | {100 * r.halving_mag:.2f} % | {r.halving_deg:+.2f} | "
+                     f"{100 * r.harmonic_ratio:.1f} % | {100 * r.half_amplitude:.1f} % | {', '.join(notes)} |")
+    lines.append("")
+    d = res.doc
+    if d is None:
+        lines.append("No frequency of the band is linear: no summary.")
+        return "\n".join(lines) + "\n"
+    lo, hi = min(d["frequency_Hz"]), max(d["frequency_Hz"])
+    bw = d["transparency_bandwidth_Hz"]
+    bw_text = ("– (Z_d = 0)" if d["Zd_mag_Ns_per_m"] is None or not any(d["Zd_mag_Ns_per_m"])
+               else f"{bw:.4g} Hz" if bw is not None else f"above {hi:.4g} Hz (within ±3 dB and ±30° over the band)")
+    gaps = [f"{r.frequency_Hz:.4g}" for r in res.rows if not r.linear and lo < r.frequency_Hz < hi]
+    gap_text = f", except {', '.join(gaps)} Hz" if gaps else ""
+    lines.append(f"Over the linear frequencies ({lo:.4g} to {hi:.4g} Hz{gap_text}): transparency bandwidth {bw_text}; "
+                 f"min Re Z = {d['min_real_Ns_per_m']:.4g} N s/m; passive: **{'yes' if d['passive'] else 'no'}**.")
+    if "residual_fit" in d:
+        fit = d["residual_fit"]
+        lines.append(f"Residual impedance fitted as m jω + b + k/jω: m = {fit['m_kg']:.4g} kg, "
+                     f"b = {fit['b_Ns_per_m']:.4g} N s/m, k = {fit['k_N_per_m']:.4g} N/m.")
+    if figure:
+        lines += ["", f"![{res.case.label}]({figure})"]
+    return "\n".join(lines) + "\n"
+
+
+def page_text(results: list[CaseResult], dt: float, exc: Excitation, figures: dict[str, str]) -> str:
+    rows = [r for res in results for r in res.rows]
+    lin = [r for r in rows if r.linear]
+    worst_mag = max((r.halving_mag for r in lin), default=0.0)
+    worst_deg = max((abs(r.halving_deg) for r in lin), default=0.0)
+    unconverged = [(res.case.label, r) for res in results for r in res.rows if r.linear and not r.converged]
+    nonlinear = sorted({f"{r.frequency_Hz:.3g}" for r in rows if not r.linear}, key=float)
+    head = [
+        "# Rendered impedance of the haptic interface",
+        "",
+        "Generated by `haptic-sim impedance --docs` (haptic_sim/analysis/impedance_page.py); do not edit.",
+        "",
+        "Z(jω) = F_op(jω)/V(jω) at the knob, measured by a stepped sine of the operator's hand "
+        f"(amplitude {exc.amplitude_m * 1e3:g} mm along {exc.axis}) about the scenario's start point, under the "
+        "scenario's controller and environment (haptic_sim/analysis/impedance.py; `haptic-sim impedance` for one "
+        "scenario). F_op is the hand's force on the knob (eq. 8.6): what the operator feels. Z_d is the "
+        "environment's: K/jω for the spring of spring_traj1, 0 for transparency.",
+        "",
+        "## How far the figures hold",
+        "",
+        f"- **Step**: every figure is measured at dt = {dt * 1e6:g} µs (Tc as in the scenarios) and again at "
+        f"dt = {dt * 0.5e6:g} µs. Over the linear frequencies the largest change on halving is "
+        f"{100 * worst_mag:.2f} % in |Z| and {worst_deg:.2f}° in phase (converged: below "
+        f"{100 * CONVERGED_MAG:g} % and {CONVERGED_DEG:g}°).",
+    ]
+    if unconverged:
+        head.append("  Not converged (the change on halving given in its row): "
+                    + "; ".join(f"{label} at {r.frequency_Hz:.3g} Hz" for label, r in unconverged) + ".")
+    else:
+        head.append("  Every linear figure is converged.")
+    head += [
+        f"- **Linearity**: a frequency is linear where harmonics 2 and 3 of F_op stay below "
+        f"{100 * LINEAR_HARMONIC:g} % of its fundamental and halving the amplitude moves Z by less than "
+        f"{100 * LINEAR_HALF:g} %. The summaries and the plots use the linear frequencies only; the tables "
+        "flag the others. "
+        + (f"Not linear somewhere: {', '.join(nonlinear)} Hz (the smallest velocities, where the joints' friction is the largest part of the force)."
+           if nonlinear else "Every frequency of the band is linear."),
+        "- Transparency bandwidth: the lowest frequency where |Z/Z_d| leaves ±3 dB or its phase leaves ±30°. "
+        "Passive: Re Z ≥ 0 over the linear frequencies.",
+        "- The S.L.O.T.H.'s output impedance is not on this page: its scenarios have no operator knob, and this "
+        "measurement excites the operator's hand.",
+        "",
+        "## Cases",
+        "",
+    ]
+    body = [case_section(res, figures.get(res.case.slug)) for res in results]
+    return "\n".join(head) + "\n" + "\n".join(body)
+
+
+def write_page(docs_dir: Path, cases: list[Case] | None = None, freqs: list[float] | None = None,
+               exc: Excitation | None = None, dt: float = DT, log=print) -> Path:
+    """Measure every case and write docs_dir/PAGE with its plots in docs_dir/FIGURES_DIR."""
+    exc = exc or Excitation(amplitude_m=AMPLITUDE_M)
+    cases = thesis_cases() if cases is None else cases
+    if freqs is None:
+        Tc = load_scenario(cases[0].scenario, cases[0].overrides).rates.Tc
+        freqs = frequencies(*F_RANGE_HZ, POINTS, Tc, exc.window_s)
+    results, figures = [], {}
+    fig_dir = docs_dir / FIGURES_DIR
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    for case in cases:
+        log(f"impedance: {case.label}")
+        res = measure_case(case, freqs, exc, dt)
+        results.append(res)
+        if res.doc is not None:
+            plot({**res.doc, "scenario": res.case.label}, fig_dir / f"{case.slug}.png")
+            figures[case.slug] = f"{FIGURES_DIR}/{case.slug}.png"
+    page = docs_dir / PAGE
+    write_text_atomic(page, page_text(results, dt, exc, figures))
+    return page
+
