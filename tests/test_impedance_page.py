@@ -44,3 +44,14 @@ def test_thesis_cases_switch_the_blocks():
 def test_docs_refuses_a_scenario(capsys):
     assert main(["impedance", str(SPRING), "--docs"]) == 2
     assert "--docs" in capsys.readouterr().err
+
+
+def test_sloth_target_is_the_controllers_impedance():
+    from haptic_sim.config.scenario import load_scenario
+
+    case = ip.sloth_cases()[0]
+    scn = load_scenario(case.scenario, case.overrides)
+    K, B = scn.controller.K, scn.controller.B
+    Zd = ip.target(scn, [10.0])[0]
+    assert abs(Zd - (B + K / (2j * np.pi * 10.0))) < 1e-9 * abs(Zd)
+    assert scn.controller.reference.type == "hold"

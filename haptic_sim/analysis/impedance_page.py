@@ -1,5 +1,9 @@
 """``haptic-sim impedance --docs``: docs/impedance.md and its Bode plots (docs/impedance/*.png).
 
+The S.L.O.T.H.'s output impedance: its platform is its knob, held by the same hand, under
+its Cartesian impedance controller with the reference held at home (``controller.reference``
+= hold), along x and z; its Z_d is the controller's target K/jω + B (its impedance law).
+
 Each case is a thesis scenario (the spring of spring_traj1 about its start point, and
 transparency, Z_d = 0) under one controller configuration of batch/thesis_report.CONFIGS
 (the full controller, the baseline tau_f alone, and the full controller without tau_d or
@@ -23,12 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
+from haptic_sim.config.controller import CartesianImpedanceSpec
 from haptic_sim.config.scenario import load_scenario
 from haptic_sim.outputs.files import write_text_atomic
 from haptic_sim.paths import SCENARIOS_DIR
 
 from .impedance import Excitation, Linearity, frequencies, measure_at
-from .impedance_report import desired, plot, report
+from .impedance_report import bandwidth, desired, plot, report
 
 PAGE = "impedance.md"
 FIGURES_DIR = "impedance"
@@ -51,14 +56,16 @@ class Case:
     scenario: Path
     config: str
     overrides: tuple[str, ...]
+    axis: str | None = None  #: the excitation's axis (None: z, not named in the label)
 
     @property
     def label(self) -> str:
-        return f"{self.scenario.stem}, {self.config}"
+        return f"{self.scenario.stem}, {self.config}" + (f", along {self.axis}" if self.axis else "")
 
     @property
     def slug(self) -> str:
-        return "_".join([self.scenario.stem, *"".join(c if c.isalnum() else " " for c in self.config).split()])
+        words = "".join(c if c.isalnum() else " " for c in f"{self.config} {self.axis or ''}").split()
+        return "_".join([self.scenario.stem, *words])
 
 
 def thesis_cases() -> list[Case]:
@@ -70,6 +77,20 @@ def thesis_cases() -> list[Case]:
                  tuple(f"{path}={'true' if block in CONFIGS[c] else 'false'}"
                        for block, path in CONTROLLER_BLOCKS.items()))
             for s in SCENARIOS for c in CONFIG_NAMES]
+
+
+def sloth_cases() -> list[Case]:
+    """The S.L.O.T.H. under its Cartesian impedance controller, reference held, along x and z."""
+    return [Case(SCENARIOS_DIR / "sloth" / "pick_place_cartesian_impedance.yaml", "reference held",
+                 ("controller.reference={type: hold}",), axis) for axis in ("x", "z")]
+
+
+def target(scn, freqs) -> np.ndarray | None:
+    """Z_d at freqs [Hz]: the Cartesian impedance controller's K/jω + B, else the environment's
+    (impedance_report.desired)."""
+    if isinstance(scn.controller, CartesianImpedanceSpec):
+        return scn.controller.K / (2j * np.pi * np.asarray(freqs, float)) + scn.controller.B
+    return desired(scn.environment, freqs)
 
 
 @dataclass(frozen=True)
@@ -104,6 +125,7 @@ class CaseResult:
 
 def measure_case(case: Case, freqs: list[float], exc: Excitation, dt: float) -> CaseResult:
     """The three runs per frequency (module docstring) and the report of the linear ones."""
+    exc = replace(exc, axis=case.axis or exc.axis)
     scn = load_scenario(case.scenario, [*case.overrides, f"rates.dt={dt!r}"])
     fine = load_scenario(case.scenario, [*case.overrides, f"rates.dt={dt / 2!r}"])
     half = replace(exc, amplitude_m=exc.amplitude_m / 2)
@@ -111,7 +133,7 @@ def measure_case(case: Case, freqs: list[float], exc: Excitation, dt: float) -> 
     for f in freqs:
         p, q, h = measure_at(scn, f, exc), measure_at(fine, f, exc), measure_at(scn, f, half)
         points.append(p)
-        zd = desired(scn.environment, [p.frequency_Hz])
+        zd = target(scn, [p.frequency_Hz])
         rows.append(Row(p.frequency_Hz, p.Z, None if zd is None else complex(zd[0]), abs(abs(q.Z) / abs(p.Z) - 1.0), float(np.angle(q.Z / p.Z, deg=True)),
                         p.harmonic_ratio, abs(h.Z - p.Z) / abs(p.Z)))
     keep = [(p, r) for p, r in zip(points, rows) if r.linear]
@@ -119,7 +141,12 @@ def measure_case(case: Case, freqs: list[float], exc: Excitation, dt: float) -> 
         return CaseResult(case, rows, None)
     mid = keep[len(keep) // 2][1]
     lin = Linearity(mid.frequency_Hz, (exc.amplitude_m, half.amplitude_m), mid.half_amplitude)
-    return CaseResult(case, rows, report(scn, exc.axis, [p for p, _ in keep], lin))
+    doc = report(scn, exc.axis, [p for p, _ in keep], lin)
+    if isinstance(scn.controller, CartesianImpedanceSpec):  # the controller's target, not the environment's 0
+        f, Zd = np.array(doc["frequency_Hz"]), target(scn, doc["frequency_Hz"])
+        doc.update(Zd_source="controller (K/jω + B)", Zd_mag_Ns_per_m=[float(v) for v in np.abs(Zd)], Zd_phase_deg=[float(v) for v in np.angle(Zd, deg=True)],
+                   transparency_bandwidth_Hz=bandwidth(f, np.array([p.Z for p, _ in keep]), Zd))
+    return CaseResult(case, rows, doc)
 
 
 def _g(v, nd=4) -> str:
@@ -152,7 +179,9 @@ def case_section(res: CaseResult, figure: str | None) -> str:
                  f"min Re Z = {d['min_real_Ns_per_m']:.4g} N s/m; passive: **{'yes' if d['passive'] else 'no'}**.")
     if "residual_fit" in d:
         fit = d["residual_fit"]
-        lines.append(f"Residual impedance fitted as m jω + b + k/jω: m = {fit['m_kg']:.4g} kg, "
+        what = ("Z fitted as m jω + b + k/jω (the controller's target: b = B, k = K)" if "Zd_source" in d
+                else "Residual impedance (Z_d = 0) fitted as m jω + b + k/jω")
+        lines.append(f"{what}: m = {fit['m_kg']:.4g} kg, "
                      f"b = {fit['b_Ns_per_m']:.4g} N s/m, k = {fit['k_N_per_m']:.4g} N/m.")
     if figure:
         lines += ["", f"![{res.case.label}]({figure})"]
@@ -167,15 +196,19 @@ def page_text(results: list[CaseResult], dt: float, exc: Excitation, figures: di
     unconverged = [(res.case.label, r) for res in results for r in res.rows if r.linear and not r.converged]
     nonlinear = sorted({f"{r.frequency_Hz:.3g}" for r in rows if not r.linear}, key=float)
     head = [
-        "# Rendered impedance of the haptic interface",
+        "# Rendered impedance of the haptic interface, output impedance of the S.L.O.T.H.",
         "",
         "Generated by `haptic-sim impedance --docs` (haptic_sim/analysis/impedance_page.py); do not edit.",
         "",
         "Z(jω) = F_op(jω)/V(jω) at the knob, measured by a stepped sine of the operator's hand "
-        f"(amplitude {exc.amplitude_m * 1e3:g} mm along {exc.axis}) about the scenario's start point, under the "
-        "scenario's controller and environment (haptic_sim/analysis/impedance.py; `haptic-sim impedance` for one "
-        "scenario). F_op is the hand's force on the knob (eq. 8.6): what the operator feels. Z_d is the "
-        "environment's: K/jω for the spring of spring_traj1, 0 for transparency.",
+        f"(amplitude {exc.amplitude_m * 1e3:g} mm; along z unless the case says otherwise) about the scenario's "
+        "start point, under the scenario's controller and environment (haptic_sim/analysis/impedance.py; "
+        "`haptic-sim impedance` for one scenario). F_op is the hand's force on the knob (eq. 8.6): what the "
+        "operator feels. Z_d is the environment's: K/jω for the spring of spring_traj1, 0 for transparency.",
+        "",
+        "The S.L.O.T.H.'s platform is its knob: the same hand holds it, under its Cartesian impedance controller "
+        "(scenarios/sloth/pick_place_cartesian_impedance.yaml) with the reference held at home "
+        "(`controller.reference={type: hold}`). Its Z_d is the controller's target K/jω + B.",
         "",
         "## How far the figures hold",
         "",
@@ -194,12 +227,10 @@ def page_text(results: list[CaseResult], dt: float, exc: Excitation, figures: di
         f"{100 * LINEAR_HARMONIC:g} % of its fundamental and halving the amplitude moves Z by less than "
         f"{100 * LINEAR_HALF:g} %. The summaries and the plots use the linear frequencies only; the tables "
         "flag the others. "
-        + (f"Not linear somewhere: {', '.join(nonlinear)} Hz (the smallest velocities, where the joints' friction is the largest part of the force)."
-           if nonlinear else "Every frequency of the band is linear."),
+        + (f"Not linear in some case: {', '.join(nonlinear)} Hz." if nonlinear
+           else "Every frequency of the band is linear."),
         "- Transparency bandwidth: the lowest frequency where |Z/Z_d| leaves ±3 dB or its phase leaves ±30°. "
         "Passive: Re Z ≥ 0 over the linear frequencies.",
-        "- The S.L.O.T.H.'s output impedance is not on this page: its scenarios have no operator knob, and this "
-        "measurement excites the operator's hand.",
         "",
         "## Cases",
         "",
@@ -212,7 +243,7 @@ def write_page(docs_dir: Path, cases: list[Case] | None = None, freqs: list[floa
                exc: Excitation | None = None, dt: float = DT, log=print) -> Path:
     """Measure every case and write docs_dir/PAGE with its plots in docs_dir/FIGURES_DIR."""
     exc = exc or Excitation(amplitude_m=AMPLITUDE_M)
-    cases = thesis_cases() if cases is None else cases
+    cases = [*thesis_cases(), *sloth_cases()] if cases is None else cases
     if freqs is None:
         Tc = load_scenario(cases[0].scenario, cases[0].overrides).rates.Tc
         freqs = frequencies(*F_RANGE_HZ, POINTS, Tc, exc.window_s)
