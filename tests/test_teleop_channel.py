@@ -1,7 +1,5 @@
 """The teleoperation channel (haptic_sim/teleop/channel.py, eq. C.1) and stabilisers
 (haptic_sim/teleop/stabiliser.py, eq. S.1-S.3), checked against hand computations."""
-import math
-
 import numpy as np
 import pytest
 

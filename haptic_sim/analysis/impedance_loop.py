@@ -169,7 +169,6 @@ def controller_ss(op: OperatingPoint, cm: ControllerMap, W_P, W_v) -> control.St
     M = cm.M
     r = np.cumsum([0, n_v, n_p, n, 3, 3])
     c = np.cumsum([0, n_v, n_p, n, 3, 3])
-    rows = lambda i: slice(r[i], r[i + 1])
     cols = lambda j: slice(c[j], c[j + 1])
     # F_d = W_P P + W_v v, P and v = (x, theta) rows without F_d or F_m: fold the wall in
     W = np.hstack([W_P, W_v])
