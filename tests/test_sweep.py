@@ -22,6 +22,7 @@ from haptic_sim.config.scenario import load_scenario, validate_scenario
 from haptic_sim.batch.sweep import (TIMING_COLUMNS, SweepError, expand_axes, load_results, load_sweep, plan_sweep,
                               run_sweep, Axes)
 from haptic_sim.batch.worker import run_task
+from haptic_sim.batch.sweep.backends import expected_steps, longest_first
 from serial_backend import InThisProcess
 
 DEFAULT = str(SCENARIOS_DIR / "default.yaml")
@@ -68,6 +69,17 @@ def tiny_pool2(tmp_path_factory):
 
 
 # ----------------------------------------------------------------------------- expansion
+def test_backends_hand_out_the_longest_runs_first_and_keep_ties_in_order():
+    """The longest-processing-time rule (backends.longest_first): a task's cost is its
+    physics steps, duration / rates.dt; tasks without a scenario cost 0 and go last."""
+    def task(i, duration, dt):
+        return {"run_id": i, "scenario": {"duration": duration, "rates": {"dt": dt}}}
+
+    tasks = [task(0, 1.0, 1e-3), task(1, 1.0, 2.5e-4), task(2, 2.0, 1e-3), {"run_id": 3}, task(4, 2.0, 1e-3)]
+    assert expected_steps(tasks[1]) == pytest.approx(4000.0)
+    assert [t["run_id"] for t in longest_first(tasks)] == [1, 2, 4, 0, 3]
+
+
 def test_grid_expands_in_product_order_with_lists_and_ranges():
     axes = Axes.model_validate({"grid": {"controller.Kp": [1.0, 2.0],
                                          "environment.K": {"range": {"start": 100, "stop": 300, "num": 3}}}})

@@ -17,6 +17,24 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def expected_steps(task: dict) -> float:
+    """The physics steps a task's run takes, duration / rates.dt of its resolved scenario
+    (0 for a task without one): the estimate of its cost that :func:`longest_first` orders by."""
+    scn = task.get("scenario")
+    try:
+        return float(scn["duration"]) / float(scn["rates"]["dt"])
+    except (TypeError, KeyError, ValueError, ZeroDivisionError):
+        return 0.0
+
+
+def longest_first(tasks: list[dict]) -> list[dict]:
+    """The tasks in the order a backend hands them out: the longest first (the classic
+    longest-processing-time rule), so that the workers finish together instead of one
+    running the last long run alone; ties keep their order. Every run is independent of
+    the others, so the order changes when a row arrives, never what it holds."""
+    return sorted(tasks, key=expected_steps, reverse=True)
+
+
 def _crash_row(task: dict, why: str) -> dict:
     return {"run_id": task["run_id"], "values": task["values"], "status": "failed", "reason": why,
             "metrics": {}, "run_wall_time_s": None}
@@ -104,7 +122,7 @@ class ProcessPoolBackend:
         from concurrent.futures.process import BrokenProcessPool
 
         self.start()
-        queue, suspects = deque(tasks), deque()
+        queue, suspects = deque(longest_first(tasks)), deque()
         inflight: dict = {}
 
         def submit(task) -> bool:
@@ -237,7 +255,7 @@ class DaskBackend:
 
         self.start()
         futures = {}
-        for task in tasks:
+        for task in longest_first(tasks):
             futures[self.client.submit(self.task_fn, task, pure=False, key=f"haptic-sim-run-{task['run_id']}-"
                                        f"{os.urandom(4).hex()}")] = task
         for fut in as_completed(list(futures)):
