@@ -20,7 +20,7 @@ from haptic_sim import cli
 from haptic_sim.paths import REPO_ROOT, SCENARIOS_DIR
 from haptic_sim.config.scenario import load_scenario, validate_scenario
 from haptic_sim.batch.sweep import (TIMING_COLUMNS, SweepError, expand_axes, load_results, load_sweep, plan_sweep,
-                              run_sweep, Axes)
+                              read_rows, run_sweep, run_sweeps, Axes)
 from haptic_sim.batch.worker import run_task
 from haptic_sim.batch.sweep.backends import expected_steps, longest_first
 from serial_backend import InThisProcess
@@ -69,6 +69,29 @@ def tiny_pool2(tmp_path_factory):
 
 
 # ----------------------------------------------------------------------------- expansion
+def test_sweeps_run_as_one_batch_share_a_common_run_and_keep_their_own_tables(tmp_path):
+    """run_sweeps: two sweeps in one batch; the run both contain (same resolved scenario,
+    same id) runs once, with its row and files in both folders; each table has its own runs."""
+    calls = []
+
+    def counted(task):
+        calls.append(task["run_id"])
+        return run_task(task)
+
+    a = {**TINY, "axes": {"grid": {"controller.Kp": [1.0, 2.0]}}}
+    b = {**TINY, "axes": {"grid": {"controller.Kp": [2.0, 3.0]}}}
+    outs = run_sweeps([(plan_sweep(a), tmp_path / "a", True), (plan_sweep(b), tmp_path / "b", True)],
+                      backend=InThisProcess(task_fn=counted), progress=False, log=quiet)
+    assert [o.ran for o in outs] == [2, 2] and all(o.counts == {"ok": 2} for o in outs)
+    assert len(calls) == len(set(calls)) == 3
+    shared = set(read_rows(tmp_path / "a")) & set(read_rows(tmp_path / "b"))
+    assert len(shared) == 1
+    rid = shared.pop()
+    assert (tmp_path / "a" / "runs" / rid / "metrics.json").is_file()
+    assert (tmp_path / "b" / "runs" / rid / "metrics.json").is_file()
+    assert len(load_results(tmp_path / "a")) == len(load_results(tmp_path / "b")) == 2
+
+
 def test_backends_hand_out_the_longest_runs_first_and_keep_ties_in_order():
     """The longest-processing-time rule (backends.longest_first): a task's cost is its
     physics steps, duration / rates.dt; tasks without a scenario cost 0 and go last."""

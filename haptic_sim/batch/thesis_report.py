@@ -73,53 +73,49 @@ def _config_of(values: dict) -> str:
     return next(c for c, blocks in CONFIGS.items() if blocks == on)
 
 
+#: the sweeps of a thesis scenario (folder, configurations, with files): the full controller with
+#: its files (the page shows its report.png), the ablations and the baseline without
+THESIS_GROUPS = (("full", ["full"], True), ("ablations", [c for c in CONFIGS if c != "full"], False))
+
+
 def run_configurations(runs_dir: Path, overrides=(), workers: int | None = None, resume: bool = False,
                        scenarios=None) -> dict[str, dict[str, dict]]:
     """{scenario: {configuration: row}} for the six thesis scenarios (rows as
-    :func:`haptic_sim.batch.sweep.read_rows` gives them: status, reason, flat metrics); each run's
-    files (report.png, metrics.json, timeseries.parquet) under RUNS_DIR/<scenario>/runs/<id>/.
+    :func:`haptic_sim.batch.sweep.read_rows` gives them: status, reason, flat metrics); the
+    full controller's files (report.png, metrics.json, timeseries.parquet) under
+    RUNS_DIR/<scenario>/full/runs/<id>/. Every sweep (a scenario's groups of configurations,
+    the block scenarios) goes to the pool in one batch (run_sweeps), so the workers stay busy.
 
     A row is keyed by its resolved scenario, not by the code that ran it, so earlier rows are
     removed first unless ``resume`` (continue an interrupted report of the same code).
     ``scenarios``: a subset of the scenario names (default: all six)."""
-    from haptic_sim.batch.sweep import ProcessPoolBackend
+    from haptic_sim.batch.sweep import ProcessPoolBackend, SweepError, plan_sweep, read_rows, run_sweeps
 
+    cases = [(path.stem, path.stem, path, THESIS_GROUPS) for path in sorted((SCENARIOS_DIR / "thesis").glob("*.yaml"))
+             if scenarios is None or path.stem in scenarios]
+    cases += [(f"block:{name}", f"block_{name}", SCENARIOS_DIR / file, (("pair", ["full", f"without {block}"], False),))
+              for name, file, block, _ in BLOCK_CASES if scenarios is None or name in scenarios]
+    sweeps, owners = [], []
+    for out_key, key, path, groups in cases:
+        if not resume:
+            shutil.rmtree(runs_dir / key, ignore_errors=True)
+        for folder, configs, artifacts in groups:
+            try:
+                plan = plan_sweep(_sweep_spec(path, list(overrides), configs), source=str(path))
+            except SweepError as exc:
+                raise ScenarioError(str(exc)) from None
+            sweeps.append((plan, runs_dir / key / folder, artifacts))
+            owners.append(out_key)
     backend = ProcessPoolBackend(workers)
-    out: dict[str, dict[str, dict]] = {}
-    # the full controller with its files (the page shows its report.png), the others without
-    groups = ((["full"], True), ([c for c in CONFIGS if c != "full"], False))
     try:
-        for path in sorted((SCENARIOS_DIR / "thesis").glob("*.yaml")):
-            if scenarios is not None and path.stem not in scenarios:
-                continue
-            out[path.stem] = _run_groups(path, path.stem, groups, runs_dir, overrides, backend, resume)
-        for name, file, block, _ in BLOCK_CASES:
-            if scenarios is not None and name not in scenarios:
-                continue
-            out[f"block:{name}"] = _run_groups(SCENARIOS_DIR / file, f"block_{name}",
-                                               ((["full", f"without {block}"], False),), runs_dir, overrides,
-                                               backend, resume)
+        run_sweeps(sweeps, backend=backend, progress=False, log=lambda msg: None)
     finally:
         backend.close()
-    return out
-
-
-def _run_groups(path: Path, key: str, groups, runs_dir: Path, overrides, backend, resume: bool) -> dict[str, dict]:
-    """{configuration: row} of one scenario file, each group of configurations one sweep."""
-    from haptic_sim.batch.sweep import SweepError, plan_sweep, read_rows, run_sweep
-
-    if not resume:
-        shutil.rmtree(runs_dir / key, ignore_errors=True)
-    by_config = {}
-    for configs, artifacts in groups:
-        try:
-            plan = plan_sweep(_sweep_spec(path, list(overrides), configs), source=str(path))
-        except SweepError as exc:
-            raise ScenarioError(str(exc)) from None
-        run_sweep(plan, runs_dir / key, backend=backend, artifacts=artifacts, progress=False, log=lambda msg: None)
-        rows = read_rows(runs_dir / key)
-        by_config.update({_config_of(rows[r.run_id]["values"]): rows[r.run_id] for r in plan.runs})
-    return {c: by_config[c] for c in CONFIGS if c in by_config}
+    out: dict[str, dict[str, dict]] = {}
+    for (plan, folder, _), key in zip(sweeps, owners):
+        rows = read_rows(folder)
+        out.setdefault(key, {}).update({_config_of(rows[r.run_id]["values"]): rows[r.run_id] for r in plan.runs})
+    return {key: {c: by_config[c] for c in CONFIGS if c in by_config} for key, by_config in out.items()}
 
 
 def _margin_of(task) -> dict:
@@ -318,7 +314,7 @@ def build_results(out_md: Path, runs_dir: Path = DEFAULT_RUNS, overrides=(), wor
     fig_dir.mkdir(parents=True, exist_ok=True)
     full = {name: by_config["full"] for name, by_config in runs.items()}
     for name, row in full.items():
-        shutil.copyfile(runs_dir / name / "runs" / row["run_id"] / "report.png", fig_dir / f"{name}.png")
+        shutil.copyfile(runs_dir / name / "full" / "runs" / row["run_id"] / "report.png", fig_dir / f"{name}.png")
     lines = [
         "# Results: the thesis' ch. 8 scenarios",
         "",

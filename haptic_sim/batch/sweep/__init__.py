@@ -49,7 +49,7 @@ ids), ``store`` (row files, the table, the lock), ``backends`` (process pool, Da
 """
 from haptic_sim.batch.sweep.backends import DASK_LOCAL_CONFIG, DaskBackend, ProcessPoolBackend, default_workers
 from haptic_sim.batch.sweep.plan import PlannedRun, SweepPlan, expand_axes, load_sweep, plan_sweep, run_id_of
-from haptic_sim.batch.sweep.run import SweepOutcome, run_sweep
+from haptic_sim.batch.sweep.run import SweepOutcome, run_sweep, run_sweeps
 from haptic_sim.batch.sweep.spec import (ID_COLUMN, RESERVED_COLUMNS, STATUS_COLUMNS, TIMING_COLUMNS, Axes, Bounds,
                                          GridAxis, RangeSpec, SampleSpec, SweepError, SweepSpec, sweep_json_schema)
 from haptic_sim.batch.sweep.store import (LOCK_FILE, PLAN_FILE, ROWS_DIR, RUNS_DIR, TABLE_FILE, load_results, read_plan,
@@ -58,7 +58,7 @@ from haptic_sim.batch.sweep.store import (LOCK_FILE, PLAN_FILE, ROWS_DIR, RUNS_D
 __all__ = [
     "DASK_LOCAL_CONFIG", "DaskBackend", "ProcessPoolBackend", "default_workers",
     "PlannedRun", "SweepPlan", "expand_axes", "load_sweep", "plan_sweep", "run_id_of",
-    "SweepOutcome", "run_sweep",
+    "SweepOutcome", "run_sweep", "run_sweeps",
     "ID_COLUMN", "RESERVED_COLUMNS", "STATUS_COLUMNS", "TIMING_COLUMNS", "Axes", "Bounds", "GridAxis", "RangeSpec",
     "SampleSpec", "SweepError", "SweepSpec", "sweep_json_schema",
     "LOCK_FILE", "PLAN_FILE", "ROWS_DIR", "RUNS_DIR", "TABLE_FILE", "load_results", "read_plan", "read_rows",
