@@ -130,8 +130,8 @@ def G2_of(w4: float, w4_min: float, w4_max: float) -> float:
     return x * x * (3.0 - 2.0 * x)
 
 
-# the scalar gains the compiled core reads, in this order (G1 = -1: from the spectrum)
-_GAINS = ("f_cambio", "G1", "w4_min", "w4_max", "k1", "k2", "alpha", "k01", "k02", "k_molla", "r_smorz",
+#: the scalar gains the compiled core reads, in this order (G1 = -1: from the spectrum)
+GAINS = ("f_cambio", "G1", "w4_min", "w4_max", "k1", "k2", "alpha", "k01", "k02", "k_molla", "r_smorz",
           "theta_m_bar", "k03", "D_n", "qdd0_max", "theta_m_lo", "theta_m_hi", "range_band", "theta_1_lo",
           "theta_1_hi", "theta_1_band", "k_range", "ict_h", "configuration", "G3_held")
 #: G3 held by the method (``InternalMotionSpec.method``): 7 the ICT branch alone, 8 the torque
@@ -140,12 +140,12 @@ G3_HELD = {7: 0.0, 8: 1.0, 9: -1.0}
 
 
 def gain_vector(g: InternalMotionSpec) -> np.ndarray:
-    values = {**{f: getattr(g, f) for f in _GAINS if hasattr(g, f)},
+    values = {**{f: getattr(g, f) for f in GAINS if hasattr(g, f)},
               "G1": -1.0 if g.G1 is None else g.G1, "theta_m_lo": g.theta_m_range[0], "theta_m_hi": g.theta_m_range[1],
               "theta_1_lo": g.theta_1_range[0], "theta_1_hi": g.theta_1_range[1],
               "configuration": 1.0 if g.torque_gradient == "configuration" else 0.0,
               "G3_held": G3_HELD[getattr(g, "method", 9)]}
-    return np.array([float(values[f]) for f in _GAINS])
+    return np.array([float(values[f]) for f in GAINS])
 
 
 @njit
@@ -288,7 +288,7 @@ def tau_n(m, force, sp, gv, c, w, Qn, sig):
     """Q_n of eq. 8.27 (joint side) into Qn, the signals into sig; returns a status code.
 
     m: the :class:`Motion`, force the force-sensor reading [N] (on the operator's hand); sp
-    the :class:`Spectrum`; gv the gains (_GAINS), c the device's constants; w the
+    the :class:`Spectrum`; gv the gains (GAINS), c the device's constants; w the
     :class:`Work` arrays."""
     q, qdd, J, a, F_ext = m.q, m.qdd, m.J, w.a, w.F_ext
     # end-effector acceleration d/dt (J q_dot) = J q_ddot + dJ/dt q_dot and its spectrum (4.67-4.72)
@@ -320,7 +320,7 @@ class InternalMotionControl:
     signal_names = (S.G1.column(), S.G2.column(), S.G3.column(), *S.FBAR.columns(), S.ICT_CTRL.column(),
                     S.QDD0_M.column(), S.NU_M.column())
     #: its fields of the impedance controller's state record: (name, shape)
-    FIELDS = (("im_gv", len(_GAINS)), ("im_spectrum_par", 2), ("im_a", 3), ("im_F_ext", 3), ("im_n", 4),
+    FIELDS = (("im_gv", len(GAINS)), ("im_spectrum_par", 2), ("im_a", 3), ("im_F_ext", 3), ("im_n", 4),
               ("im_fbar", 3), ("im_Qn", 4), ("im_sig", len(signal_names)))
 
     def __init__(self, gains: InternalMotionSpec, Tc: float, params: HapticInterfaceParams = DEFAULT):

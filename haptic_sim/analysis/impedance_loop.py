@@ -5,16 +5,19 @@ operator's hand and the virtual wall.
 The controller's state at the operating point is the run's own (its state words): one
 sample of it, ``estimator.estimate`` then ``sample_kernel`` from F_d, is a map
 
-    (x_v, x_p, theta_mot, F_m, F_d) -> (x_v+, x_p+, i_ref, P, v)
+    (x_v, x_p, x_e, theta_mot, F_m, F_d) -> (x_v+, x_p+, x_e+, i_ref, P, v)
 
-with x_v the velocity filter's states (eq. 8.30-8.33, 2 per joint) and x_p the impedance
-PID's (eq. 8.3, one per I or D term and force axis). It is differentiated by central
-differences about the point: exact in the LTI blocks (their rows are the DiscreteLTI
-matrices, kron'ed over the channels; tests/test_impedance_loop.py checks it), to the
-differences' error in the rest (the kinematics q(theta), P(q), J(q), the gravity torques
-T^-1 Q_g(q), J(q)^T (PID + F_d) and the null-space PD). The resolver quantisation is left
-out (it is not differentiable; its step 2 pi / 2^bits rad is far below the amplitudes of a
-wall's oscillation). The environment is a static gain of (P, v): the law's derivatives at
+with x_v the velocity filter's states (eq. 8.30-8.33, 2 per joint), x_p the impedance
+PID's (eq. 8.3, one per I or D term and force axis) and x_e those of the other blocks
+switched on (the disturbance observer's filters and held torque; tau_d's and tau_n's
+acceleration filter lumps into x_v). :mod:`.controller_words` differentiates it by central
+differences about the point over every word of the state and picks the states from the
+map: exact in the LTI blocks (their rows are the DiscreteLTI matrices, kron'ed over the
+channels; tests/test_impedance_loop.py checks it), to the differences' error in the rest
+(the kinematics q(theta), P(q), J(q), the gravity torques T^-1 Q_g(q), J(q)^T (PID + F_d),
+the null-space PD, the dynamics terms of tau_d, tau_oss and tau_n). The resolver
+quantisation is left out (it is not differentiable; its step 2 pi / 2^bits rad is far below
+the amplitudes of a wall's oscillation). The environment is a static gain of (P, v): the law's derivatives at
 the estimated P, v (a wall: F_d = (-K s - B v_n) n inside it, so dF_d = -n n^T (K dP + B dv)).
 The force sensor's discrete filter (engine/sensors.py, DiscreteLTI.lowpass1) sits at the
 controller's force input, on F_raw = -F_op.
@@ -42,9 +45,6 @@ import numpy as np
 from haptic_sim import signals as S
 from haptic_sim.config.controller import ImpedanceControllerSpec
 from haptic_sim.config.scenario import ScenarioError
-from haptic_sim.controllers import impedance as imp
-from haptic_sim.controllers.estimator import estimate
-from haptic_sim.devices.haptic_interface import kernels as kern
 from haptic_sim.engine.environments import Wall
 from haptic_sim.engine.lti import DiscreteLTI
 from haptic_sim.signals import AXES
@@ -53,9 +53,7 @@ from .closed_loop import sampled_plant
 from .linearize import Plant
 from .operating_point import OperatingPoint
 
-#: central-difference steps: the LTI states and readings [rad, N, state units]
-H = 1e-6
-#: and of the environment's law: position [m], velocity [m/s]
+#: central-difference steps of the environment's law: position [m], velocity [m/s]
 H_X, H_V = 1e-7, 1e-6
 #: frequencies of the margins' grid
 MARGIN_GRID = 4000
@@ -73,70 +71,26 @@ class ControllerMap:
     F_d0: np.ndarray
     P0: np.ndarray
     v0: np.ndarray
+    n_e: int = 0  #: the other blocks' states (after x_p)
+    state_names: tuple[str, ...] = ()  #: the state words' names (controller_words.word_names)
 
 
 def _check(op: OperatingPoint):
     if not isinstance(op.scenario.controller, ImpedanceControllerSpec):
         raise ScenarioError(f"controller: the impedance loop is linearised for the impedance controller "
                             f"(got {op.scenario.controller.type!r})")
-    spec = op.scenario.controller
-    off = [n for n, on in (("disturbance_observer", spec.disturbance_observer),
-                           ("internal_motion", spec.internal_motion),
-                           ("inverse_dynamics", spec.inverse_dynamics)) if on]
-    if off:
-        raise ScenarioError(f"controller.{off[0]}: the linearised impedance loop covers tau_f, the gravity "
-                            "compensation and the null-space PD; set it to false")
     if op.controller is None or op.controller.compiled() is None:
         raise ScenarioError("environment: the impedance loop is linearised for an environment with a compiled "
                             "law (a wall, a spring); choose one of those")
 
 
 def controller_map(op: OperatingPoint) -> ControllerMap:
-    """The controller's sample at the operating point, differentiated (module docstring)."""
+    """The controller's sample at the operating point, differentiated over its state words
+    (:mod:`.controller_words`)."""
     _check(op)
-    cs = op.controller.compiled()
-    words0, c = cs.words.copy(), cs.c
-    rec0 = words0[:imp.RECORD_WORDS].view(imp.STATE)[0]
-    n_mot = rec0["q"].size
-    ns_v = rec0["deriv_z"].shape[0] - 1
-    pid_z0 = imp.part(words0, imp.PID_Z)[0]
-    ns_p = pid_z0.shape[0] - 1
-    theta0 = np.asarray(op.data.qpos[op.plant.motor_joints.qpos_adr] * op.plant.motor_joints.scale, float)
-    F_m0 = -np.asarray(op.F_op, float)
-    xv0 = rec0["deriv_z"][:ns_v].ravel().copy()
-    xp0 = pid_z0[:ns_p].ravel().copy()
+    from .controller_words import controller_map as over_words
 
-    def sample(xv, xp, theta, F_m, F_d=None):
-        w = words0.copy()
-        s = w[:imp.RECORD_WORDS].view(imp.STATE)[0]
-        s["deriv_z"][:ns_v] = xv.reshape(ns_v, -1)
-        imp.part(w, imp.PID_Z)[0][:ns_p] = xp.reshape(ns_p, -1)
-        if estimate(s, c, theta, cs.variant[0]) != kern.OK:
-            raise ScenarioError("--at: the estimate fails at the operating point (no assembly)")
-        P, v = s["P"].copy(), s["v"].copy()
-        s["F_d"] = op.environment.desired_force(P, v) if F_d is None else F_d
-        st = imp.sample_kernel(imp.TERMS_ONLY, w, c, theta, F_m, *cs.variant)
-        if st != kern.OK:
-            raise ScenarioError(f"--at: the controller's sample fails at the operating point (code {st})")
-        out = np.concatenate([s["deriv_z"][:ns_v].ravel(), imp.part(w, imp.PID_Z)[0][:ns_p].ravel(),
-                              s["i_ref"][:n_mot], P, v])
-        return out, s["F_d"].copy()
-
-    _, F_d0 = sample(xv0, xp0, theta0, F_m0)
-    x0 = np.concatenate([xv0, xp0, theta0, F_m0, F_d0])
-    cuts = np.cumsum([xv0.size, xp0.size, n_mot, 3])
-
-    def f(x):
-        xv, xp, th, fm, fd = np.split(x, cuts)
-        return sample(xv, xp, th, fm, fd)[0]
-
-    M = np.empty((f(x0).size, x0.size))
-    for j in range(x0.size):
-        e = np.zeros_like(x0)
-        e[j] = H * max(1.0, abs(x0[j]))
-        M[:, j] = (f(x0 + e) - f(x0 - e)) / (2 * e[j])
-    y0 = f(x0)
-    return ControllerMap(M, xv0.size, xp0.size, n_mot, F_d0, y0[-6:-3], y0[-3:])
+    return over_words(op)
 
 
 def environment_gains(law, P, v) -> tuple[np.ndarray, np.ndarray]:
@@ -165,7 +119,7 @@ def wall_gains(op: OperatingPoint, K: float, B: float) -> tuple[np.ndarray, np.n
 def controller_ss(op: OperatingPoint, cm: ControllerMap, W_P, W_v) -> control.StateSpace:
     """The discrete controller over Tc: inputs theta_mot and F_raw = -F_op (named as F_m:
     the sensor's filter is inside), output i_ref; states (sensor filter, x_v, x_p)."""
-    n_v, n_p, n = cm.n_v, cm.n_p, cm.n_mot
+    n_v, n_p, n = cm.n_v, cm.n_p + cm.n_e, cm.n_mot  # x_p and the other blocks' states after x_v
     M = cm.M
     r = np.cumsum([0, n_v, n_p, n, 3, 3])
     c = np.cumsum([0, n_v, n_p, n, 3, 3])
