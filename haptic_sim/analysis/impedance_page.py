@@ -19,6 +19,13 @@ times:
   (relative). The summary of a case (transparency bandwidth, min Re Z, passivity, the
   residual m, b, k fit) and its plot use the linear frequencies only; the table lists every
   frequency and flags the others.
+
+The linear prediction (impedance_report.prediction: for the haptic interface the plant and
+the controller, every block of eq. 8.2 the case switches on, linearised at the held hand's
+point) is given per frequency, from the operating points at dt and at dt/2 (its halving
+check), and compared with the measurement extrapolated to dt -> 0, 2 Z(dt/2) - Z(dt): the
+semi-implicit Euler integrator's error in Z is first order in dt (each halving halves the
+change), and the linear model's plant is continuous.
 """
 from __future__ import annotations
 
@@ -33,7 +40,7 @@ from haptic_sim.outputs.files import write_text_atomic
 from haptic_sim.paths import SCENARIOS_DIR
 
 from .impedance import Excitation, Linearity, frequencies, measure_at
-from .impedance_report import bandwidth, desired, plot, report
+from .impedance_report import bandwidth, desired, plot, prediction, report
 
 PAGE = "impedance.md"
 FIGURES_DIR = "impedance"
@@ -44,6 +51,9 @@ DT, AMPLITUDE_M, F_RANGE_HZ, POINTS = 1.25e-4, 2e-3, (2.0, 100.0), 8
 CONVERGED_MAG, CONVERGED_DEG = 0.02, 2.0
 #: a frequency is linear below these: harmonic ratio, relative change of Z at half the amplitude
 LINEAR_HARMONIC, LINEAR_HALF = 0.05, 0.05
+#: the prediction's agreement is also given where halving the amplitude moves Z by less than
+#: this: the linear plant has no dry friction, whose share of the measured Z that change bounds
+WELL_LINEAR = 0.01
 CONFIG_NAMES = ("full", "baseline", "without tau_d", "without tau_oss")
 SCENARIOS = ("spring_traj1", "transparency")
 
@@ -95,17 +105,47 @@ def target(scn, freqs) -> np.ndarray | None:
 
 @dataclass(frozen=True)
 class Row:
-    """One frequency of a case: Z at dt, Z_d (None: the environment has no LTI law), the
-    halving's change (|Z| relative, phase [deg]), the harmonic ratio and the half-amplitude
-    change."""
+    """One frequency of a case: Z at dt and at dt/2, Z_d (None: the environment has no LTI
+    law), the halving's change (|Z| relative, phase [deg]), the harmonic ratio and the
+    half-amplitude change, the prediction from the points at dt and dt/2 (None: none)."""
 
     frequency_Hz: float
     Z: complex
+    Z_fine: complex
     Zd: complex | None
-    halving_mag: float
-    halving_deg: float
     harmonic_ratio: float
     half_amplitude: float
+    Zp: complex | None = None
+    Zp_fine: complex | None = None
+
+    @property
+    def halving_mag(self) -> float:
+        return abs(abs(self.Z_fine) / abs(self.Z) - 1.0)
+
+    @property
+    def halving_deg(self) -> float:
+        return float(np.angle(self.Z_fine / self.Z, deg=True))
+
+    @property
+    def extrapolated(self) -> complex:
+        """Z at dt -> 0 from the first-order error (module docstring)."""
+        return 2.0 * self.Z_fine - self.Z
+
+    @property
+    def prediction_error(self) -> tuple[float, float] | None:
+        """The prediction against the extrapolated Z: |Zp|/|Z| - 1 and the phase of Zp/Z [deg]."""
+        if self.Zp is None:
+            return None
+        r = self.Zp / self.extrapolated
+        return abs(r) - 1.0, float(np.angle(r, deg=True))
+
+    @property
+    def prediction_halving(self) -> tuple[float, float] | None:
+        """The prediction's change from the point at dt to the point at dt/2 (|Z| relative, deg)."""
+        if self.Zp is None or self.Zp_fine is None:
+            return None
+        r = self.Zp_fine / self.Zp
+        return abs(abs(r) - 1.0), float(np.angle(r, deg=True))
 
     @property
     def linear(self) -> bool:
@@ -121,6 +161,7 @@ class CaseResult:
     case: Case
     rows: list[Row]
     doc: dict | None  #: impedance_report.report over the linear rows (None: no linear row)
+    predicted_note: str | None = None  #: why there is no prediction
 
 
 def measure_case(case: Case, freqs: list[float], exc: Excitation, dt: float) -> CaseResult:
@@ -134,19 +175,26 @@ def measure_case(case: Case, freqs: list[float], exc: Excitation, dt: float) -> 
         p, q, h = measure_at(scn, f, exc), measure_at(fine, f, exc), measure_at(scn, f, half)
         points.append(p)
         zd = target(scn, [p.frequency_Hz])
-        rows.append(Row(p.frequency_Hz, p.Z, None if zd is None else complex(zd[0]), abs(abs(q.Z) / abs(p.Z) - 1.0), float(np.angle(q.Z / p.Z, deg=True)),
-                        p.harmonic_ratio, abs(h.Z - p.Z) / abs(p.Z)))
+        rows.append(Row(p.frequency_Hz, p.Z, q.Z, None if zd is None else complex(zd[0]), p.harmonic_ratio,
+                        abs(h.Z - p.Z) / abs(p.Z)))
+    f_grid = [r.frequency_Hz for r in rows]
+    Zp, note = prediction(scn, f_grid, exc.axis)
+    if Zp is not None:
+        Zp_fine, _ = prediction(fine, f_grid, exc.axis)
+        rows = [replace(r, Zp=complex(a), Zp_fine=None if Zp_fine is None else complex(b))
+                for r, a, b in zip(rows, Zp, Zp if Zp_fine is None else Zp_fine)]
     keep = [(p, r) for p, r in zip(points, rows) if r.linear]
     if not keep:
-        return CaseResult(case, rows, None)
+        return CaseResult(case, rows, None, note)
     mid = keep[len(keep) // 2][1]
     lin = Linearity(mid.frequency_Hz, (exc.amplitude_m, half.amplitude_m), mid.half_amplitude)
-    doc = report(scn, exc.axis, [p for p, _ in keep], lin)
+    doc = report(scn, exc.axis, [p for p, _ in keep], lin,
+                 (None if Zp is None else np.array([r.Zp for _, r in keep]), note))
     if isinstance(scn.controller, CartesianImpedanceSpec):  # the controller's target, not the environment's 0
         f, Zd = np.array(doc["frequency_Hz"]), target(scn, doc["frequency_Hz"])
         doc.update(Zd_source="controller (K/jω + B)", Zd_mag_Ns_per_m=[float(v) for v in np.abs(Zd)], Zd_phase_deg=[float(v) for v in np.angle(Zd, deg=True)],
                    transparency_bandwidth_Hz=bandwidth(f, np.array([p.Z for p, _ in keep]), Zd))
-    return CaseResult(case, rows, doc)
+    return CaseResult(case, rows, doc, note)
 
 
 def _g(v, nd=4) -> str:
@@ -156,14 +204,18 @@ def _g(v, nd=4) -> str:
 def case_section(res: CaseResult, figure: str | None) -> str:
     """The markdown of one case: the table, its summary and its figure."""
     lines = [f"### {res.case.label}", "",
-             "| f [Hz] | \\|Z\\| [N s/m] | phase [deg] | \\|Z_d\\| [N s/m] | dt/2: Δ\\|Z\\| | dt/2: Δphase [deg] "
-             "| harmonics | A/2: ΔZ | |",
-             "|---:|---:|---:|---:|---:|---:|---:|---:|:---|"]
+             "| f [Hz] | \\|Z\\| [N s/m] | phase [deg] | \\|Z_d\\| [N s/m] | predicted \\|Z\\| | predicted phase "
+             "| dt/2: Δ\\|Z\\| | dt/2: Δphase [deg] | harmonics | A/2: ΔZ | |",
+             "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|:---|"]
     for r in res.rows:
         notes = [n for n, bad in (("not linear", not r.linear), ("not converged", not r.converged)) if bad]
+        zp = ("– | –" if r.Zp is None else f"{abs(r.Zp):.4g} | {np.angle(r.Zp, deg=True):.1f}")
         lines.append(f"| {r.frequency_Hz:.4g} | {abs(r.Z):.4g} | {np.angle(r.Z, deg=True):.1f} | "
-                     f"{_g(None if r.Zd is None else abs(r.Zd))} | {100 * r.halving_mag:.2f} % | {r.halving_deg:+.2f} | "
-                     f"{100 * r.harmonic_ratio:.1f} % | {100 * r.half_amplitude:.1f} % | {', '.join(notes)} |")
+                     f"{_g(None if r.Zd is None else abs(r.Zd))} | {zp} | {100 * r.halving_mag:.2f} % | "
+                     f"{r.halving_deg:+.2f} | {100 * r.harmonic_ratio:.1f} % | {100 * r.half_amplitude:.1f} % | "
+                     f"{', '.join(notes)} |")
+    lines.append("")
+    lines.append(prediction_text(res) + "")
     lines.append("")
     d = res.doc
     if d is None:
@@ -188,6 +240,34 @@ def case_section(res: CaseResult, figure: str | None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _worst(rows, key) -> tuple[float, float]:
+    """The largest |relative| and |phase| of key(row) over rows that have it."""
+    vals = [key(r) for r in rows if key(r) is not None]
+    return max((abs(m) for m, _ in vals), default=0.0), max((abs(d) for _, d in vals), default=0.0)
+
+
+def prediction_agreement(rows) -> str:
+    """The prediction's worst agreement with the extrapolated measurement over the linear rows
+    that have one, and over those where halving the amplitude moves Z by less than WELL_LINEAR."""
+    lin = [r for r in rows if r.linear and r.Zp is not None]
+    em, ed = _worst(lin, lambda r: r.prediction_error)
+    wm, wd = _worst([r for r in lin if r.half_amplitude < WELL_LINEAR], lambda r: r.prediction_error)
+    return (f"within {100 * em:.2f} % in |Z| and {ed:.2f}° in phase ({100 * wm:.2f} % and {wd:.2f}° where halving "
+            f"the amplitude moves Z by less than {100 * WELL_LINEAR:g} %)")
+
+
+def prediction_text(res: CaseResult) -> str:
+    """A case's line on its prediction: its agreement with the extrapolated measurement, and
+    its own change on halving dt."""
+    lin = [r for r in res.rows if r.linear and r.Zp is not None]
+    if not lin:
+        return f"Prediction: none ({res.predicted_note})." if res.predicted_note else "Prediction: none."
+    hm, hd = _worst(lin, lambda r: r.prediction_halving)
+    return (f"Prediction against the measurement extrapolated in dt (2 Z(dt/2) − Z(dt)), over the linear "
+            f"frequencies: {prediction_agreement(lin)}; the operating point at dt/2 moves it by at most "
+            f"{100 * hm:.3f} % and {hd:.3f}°.")
+
+
 def page_text(results: list[CaseResult], dt: float, exc: Excitation, figures: dict[str, str]) -> str:
     rows = [r for res in results for r in res.rows]
     lin = [r for r in rows if r.linear]
@@ -195,6 +275,7 @@ def page_text(results: list[CaseResult], dt: float, exc: Excitation, figures: di
     worst_deg = max((abs(r.halving_deg) for r in lin), default=0.0)
     unconverged = [(res.case.label, r) for res in results for r in res.rows if r.linear and not r.converged]
     nonlinear = sorted({f"{r.frequency_Hz:.3g}" for r in rows if not r.linear}, key=float)
+    phm, phd = _worst(lin, lambda r: r.prediction_halving)
     head = [
         "# Rendered impedance of the haptic interface, output impedance of the S.L.O.T.H.",
         "",
@@ -231,6 +312,14 @@ def page_text(results: list[CaseResult], dt: float, exc: Excitation, figures: di
            else "Every frequency of the band is linear."),
         "- Transparency bandwidth: the lowest frequency where |Z/Z_d| leaves ±3 dB or its phase leaves ±30°. "
         "Passive: Re Z ≥ 0 over the linear frequencies.",
+        "- **Prediction**: the linear sampled-data loop's Z (haptic_sim/analysis/impedance_prediction.py): the "
+        "plant and the controller, every block of eq. 8.2 the case switches on (analysis/controller_words.py), "
+        "linearised with the hand held at the start point after the excitation's start-up, at dt and again at "
+        "dt/2. It is compared with the measurement extrapolated to dt → 0, 2 Z(dt/2) − Z(dt) (the integrator's "
+        "error in Z is first order in dt; the linear plant is continuous). Over the linear frequencies of every "
+        f"predicted case: {prediction_agreement(lin)}; halving dt moves the prediction by at most "
+        f"{100 * phm:.3f} % and {phd:.3f}°. The linear plant has no dry friction: where the measurement depends "
+        "on the amplitude, the prediction is its small-amplitude limit.",
         "",
         "## Cases",
         "",

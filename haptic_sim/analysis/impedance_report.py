@@ -12,8 +12,10 @@ DIR/impedance.json and DIR/impedance.png (``haptic-sim impedance``).
       Z = F_op / (jω P) = 1 / (jω (G_PF + G_Pi c G_θF / (1 - c G_θi))),
 
   the fundamental of the sampled-data loop; its aliases (at k/T ± f) feed back through the
-  mass' admittance, O(K / (m (2π/T)²)) of the spring's term. Other controllers: no
-  prediction (null).
+  mass' admittance, O(K / (m (2π/T)²)) of the spring's term. The haptic interface's
+  impedance controller, every block of eq. 8.2 switched on or off: the same loop in three
+  axes with the hand (:mod:`.impedance_prediction`). Other controllers, or a point whose
+  linearisation is refused: no prediction (null, and ``predicted_note`` says why).
 - transparency_bandwidth_Hz: the lowest frequency where |Z/Z_d| leaves ±3 dB or the phase of
   Z/Z_d leaves ±30° (null: it stays within over the band, or there is no Z_d ≠ 0).
 - Z_d = 0: the residual impedance fitted as m jω + b + k/jω (least squares over Re and Im).
@@ -26,7 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from haptic_sim import signals as S
-from haptic_sim.config.controller import VirtualWallSpec
+from haptic_sim.config.controller import ImpedanceControllerSpec, VirtualWallSpec
+from haptic_sim.config.scenario import ScenarioError
 
 from .impedance import Linearity, Point
 
@@ -51,7 +54,11 @@ def desired(environment, freqs) -> np.ndarray | None:
 
 def predicted(scn, freqs, axis: str) -> np.ndarray | None:
     """The linear sampled-data loop's Z along axis at freqs [Hz] (module docstring), or None for a
-    controller other than virtual_wall."""
+    controller other than virtual_wall and impedance; a refused linearisation is a ScenarioError."""
+    if isinstance(scn.controller, ImpedanceControllerSpec):
+        from .impedance_prediction import predicted_impedance
+
+        return predicted_impedance(scn, freqs, axis)
     if not isinstance(scn.controller, VirtualWallSpec):
         return None
     import control
@@ -79,6 +86,16 @@ def predicted(scn, freqs, axis: str) -> np.ndarray | None:
     return np.array(out)
 
 
+def prediction(scn, freqs, axis: str) -> tuple[np.ndarray | None, str | None]:
+    """:func:`predicted`, or (None, the reason) where the linearisation is refused or the
+    controller has none."""
+    try:
+        Z = predicted(scn, freqs, axis)
+    except ScenarioError as exc:
+        return None, f"not predicted: {exc}"
+    return Z, None if Z is not None else f"not predicted: no linearisation of the {scn.controller.type} controller"
+
+
 def bandwidth(freqs, Z, Zd) -> float | None:
     """transparency_bandwidth_Hz (module docstring)."""
     if Zd is None or not np.all(np.abs(Zd) > 0):
@@ -101,15 +118,18 @@ def _mag_phase(Z):
     return (None, None) if Z is None else ([float(v) for v in np.abs(Z)], [float(v) for v in np.angle(Z, deg=True)])
 
 
-def report(scn, axis: str, points: list[Point], lin: Linearity) -> dict:
-    """The JSON document of DIR/impedance.json."""
+def report(scn, axis: str, points: list[Point], lin: Linearity, precomputed=None) -> dict:
+    """The JSON document of DIR/impedance.json; ``precomputed``: :func:`prediction`'s answer at
+    the points' frequencies, where the caller has it."""
     f = np.array([p.frequency_Hz for p in points])
     Z = np.array([p.Z for p in points])
-    Zd, Zp = desired(scn.environment, f), predicted(scn, f, axis)
+    Zp, note = prediction(scn, f, axis) if precomputed is None else precomputed
+    Zd = desired(scn.environment, f)
     (zm, zp), (dm, dp), (pm, pp) = _mag_phase(Z), _mag_phase(Zd), _mag_phase(Zp)
     doc = {"scenario": scn.name, "axis": axis, "force": "F_op (the hand's force on the knob, eq. 8.6)",
            "frequency_Hz": [float(v) for v in f], "Z_mag_Ns_per_m": zm, "Z_phase_deg": zp,
            "Zd_mag_Ns_per_m": dm, "Zd_phase_deg": dp, "predicted_mag_Ns_per_m": pm, "predicted_phase_deg": pp,
+           "predicted_note": note,
            "transparency_bandwidth_Hz": bandwidth(f, Z, Zd), "min_real_Ns_per_m": float(Z.real.min()),
            "passive": bool(Z.real.min() >= 0.0),
            "harmonic_ratio": [float(p.harmonic_ratio) for p in points],
@@ -163,6 +183,8 @@ def format_table(doc: dict) -> str:
     lines.append(f"passive: {doc['passive']} (min Re Z = {doc['min_real_Ns_per_m']:.4g} N s/m); transparency "
                  f"bandwidth: {doc['transparency_bandwidth_Hz']} Hz; linearity at {lin['frequency_Hz']:.4g} Hz: "
                  f"half the amplitude moves Z by {100 * lin['relative_difference']:.3g} %")
+    if doc.get("predicted_note"):
+        lines.append(doc["predicted_note"])
     if "residual_fit" in doc:
         r = doc["residual_fit"]
         lines.append(f"residual: m = {r['m_kg']:.4g} kg, b = {r['b_Ns_per_m']:.4g} N s/m, k = {r['k_N_per_m']:.4g} N/m")
