@@ -5,7 +5,9 @@
   <custom>
     <text name="haptic_sim.device" data="haptic_interface" />
   </custom>
-  <option timestep="0.0005" integrator="implicitfast" solver="Newton" iterations="50" tolerance="1e-10" />
+  <option timestep="0.0005" integrator="implicitfast" solver="Newton" iterations="50" tolerance="1e-10">
+    <flag contact="disable" island="disable" />
+  </option>
   <default>
     <equality solref="0.001 1.0" solimp="0.9999 0.99999 0.0001 0.5 2.0" />
     <geom contype="0" conaffinity="0" group="2" density="0" />

@@ -39,6 +39,10 @@ EQ_SOLIMP = (0.9999, 0.99999, 1e-4, 0.5, 2)
 #: into its stop and through the dead point; 2 ms keeps it within a few tenths of a degree
 LIMIT_SOLREF = (2e-3, 1.0)
 LIMIT_SOLIMP = (0.95, 0.99, 1e-3, 0.5, 2)
+#: MuJoCo stages the model has no use for, skipped (the trajectory is the same to the bit):
+#: collision (no geom collides: contype = conaffinity = 0) and the constraint-island search
+#: (the closed chains couple every dof into one island)
+DISABLED = ("contact", "island")
 #: pin friction defaults (§8.1.3; Fig. 8.10 with the thesis' values is lost): a
 #: miniature ball-bearing pin, Coulomb 2 mN m and viscous 0.5 mN m s/rad per hinge
 PIN_FRICTIONLOSS = 2e-3
@@ -90,7 +94,7 @@ def build(p: HapticInterfaceParams = DEFAULT) -> ET.ElementTree:
     _sub(root, "compiler", angle="radian", autolimits="true")
     custom = _sub(root, "custom")
     _sub(custom, "text", name="haptic_sim.device", data="haptic_interface")
-    _sub(
+    option = _sub(
         root,
         "option",
         timestep=f(TIMESTEP),
@@ -99,6 +103,7 @@ def build(p: HapticInterfaceParams = DEFAULT) -> ET.ElementTree:
         iterations="50",
         tolerance="1e-10",
     )
+    _sub(option, "flag", **{name: "disable" for name in DISABLED})
     default = _sub(root, "default")
     _sub(default, "equality", solref=f(EQ_SOLREF), solimp=f(EQ_SOLIMP))
     _sub(default, "geom", contype="0", conaffinity="0", group="2", density="0")
