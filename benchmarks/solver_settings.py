@@ -15,7 +15,10 @@ inputs replayed through the candidate give the shipped trajectory to the bit (a 
 is skipped without changing the result) or the largest qpos difference at the end of that
 open-loop replay (the plant is open-loop unstable: a measure of difference, not of error).
 
-Run: python benchmarks/solver_settings.py haptic_interface [--scenario S] [--full-controller]
+``--parts``: instead, where a step's time goes: µs of each stage of mj_forward, called
+repeatedly on the shipped model at the scenario's initial state (best of 7 runs of 2000).
+
+Run: python benchmarks/solver_settings.py haptic_interface [--scenario S] [--full-controller] [--parts]
      python benchmarks/solver_settings.py sloth
 """
 from __future__ import annotations
@@ -140,14 +143,51 @@ def same_as_shipped(model, data, shipped_inputs) -> str:
     return "same"
 
 
+#: the stages of mj_forward timed by --parts: parts of mj_fwdPosition that allocate nothing (the
+#: rest of it, collision and making the constraint rows, fills the arena: called alone again
+#: and again it would overflow), mj_fwdPosition whole, then the later phases
+STAGES = ("kinematics", "comPos", "tendon", "crb", "factorM", "fwdPosition", "fwdVelocity", "fwdActuation",
+          "fwdAcceleration", "fwdConstraint", "forward", "step")
+
+
+def stage_costs(model, data, calls: int = 2000, repeats: int = 7) -> dict[str, float]:
+    """Best µs per call of each of STAGES on the current state (restored before each call of
+    mj_step, whose cost is net of the restore)."""
+    state = np.empty(mujoco.mj_stateSize(model, STATE))
+    mujoco.mj_getState(model, data, state, STATE)
+    mujoco.mj_forward(model, data)
+
+    def best(f) -> float:
+        out = np.inf
+        for _ in range(repeats):
+            t0 = time.thread_time()
+            for _ in range(calls):
+                f(model, data)
+            out = min(out, (time.thread_time() - t0) / calls * 1e6)
+        return out
+
+    restore = lambda m, d: mujoco.mj_setState(m, d, state, STATE)  # noqa: E731
+    costs = {name: best(getattr(mujoco, f"mj_{name}")) for name in STAGES if name != "step"}
+    costs["step"] = best(lambda m, d: (restore(m, d), mujoco.mj_step(m, d))) - best(restore)
+    return costs
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("device", choices=sorted(CANDIDATES))
     ap.add_argument("--scenario", help="default: " + ", ".join(f"{k}: {v}" for k, v in SCENARIOS.items()))
     ap.add_argument("--full-controller", action="store_true")
     ap.add_argument("--repeats", type=int, default=21)
+    ap.add_argument("--parts", action="store_true", help="where a step's time goes (the shipped model)")
     a = ap.parse_args()
     overrides = list(full_controller_overrides()) if a.full_controller else []
+    if a.parts:
+        scn = load_scenario(a.scenario or SCENARIOS[a.device], overrides)
+        pl = build_plant(scn)
+        print(f"{a.device}: nv {pl.model.nv}, bodies {pl.model.nbody}, rows {pl.data.nefc}, MuJoCo {mujoco.__version__}")
+        for name, us in stage_costs(pl.model, pl.data).items():
+            print(f"  mj_{name:16s} {us:7.2f} us")
+        return
     candidates = {"shipped": None, **CANDIDATES[a.device]}
     runs = {}
     with tempfile.TemporaryDirectory() as tmp:
