@@ -29,10 +29,12 @@ lightly damped mode survives. The LTI blocks enter exactly (their rows are the D
 matrices); the kinematics, the dynamics terms, the observer's model torques and tau_n to
 the differences' error.
 
-Not differentiable, and checked at the point (:func:`check_smooth`): the current clamp,
-tau_n's saturation of s_0 at qdd0_max and its range keeping. A clamp or saturation
-held deep on one side is linear there (the saturated value is a constant); at its corner
-the linearisation is refused, naming the field. The spectrum's window index (an integer) is
+Not differentiable, and checked at the point (:func:`check_clamp`, :func:`check_smooth`): the
+current clamp, refused where a reference is at or beyond it (the sample is differentiated
+with it switched off, its derivative inside); tau_n's saturation of s_0 at qdd0_max, refused
+at its corner and linear held deep on one side (the saturated s_0 is a constant there: with
+the default gains the self-motion runs at its capped rate for seconds, so this is where
+tau_n is); its range keeping, refused within a band of an end. The spectrum's window index (an integer) is
 not differentiated, and a point where the spectrum's centroid reaches i_ref (its circular
 buffer and its refresh make the sample's map depend on the sample's index) is refused.
 """
@@ -105,11 +107,14 @@ def _discrete_words(words) -> np.ndarray:
     return np.array(out, dtype=int)
 
 
-def sampler(op):
+def sampler(op, clamped: bool = True):
     """The sample as a function of (words, theta_mot, F_m, F_d) -> words+ on copies, and the
-    point: the run's words, the unquantised motor angles, F_m = -F_op, and F_d at the estimate."""
+    point: the run's words (``clamped`` False: the current clamp switched off), the unquantised
+    motor angles, F_m = -F_op, and F_d at the estimate."""
     cs = op.controller.compiled()
     words0, c, variant = cs.words.copy(), cs.c, cs.variant
+    if not clamped:
+        words0[:imp.RECORD_WORDS].view(imp.STATE)[0]["clamp"] = 0.0
 
     def sample(w, theta, F_m, F_d=None):
         w = w.copy()
@@ -145,9 +150,11 @@ def jacobian(op) -> WordJacobian:
     DISCRETE_FIELDS and DISCRETE_PARTS left out: their columns are zero). A column's step
     starts at H max(1, |x|) and shrinks until the differences at h and h/2 agree: a state
     whose word is small but whose output gain is large (a filter's canonical states) would
-    otherwise drive the sample through its clamps. A column that never agrees is kept as
-    ``rough`` (refused by :func:`check_smooth` where it is a state's or a reading's)."""
-    sample, w0, theta0, F_m0, F_d0 = sampler(op)
+    otherwise drive the sample through its saturations. A column that never agrees is kept as
+    ``rough`` (refused by :func:`check_smooth` where it is a state's or a reading's). The
+    current clamp is switched off: it is checked off its corner at the point
+    (:func:`check_clamp`), where its derivative is the identity."""
+    sample, w0, theta0, F_m0, F_d0 = sampler(op, clamped=False)
     n_w, n_mot = w0.size, theta0.size
     u0 = np.concatenate([theta0, F_m0, F_d0])
     x0 = np.concatenate([w0, u0])
@@ -253,6 +260,21 @@ def _relabel(keys) -> np.ndarray:
     return out
 
 
+def check_clamp(op) -> None:
+    """Refuse a point where a current reference is at or beyond its clamp (ScenarioError
+    naming --at and the motor's field)."""
+    sample, w0, theta0, F_m0, F_d0 = sampler(op)
+    rec = sample(w0, theta0, F_m0, F_d0)[:imp.RECORD_WORDS].view(imp.STATE)[0]
+    if rec["clamp"] == 0.0:
+        return
+    for k, (tau, Kt, i_max) in enumerate(zip(rec["tau"], rec["Kt"], rec["i_max"])):
+        if abs(tau / Kt) >= i_max * (1.0 - CORNER_MARGIN):
+            motor = "kollmorgen_1514" if k == 3 else "kollmorgen_1214"
+            raise ScenarioError(f"--at: a current reference is at its clamp at the operating point (motor {k + 1}, "
+                                f"actuators.{motor}.i_peak); the loop is not linear there (give a time when the "
+                                "currents are inside their limits)")
+
+
 def check_smooth(op, wj: WordJacobian, kept_names) -> None:
     """Refuse the linearisation at a corner of a clamp or saturation (module docstring), or
     where the spectrum's words are states; ScenarioError naming the field."""
@@ -264,14 +286,6 @@ def check_smooth(op, wj: WordJacobian, kept_names) -> None:
         raise ScenarioError(f"--at: the controller's sample is not differentiable in {what} at the operating "
                             "point (its central differences do not converge; give --at another time)")
     rec1 = wj.w1[:imp.RECORD_WORDS].view(imp.STATE)[0]
-    if rec1["clamp"] != 0.0:
-        tau, i_max = rec1["tau"] / rec1["Kt"], rec1["i_max"]
-        for k in range(len(i_max)):
-            if abs(abs(tau[k]) / i_max[k] - 1.0) < CORNER_MARGIN:
-                motor = "kollmorgen_1514" if k == 3 else "kollmorgen_1214"
-                raise ScenarioError(f"actuators.{motor}.i_peak: motor {k + 1}'s current reference is at its clamp "
-                                    f"at the operating point; the clamp is not linearisable there (give --at a "
-                                    "time away from it)")
     if any(n.startswith("sp_") for n in kept_names):
         raise ScenarioError("controller.internal_motion_params.G1: the acceleration spectrum's centroid reaches "
                             "tau_n at the operating point (s_0 below qdd0_max, G1 from the spectrum); its "
@@ -314,6 +328,7 @@ def controller_map(op):
     first state."""
     from .impedance_loop import ControllerMap
 
+    check_clamp(op)
     wj = jacobian(op)
     names = word_names(wj.w0)
     idx = states(wj)

@@ -15,9 +15,10 @@ differences about the point over every word of the state and picks the states fr
 map: exact in the LTI blocks (their rows are the DiscreteLTI matrices, kron'ed over the
 channels; tests/test_impedance_loop.py checks it), to the differences' error in the rest
 (the kinematics q(theta), P(q), J(q), the gravity torques T^-1 Q_g(q), J(q)^T (PID + F_d),
-the null-space PD, the dynamics terms of tau_d, tau_oss and tau_n). The resolver
-quantisation is left out (it is not differentiable; its step 2 pi / 2^bits rad is far below
-the amplitudes of a wall's oscillation). The environment is a static gain of (P, v): the law's derivatives at
+the null-space PD, the dynamics terms of tau_d, tau_oss and tau_n), with the current clamp
+switched off (an operating point at the clamp is refused). The resolver quantisation is left
+out (it is not differentiable; its step 2 pi / 2^bits rad is far below the amplitudes of a
+wall's oscillation). The environment is a static gain of (P, v): the law's derivatives at
 the estimated P, v (a wall: F_d = (-K s - B v_n) n inside it, so dF_d = -n n^T (K dP + B dv)).
 The force sensor's discrete filter (engine/sensors.py, DiscreteLTI.lowpass1) sits at the
 controller's force input, on F_raw = -F_op.
