@@ -205,7 +205,7 @@ def states(wj: WordJacobian) -> np.ndarray:
     J, n_w = wj.J, wj.w0.size
     A = J[:, :n_w].tocoo()
     off = A.row != A.col
-    diag = np.zeros(n_w)
+    diag = np.ones(n_w)  # a word with no diagonal entry neither reads nor writes itself
     diag[A.row[~off]] = A.data[~off]
     not_unit = np.abs(diag - 1.0) > 1e-6  # x+ = a x with a != 1 reads and writes x
     read = np.zeros(n_w, bool)
