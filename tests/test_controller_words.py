@@ -149,3 +149,11 @@ def test_refused_at_the_corner_of_s0s_saturation(full_op):
             cw.controller_map(full_op)
     finally:
         rec["im_gv"][cw.GAIN_INDEX["qdd0_max"]] = keep
+
+
+def test_refused_where_the_spectrum_schedules_tau_n():
+    """At 0.3 s the spectrum's window still holds the start-up: s_0 is below its saturation and
+    G1 follows the centroid, so the spectrum's circular window reaches i_ref; refused, naming G1."""
+    op = operating_point(held(load_scenario(SPRING, full_controller_overrides())), 0.3)
+    with pytest.raises(ScenarioError, match="internal_motion_params.G1"):
+        cw.controller_map(op)

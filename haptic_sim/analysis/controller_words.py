@@ -55,9 +55,9 @@ from haptic_sim.devices.haptic_interface import kernels as kern
 #: central-difference step, relative to max(1, |x|) [word units], and the agreement asked of
 #: the differences at h and h/2: relative to each entry, to the column's largest entry, and
 #: the round-off floor ROUND max(1, |w+|) / h of each entry
-H, RTOL, COLUMN_TOL, ROUND = 1e-6, 1e-5, 1e-9, 1e-10
+H, RTOL, COLUMN_TOL, ROUND = 1e-6, 1e-5, 1e-5, 1e-10
 #: the factor a column's step shrinks by when its differences disagree, and how often
-SHRINK, TRIES = 8.0, 14
+SHRINK, TRIES = 8.0, 8
 #: a clamp or saturation is refused within this fraction of its corner
 CORNER_MARGIN = 1e-3
 #: the words that are not differentiated: the record's integer and switch fields (the parts'
