@@ -24,19 +24,23 @@ states are then chosen from the map itself (a structural selection, :func:`state
   the same states; their difference is an uncontrollable mode of the filter's poles).
 
 A structural selection rather than a numerical minimal realisation: every state kept is a
-named word of a block (the report counts them per block), and no tolerance decides which
-lightly damped mode survives. The LTI blocks enter exactly (their rows are the DiscreteLTI
+named word of a block (:func:`block_of` names it), and no tolerance decides which lightly
+damped mode survives. The LTI blocks enter exactly (their rows are the DiscreteLTI
 matrices); the kinematics, the dynamics terms, the observer's model torques and tau_n to
-the differences' error.
+the differences' error (tau_n's s_0, where it is not saturated, carries the round-off of
+the ICT's closed-form eigenvalues on the z axis: entries below COLUMN_TOL of their column's
+largest are not asked to converge).
 
-Not differentiable, and checked at the point (:func:`check_clamp`, :func:`check_smooth`): the
-current clamp, refused where a reference is at or beyond it (the sample is differentiated
-with it switched off, its derivative inside); tau_n's saturation of s_0 at qdd0_max, refused
-at its corner and linear held deep on one side (the saturated s_0 is a constant there: with
-the default gains the self-motion runs at its capped rate for seconds, so this is where
-tau_n is); its range keeping, refused within a band of an end. The spectrum's window index (an integer) is
-not differentiated, and a point where the spectrum's centroid reaches i_ref (its circular
-buffer and its refresh make the sample's map depend on the sample's index) is refused.
+Not differentiable, and checked at the point (:func:`check_clamp`, :func:`check_smooth`):
+- the current clamp, refused where a reference is at or beyond it (the sample is
+  differentiated with it switched off: its derivative inside);
+- tau_n's saturation of s_0 at qdd0_max, refused at its corner and linear held deep on one
+  side (the saturated s_0 is a constant there: with the default gains the self-motion runs
+  at its capped rate for seconds, so this is where tau_n is);
+- tau_n's range keeping, refused within a band of an end of a range;
+- the spectrum: its window index (an integer) is not differentiated, and a point where its
+  centroid reaches i_ref (its circular buffer and its refresh make the sample's map depend
+  on the sample's index) is refused.
 """
 from __future__ import annotations
 
@@ -241,15 +245,20 @@ def lump(A: np.ndarray, B: np.ndarray, x0: np.ndarray) -> np.ndarray:
     """The classes of exactly lumpable states (module docstring): equal at the point, the same
     input rows, the same row sums over every class (partition refinement); a class label per
     state, each class labelled by its first state."""
-    key = [tuple(np.round(np.concatenate([[x0[i]], B[i]]), 12)) for i in range(len(x0))]
+    key = [_digits(np.concatenate([[x0[i]], B[i]]), 12) for i in range(len(x0))]
     labels = _relabel(key)
     while True:
         sums = np.zeros((len(x0), labels.max() + 1))
         np.add.at(sums.T, labels, A.T)
-        new = _relabel([(labels[i], *np.round(sums[i], 10)) for i in range(len(x0))])
+        new = _relabel([(labels[i], *_digits(sums[i], 10)) for i in range(len(x0))])
         if np.array_equal(new, labels):
             return labels
         labels = new
+
+
+def _digits(values, n: int) -> tuple:
+    """values to n significant digits (equal to the differences' error compare equal)."""
+    return tuple(float(f"{v:.{n}g}") for v in values)
 
 
 def _relabel(keys) -> np.ndarray:
@@ -341,12 +350,12 @@ def controller_map(op):
     group = lambda prefix: [k for k, r in enumerate(reps) if names[idx[r]].startswith(prefix)]
     v, p = group("deriv_z"), group("pid_z")
     order = v + p + [k for k in range(len(reps)) if k not in v and k not in p]
-    S = np.zeros((len(idx), len(reps)))  # lumped state k -> its members
-    S[np.arange(len(idx)), labels] = 1.0
-    S = S[:, order]
+    members = np.zeros((len(idx), len(reps)))  # lumped state k -> its members
+    members[np.arange(len(idx)), labels] = 1.0
+    members = members[:, order]
     R = idx[reps[order]]  # the representatives' words
-    top = np.hstack([J[R][:, idx].toarray() @ S, J[R][:, n_w:].toarray()])
-    bottom = np.hstack([J[out][:, idx].toarray() @ S, J[out][:, n_w:].toarray()])
+    top = np.hstack([J[R][:, idx].toarray() @ members, J[R][:, n_w:].toarray()])
+    bottom = np.hstack([J[out][:, idx].toarray() @ members, J[out][:, n_w:].toarray()])
     rec1 = wj.w1[:imp.RECORD_WORDS].view(imp.STATE)[0]
     return ControllerMap(np.vstack([top, bottom]), len(v), len(p), wj.n_mot, rec1["F_d"].copy(), rec1["P"].copy(),
                          rec1["v"].copy(), n_e=len(order) - len(v) - len(p),
