@@ -1,5 +1,6 @@
 """The haptic interface's impedance loop linearised (haptic_sim.analysis.impedance_loop)
-against the DiscreteLTI blocks it contains and the simulated Z-width map."""
+against the DiscreteLTI blocks it contains, the nonlinear loop it linearises and the
+simulated Z-width map."""
 from __future__ import annotations
 
 import json
@@ -7,11 +8,15 @@ import json
 import numpy as np
 import pytest
 
+from haptic_sim import mujoco_log
 from haptic_sim.analysis import impedance_loop as il
 from haptic_sim.analysis.linearize import plant_at
+from haptic_sim.analysis.manifold import Manifold
 from haptic_sim.analysis.operating_point import operating_point
 from haptic_sim.config.scenario import load_scenario
+from haptic_sim.cosim import CoSimulation
 from haptic_sim.engine.lti import DiscreteLTI
+from haptic_sim.loop_parts import build_controller
 
 SCENARIO = "scenarios/zwidth/haptic_interface_wall.yaml"
 
@@ -75,3 +80,78 @@ def test_boundary_within_5_percent_of_the_map(loop, B):
 
 def test_boundary_at_b0_meets_the_dt_converged_map(loop):
     assert loop.boundary(0.0) == pytest.approx(CONVERGED_B0, rel=0.01)
+
+
+#: the loop at Tc = 2 ms with a plant that is linear to the last digits the check reads: no
+#: pin friction, 24-bit resolvers
+LINEAR_PLANT = ["rates.Tc=0.002", "rates.dt=1.25e-4", "device.overrides.frictionloss=0", "sensors.resolver_bits=24"]
+KICK_MOTOR, KICK_RAD_PER_S, KICK_SAMPLES = 3, 0.01, 25
+
+
+def _loop_run(scn, k0, kick):
+    """The nonlinear loop to sample k0, then (kick) motor KICK_MOTOR's shaft speed raised by
+    KICK_RAD_PER_S on the constraint manifold, then KICK_SAMPLES samples: the readings
+    (theta_mot, F_m), the commands i_ref, the motor angles after each sample's period."""
+    with mujoco_log.captured() as warnings:
+        sim = CoSimulation(scn, build_controller, warnings=warnings)
+        while sim.k < k0:
+            assert sim.check()
+            sim.control()
+            sim.advance()
+        mot = sim.pl.motor_joints
+        if kick:
+            mf = Manifold(sim.pl.model, sim.data, mot.dof_adr)
+            dv = np.zeros(len(mf.independent))
+            dv[KICK_MOTOR] = KICK_RAD_PER_S
+            sim.data.qvel[:] += mf.velocity(sim.data.qpos.copy(), dv)
+        rows = []
+        for _ in range(KICK_SAMPLES):
+            assert sim.check()
+            r = sim.sample()
+            sim.control()
+            rows.append(np.concatenate([r.theta_mot, r.force, sim.i_hold]))
+            sim.advance()
+            rows[-1] = np.concatenate([rows[-1], mot.scale * sim.data.qpos[mot.qpos_adr]])
+    return np.array(rows)
+
+
+@pytest.fixture(scope="module")
+def kicked():
+    """(WallLoop, the kicked run minus the unkicked one) at t = 0.2 s of LINEAR_PLANT."""
+    scn = load_scenario(SCENARIO, LINEAR_PLANT)
+    op = operating_point(scn)
+    k0 = int(round(op.t / op.Tc))
+    return il.WallLoop(op, plant_at(op)), _loop_run(scn, k0, True) - _loop_run(scn, k0, False)
+
+
+def test_linear_controller_gives_the_loops_commands(kicked):
+    """The linearised controller, fed the readings of the nonlinear loop kicked at the
+    operating point, computes the loop's own current references: its map is the derivative
+    of the sample (a difference step that reached the current clamp would clip it)."""
+    loop, d = kicked
+    env = loop.op.environment
+    Cd = loop.controller(env.K, env.B)
+    x, u = np.zeros(Cd.nstates), []
+    for row in d:
+        u.append(Cd.C @ x + Cd.D @ row[:7])
+        x = Cd.A @ x + Cd.B @ row[:7]
+    u_run = d[:, 7:11]
+    assert np.max(np.abs(np.array(u) - u_run)) < 5e-3 * np.max(np.abs(u_run))
+
+
+def test_linear_closed_loop_follows_the_kicked_loop(kicked):
+    """The linear closed loop's free response from the kick follows the nonlinear loop's
+    motor angles within 2 % of their peak over 50 ms."""
+    loop, d = kicked
+    env = loop.op.environment
+    cl = loop.closed(env.K, env.B)
+    x = np.zeros(cl.nstates)
+    x[4 + KICK_MOTOR] = KICK_RAD_PER_S  # the plant's states start (q_I, v_I) with the motor shafts
+    C = np.hstack([loop.Gd.C[:4], np.zeros((4, cl.nstates - loop.Gd.nstates))])
+    theta = []
+    for _ in d:
+        x = cl.A @ x
+        theta.append(C @ x)
+    theta_run = d[:, 11:15]
+    err = np.max(np.abs(np.array(theta) - theta_run), axis=0) / np.max(np.abs(theta_run), axis=0)
+    assert np.all(err < 0.02), err

@@ -12,7 +12,11 @@ PID's (eq. 8.3, one per I or D term and force axis). It is differentiated by cen
 differences about the point: exact in the LTI blocks (their rows are the DiscreteLTI
 matrices, kron'ed over the channels; tests/test_impedance_loop.py checks it), to the
 differences' error in the rest (the kinematics q(theta), P(q), J(q), the gravity torques
-T^-1 Q_g(q), J(q)^T (PID + F_d) and the null-space PD). The resolver quantisation is left
+T^-1 Q_g(q), J(q)^T (PID + F_d) and the null-space PD). The sample is differentiated with its
+current clamp switched off, as the plant's clamps are left out: the velocity filter's states
+are small numbers that reach i_ref through large gains, so a difference step would take the
+perturbed reference to its clamp and clip the derivative (an operating point at the clamp is
+refused). The resolver quantisation is left
 out (it is not differentiable; its step 2 pi / 2^bits rad is far below the amplitudes of a
 wall's oscillation). The environment is a static gain of (P, v): the law's derivatives at
 the estimated P, v (a wall: F_d = (-K s - B v_n) n inside it, so dF_d = -n n^T (K dP + B dv)).
@@ -97,6 +101,10 @@ def controller_map(op: OperatingPoint) -> ControllerMap:
     cs = op.controller.compiled()
     words0, c = cs.words.copy(), cs.c
     rec0 = words0[:imp.RECORD_WORDS].view(imp.STATE)[0]
+    if rec0["clamp"] != 0.0 and np.any(np.abs(rec0["i_ref"]) >= rec0["i_max"]):
+        raise ScenarioError("--at: a current reference is at its clamp at the operating point; the loop is "
+                            "not linear there (give a time when the currents are inside their limits)")
+    rec0["clamp"] = 0.0  # the map of the unclamped sample: a difference step must not reach the clamp
     n_mot = rec0["q"].size
     ns_v = rec0["deriv_z"].shape[0] - 1
     pid_z0 = imp.part(words0, imp.PID_Z)[0]
