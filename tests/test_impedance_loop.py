@@ -27,6 +27,12 @@ SCENARIO = "scenarios/zwidth/haptic_interface_wall.yaml"
 #: (docs/zwidth.md, "The physics step matters here": the Euler lead puts dt = Tc/16 3.9 % high)
 MAP_TC1 = {0.0: 13415.0, 20.0: 22745.0}
 CONVERGED_B0 = 12897.0
+#: K_max(B) [N/m] at Tc = 2 ms with the D/A delay Tc/2, dt-converged: the first-order
+#: extrapolation 2 K(Tc/64) - K(Tc/32) of the maps
+#:   haptic-sim zwidth scenarios/zwidth/haptic_interface_wall.yaml --out DIR --B 0,5,10,20,50
+#:     --K-range 2500,80000 --set rates.Tc=0.002 --set rates.da_delay=true --set rates.dt=DT
+#: at DT = Tc/32 and Tc/64 (the order, observed on Tc/8 to Tc/64, is 1.0 to 1.8)
+CONVERGED_TC2_DA = {0.0: 3861.0, 50.0: 6404.0}
 
 
 @pytest.fixture(scope="module")
@@ -80,6 +86,14 @@ def test_boundary_within_5_percent_of_the_map(loop, B):
 
 def test_boundary_at_b0_meets_the_dt_converged_map(loop):
     assert loop.boundary(0.0) == pytest.approx(CONVERGED_B0, rel=0.01)
+
+
+@pytest.mark.parametrize("B", sorted(CONVERGED_TC2_DA))
+def test_boundary_with_the_da_delay_at_tc2_meets_the_converged_map(B):
+    """The longest loop delay of the Z-width page (Tc = 2 ms, D/A delay Tc/2), where the
+    wall's mode and the null-space PD's theta_m mode lie close."""
+    op = operating_point(load_scenario(SCENARIO, ["rates.Tc=0.002", "rates.dt=1.25e-4", "rates.da_delay=true"]))
+    assert il.WallLoop(op, plant_at(op)).boundary(B) == pytest.approx(CONVERGED_TC2_DA[B], rel=0.05)
 
 
 #: the loop at Tc = 2 ms with a plant that is linear to the last digits the check reads: no
