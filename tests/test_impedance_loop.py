@@ -13,7 +13,7 @@ from haptic_sim.analysis import impedance_loop as il
 from haptic_sim.analysis.linearize import plant_at
 from haptic_sim.analysis.manifold import Manifold
 from haptic_sim.analysis.operating_point import operating_point
-from haptic_sim.config.scenario import load_scenario
+from haptic_sim.config.scenario import ScenarioError, load_scenario
 from haptic_sim.cosim import CoSimulation
 from haptic_sim.engine.lti import DiscreteLTI
 from haptic_sim.loop_parts import build_controller
@@ -169,3 +169,12 @@ def test_linear_closed_loop_follows_the_kicked_loop(kicked):
     theta_run = d[:, 11:15]
     err = np.max(np.abs(np.array(theta) - theta_run), axis=0) / np.max(np.abs(theta_run), axis=0)
     assert np.all(err < 0.02), err
+
+
+def test_operating_point_at_the_current_clamp_is_refused():
+    """Motor 4's reference held at a low clamp: the sample is not differentiable there, and
+    the error names --at."""
+    scn = load_scenario(SCENARIO, ["actuators.kollmorgen_1514.i_peak=0.2"])
+    op = operating_point(scn, 0.04)
+    with pytest.raises(ScenarioError, match="--at: a current reference is at its clamp"):
+        il.controller_map(op)
