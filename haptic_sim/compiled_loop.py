@@ -11,8 +11,9 @@ MuJoCo's data from the caches).
 
 One sample k, as CoSimulation's check -> sample -> control -> record -> advance:
 
-- the plant's check (loop_kernels.plant_check, on mjData's time and efc_pos read in the
-  struct: mujoco_c.data_fields) and the loop's (loop_kernels.sample_checks);
+- the plant's check (loop_kernels.plant_check, on the plant's time and constraint gap,
+  engine.plant: MuJoCo's read in the mjData struct, mujoco_c.data_fields) and the loop's
+  (loop_kernels.sample_checks);
 - the resolvers (engine.sensors.quantise) and the force sensor (engine.sensors.sense);
 - the controller's compiled sample (controllers.base.CompiledSample, the step of
   controllers.impedance.sample_kernel), timed on the monotonic clock (engine.clock), its
@@ -27,8 +28,9 @@ inside a step (Actuators.saturated_step finishes it), when the hand's evaluated 
 (engine.hand: the interpreted loop takes that sample), and every :data:`SAMPLES_PER_CALL`
 samples (progress, live stream, MuJoCo's arena). A loop that needs Python inside a sample
 runs interpreted throughout: :meth:`CompiledSamples.of` says which (a controller without a
-compiled sample, a device with a pre-step or logged values other than joint positions, a
-noisy force sensor, D/A or computation delays, a model that can make contacts).
+compiled sample, a device with logged values other than joint positions, a noisy force
+sensor, D/A or computation delays, a plant that cannot step compiled: MuJoCo's with a
+pre-step or a model that can make contacts, mujoco_plant.MujocoPlant.compiled_struct).
 
 The controller's step time (log column controller_step_us) is then the compiled sample's
 own, read on the clock around it; interpreted, it also holds the Python call of
@@ -38,16 +40,15 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import mujoco
 import numpy as np
 
-from haptic_sim import mujoco_c
 from haptic_sim.controllers.base import CompiledSample, Reading
 from haptic_sim.controllers.impedance import WHOLE, sample_kernel
 from haptic_sim.devices.haptic_interface import kernels as kern
-from haptic_sim.devices.simulated import SimulatedDevice, largest_abs
+from haptic_sim.devices.simulated import SimulatedDevice
 from haptic_sim.engine import clock
 from haptic_sim.engine.jit import njit
+from haptic_sim.engine.plant import plant_gap, plant_time
 from haptic_sim.engine.sensors import quantise, sense
 from haptic_sim.loop_kernels import physics_steps, plant_check, record_sample, sample_checks
 from haptic_sim.loop_state import Loop
@@ -61,8 +62,9 @@ DONE, PAUSED, HANDOVER, SATURATED, CHECK_FAILED, UNSTABLE, CONTROLLER_FAILED = r
 
 
 class Struct(NamedTuple):
-    """What a compiled call reads of mjData in the struct itself (mujoco_c.data_fields) and
-    of the warning texts: mjData's field offsets, the constraint rows of the gap
+    """What a compiled call reads of the plant beyond its record (engine.plant; MuJoCo: of
+    mjData in the struct itself, mujoco_c.data_fields; an analytic plant: nothing, empty
+    arrays) and of the warning texts: mjData's field offsets, the constraint rows of the gap
     (SimulatedDevice.gap_rows) and how many efc_pos rows cover them, the texts' counter
     (mujoco_log.WarningTexts.number)."""
 
@@ -123,7 +125,7 @@ def _samples(pos, max_samples, hand_first, hand_stop, loop, fast):
     CONTROLLER_FAILED (pos.code the controller's code)."""
     p, r, c, m, dv = pos[0], loop.rates, loop.contact, loop.motors, loop.divergence
     st_, se, ctl, va = fast.struct, fast.sensing, fast.control, fast.values
-    mj_d, qpos, i_hold = loop.mj.data, c.qpos, m.i_hold
+    plant, qpos, i_hold = loop.plant, c.qpos, m.i_hold
     ran = 0
     while True:
         k, k_phys = p.k, p.k_phys
@@ -135,9 +137,9 @@ def _samples(pos, max_samples, hand_first, hand_stop, loop, fast):
         ran += 1
         t = k * r.Tc
         # check: the plant (CoSimulation.check), then the loop's checks once per sample
-        gap = largest_abs(mujoco_c.efc_pos(mj_d, st_.fields, st_.n_rows), st_.gap_rows)
+        gap = plant_gap(plant, st_)
         p.gap = gap
-        code, which = plant_check(k, r.n_samples, mujoco_c.time_of(mj_d, st_.fields), gap,
+        code, which = plant_check(k, r.n_samples, plant_time(plant, st_), gap,
                                    k_phys * r.dt - 0.5 * r.dt, dv, st_.texts[0] > dv.n_texts0, True)
         if code != 0:
             p.code, p.which = code, which
@@ -175,22 +177,11 @@ def _samples(pos, max_samples, hand_first, hand_stop, loop, fast):
             return DONE
         # advance: the physics steps to (k + 1) Tc
         end = k_phys + r.n_sub
-        stop = physics_steps(k_phys, end, hand_first, loop.mj, c, m, loop.drive)
+        stop = physics_steps(k_phys, end, hand_first, plant, c, m, loop.drive)
         p.k_phys = stop
         if stop < end:
             return SATURATED
         p.k = k + 1
-
-
-def _contacts_possible(model) -> bool:
-    """Whether MuJoCo can make a contact in this model: a pair, a flex, or two geoms whose
-    contype and conaffinity match (mj_collision's filter), contacts not disabled."""
-    if model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT:
-        return False
-    if model.npair or model.nflex:
-        return True
-    ct, ca = model.geom_contype, model.geom_conaffinity
-    return bool(np.any((ct[:, None] & ca[None, :]) | (ca[:, None] & ct[None, :])))
 
 
 class CompiledSamples:
@@ -204,27 +195,29 @@ class CompiledSamples:
     @classmethod
     def of(cls, sim) -> CompiledSamples | None:
         """The compiled samples of ``sim``'s loop (a cosim.CoSimulation), or None where a
-        sample needs Python: no C mj_step or clock, a controller without a compiled sample
-        (Controller.compiled), a device with a pre-step or logged values other than joint
-        positions (SimulatedDevice.value_joints), a noisy force sensor (NumPy's generator),
-        output delays, a model that can make contacts (the arena guard of
-        cosim.ARENA_COMPILED is checked between calls, so a call must not be able to fill the
-        arena), warnings not counted (mujoco_log.WarningTexts)."""
+        sample needs Python: no clock, a controller without a compiled sample
+        (Controller.compiled), a device with logged values other than joint positions
+        (SimulatedDevice.value_joints), a noisy force sensor (NumPy's generator), output
+        delays, a plant that cannot step compiled (its ``compiled_struct`` None: MuJoCo's
+        without the C mj_step, with a pre-step or a model that can make contacts), warnings
+        not counted (mujoco_log.WarningTexts)."""
         pl, fs = sim.pl, sim.force_sensor
-        if not (mujoco_c.MJ_STEP and clock.CLOCK_GETTIME) or sim.controller is None:
+        if not clock.CLOCK_GETTIME or sim.controller is None:
             return None
         own_values = pl.value_joints is not None and pl.values is pl.value_joints.position
-        if pl.pre_step is not None or sim.delay_steps or not (own_values or type(pl).values is SimulatedDevice.values):
+        if sim.delay_steps or not (own_values or type(pl).values is SimulatedDevice.values):
             return None
         if fs is not None and fs.noisy:
             return None
-        if not hasattr(sim.warnings, "number") or _contacts_possible(sim.model):
+        if not hasattr(sim.warnings, "number"):
+            return None
+        found = sim.plant.compiled_struct()
+        if found is None:
             return None
         control = sim.controller.compiled()
-        fields = mujoco_c.data_fields(sim.data)
-        if control is None or fields is None:
+        if control is None:
             return None
-        gap_rows = pl.gap_rows
+        fields, gap_rows = found
         struct = Struct(fields, gap_rows, int(gap_rows.max()) + 1 if gap_rows.size else 0, sim.warnings.number)
         # the force sensor's kernel, or the loop's NaN reading of no sensor (its own copy)
         sensor = fs.kernel() if fs is not None else (False, *(np.zeros((1, 1)),) * 3, np.zeros(3),

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from haptic_sim import mujoco_c, mujoco_log
+from haptic_sim import mujoco_log
 from haptic_sim import signals as S
 from haptic_sim.compiled_loop import (CHECK_FAILED, CONTROLLER_FAILED, DONE, HANDOVER, PAUSED, SAMPLES_PER_CALL,
                                       SATURATED, UNSTABLE, CompiledSamples)
@@ -34,15 +34,11 @@ from haptic_sim.engine.sensors import ForceSensor, Resolver
 from haptic_sim.engine.stability import StabilityMonitor
 from haptic_sim.loop_kernels import NON_FINITE, VIOLATION, WARNING, plant_values_into, bind
 from haptic_sim.loop_parts import built_for, warm_up_key, build_actuators, build_controller, build_plant, warm_up
-from haptic_sim.loop_state import (POSITION, Contact, Divergence, Drive, LogTargets, Loop, Monitor, Motors, MuJoCo,
-                                   Rates, Truth, vector)
+from haptic_sim.loop_state import POSITION, Contact, Divergence, Drive, LogTargets, Loop, Monitor, Motors, Rates, Truth, vector
+from haptic_sim.mujoco_plant import MujocoPlant
 from haptic_sim.outputs.runlog import RunLog
 from haptic_sim.phases import NoPhases, Phases
 
-#: the part of MuJoCo's arena a run may have used (MjData.maxuse_arena) for its steps to run
-#: compiled: the compiled step cannot turn a fatal MuJoCo error, its arena full, into
-#: mujoco.FatalError (haptic_sim.mujoco_c), so past it the bindings' mj_step takes over
-ARENA_COMPILED = 0.5
 #: the reading of a device without a force sensor
 NO_FORCE = np.full(3, np.nan)
 
@@ -100,8 +96,9 @@ class CoSimulation:
         self.scn = scn
         self.warnings = [] if warnings is None else warnings
         self.pl = pl = built_for("device", build_plant, scn) if plant is None else plant
-        self.model, self.data = pl.model, pl.data
-        d = pl.data
+        self.model, self.data = pl.model, pl.data  # the device's MuJoCo model (an analytic plant's description)
+        #: the plant the loop steps: MuJoCo's, or the device's analytic plant (device.backend)
+        self.plant = d = MujocoPlant(pl) if pl.analytic is None else pl.analytic
         self.Tc, self.dt, self.n_sub = scn.rates.Tc, scn.rates.dt, scn.rates.substeps
         self.n_samples = int(round(scn.duration / self.Tc))
         self.P0 = P0 = pl.P().copy()
@@ -137,16 +134,17 @@ class CoSimulation:
         self._per_sample = slice(self._plant_columns.index(S.P.column("x")),
                                  self._plant_columns.index(S.EQ_GAP.column()))
 
-        # readers of MuJoCo's buffers (qpos, qvel, ctrl, xfrc_applied, warning keep their memory)
+        # readers of the plant's buffers (qpos, qvel, ctrl, the knob force, warning keep their memory)
         knob, mot = pl.knob_joints, pl.motor_joints
         self.P_now, self.V_now = knob.position, knob.velocity
-        F_knob = d.xfrc_applied[pl.knob, :3] if scn.operator is not None else np.zeros(3)
+        F_knob = d.knob_force(pl.knob) if scn.operator is not None else np.zeros(3)
         self.F_op = np.zeros(3)  # F_op = K_T (x_ref - P) + R_T (v_ref - V) (§8.1.5), K_T x_ref + R_T v_ref on the grid
         self.F_d_true = np.zeros(3)  # of sample 0 now, then by check() (sample_checks)
         self.i_hold = np.zeros(n := len(self.motors))
         self._F_hand_side = np.zeros(3)  # -F_op, what the force sensor measures
         env = self._environment_true
-        self.monitor = StabilityMonitor(scn.divergence, self.Tc, [mo.i_peak for mo in self.motors], self.model)
+        self.monitor = StabilityMonitor(scn.divergence, self.Tc, [mo.i_peak for mo in self.motors], self.model,
+                                        d.limits)
         # the loop's records (haptic_sim.loop_state), passed whole to its kernels; every warning
         # counts (BADCTRL too: MuJoCo zeroes non-finite controls and carries on), those of
         # loading the model are kept, not failures
@@ -158,11 +156,10 @@ class CoSimulation:
             Drive(*built_for("actuators", self.actuators.kernel, dt)),
             Truth(env.par, env.state, np.zeros(3), np.zeros(3), self.F_d_true),
             Monitor(*self.monitor.kernel()),
-            Divergence(scn.divergence.max_constraint_violation_m, d.warning.number, d.warning.number.copy(),
-                       len(self.warnings)),
-            MuJoCo(*mujoco_c.addresses(self.model, d)),
+            Divergence(scn.divergence.max_constraint_violation_m, self.data.warning.number,
+                       self.data.warning.number.copy(), len(self.warnings)),
+            d.record,
             None)  # the log's targets: log_signals_of
-        self.arena_compiled = ARENA_COMPILED * self.model.narena if mujoco_c.MJ_STEP else 0  # 0: never compiled
         self._position, self.fast = np.zeros(1, dtype=POSITION), None  # the compiled samples' (compile_samples)
         self.log_signals_of(self.controller)
         self._contact_force(0, out=self.F_op)
@@ -217,7 +214,7 @@ class CoSimulation:
     def _read(self, t):
         # the force sensor measures -F_op, the knob's force on the hand (§8.1.5); the reading keeps copies
         mo = self.loop.motors
-        theta = self.resolver.read_joints(self.data.qpos, mo.q_adr, mo.scale).copy()
+        theta = self.resolver.read_joints(self.plant.qpos, mo.q_adr, mo.scale).copy()
         if self.force_sensor is None:
             return Reading(t, theta, NO_FORCE)
         return Reading(t, theta, self.force_sensor.read(np.negative(self.F_op, out=self._F_hand_side)).copy())
@@ -237,10 +234,10 @@ class CoSimulation:
         MuJoCo answers a bad state (NaN, huge qacc) by a warning and a reset of mjData, which
         sets its time back to zero: a time behind the schedule flags it at once, the warning
         counters name it."""
-        d, k, lp, dv = self.data, self.k, self.loop, self.loop.divergence
-        t, gap = k * self.Tc, self.pl.gap()
+        k, lp, dv = self.k, self.loop, self.loop.divergence
+        t, gap = k * self.Tc, self.plant.gap()
         self.gap = gap
-        code, which = self._kernels.plant_check(k, self.n_samples, d.time, gap, self.k_phys * self.dt - 0.5 * self.dt,
+        code, which = self._kernels.plant_check(k, self.n_samples, self.plant.time(), gap, self.k_phys * self.dt - 0.5 * self.dt,
                                                 dv, len(self.warnings) > dv.n_texts0, self.status == "ok")
         if code:
             self.fail(self.plant_reason(code, which))
@@ -324,37 +321,36 @@ class CoSimulation:
 
     def advance(self) -> None:
         """The physics substeps from k Tc to (k + 1) Tc: the hand's force on the knob, the
-        current loops on the held references (MuJoCo clamps ctrl to ctrlrange = C_max).
+        current loops on the held references (the plant clamps ctrl to its range = C_max).
         Compiled (:func:`physics_steps`) between changes of the held references, up to a
         step whose current loop saturates (:meth:`finish_saturated_step`); one step at a
-        time, :func:`_physics_inputs` then the bindings' mj_step, where the device runs a
-        ``pre_step`` or past ARENA_COMPILED (a fatal error then raises mujoco.FatalError)."""
-        m, d, pre_step, lp, kn = self.model, self.data, self.pl.pre_step, self.loop, self._kernels
+        time, :func:`_physics_inputs` then the plant object's step, where it cannot step
+        compiled (MuJoCo's: a device ``pre_step``, or past mujoco_plant.ARENA_COMPILED: a
+        fatal error then raises mujoco.FatalError)."""
+        plant, lp, kn = self.plant, self.loop, self._kernels
         pending, i_hold, k_phys = self._pending, self.i_hold, self.k_phys
         end = (self.k + 1) * self.n_sub  # k_phys there, or a step inside the period (compiled_loop's SATURATED)
         first = self.hand.cover(k_phys, end - 1)  # the hand's rows of these steps
         while k_phys < end:
             while pending and pending[0][0] <= k_phys:
                 i_hold[:] = pending.pop(0)[1]
-            if pre_step is None and d.maxuse_arena < self.arena_compiled:
+            if plant.can_step_compiled():
                 stop = min(end, pending[0][0]) if pending else end
-                k_phys = kn.physics_steps(k_phys, stop, first, lp.mj, lp.contact, lp.motors, lp.drive)
+                k_phys = kn.physics_steps(k_phys, stop, first, lp.plant, lp.contact, lp.motors, lp.drive)
                 if k_phys == stop:
                     continue
-                self.actuators.saturated_step(self.dt, d.ctrl)  # as finish_saturated_step
+                self.actuators.saturated_step(self.dt, plant.ctrl)  # as finish_saturated_step
             elif not kn.physics_inputs(k_phys - first, lp.contact, lp.motors, lp.drive):
-                self.actuators.saturated_step(self.dt, d.ctrl)
-            if pre_step is not None:
-                pre_step()
-            mujoco.mj_step(m, d)
+                self.actuators.saturated_step(self.dt, plant.ctrl)
+            plant.step()
             k_phys += 1
         self.k_phys = k_phys
         self.k += 1
 
     def finish_saturated_step(self) -> None:
-        """Physics step k_phys, where a current loop saturates: Actuators.saturated_step, mj_step."""
-        self.actuators.saturated_step(self.dt, self.data.ctrl)
-        mujoco.mj_step(self.model, self.data)
+        """Physics step k_phys, where a current loop saturates: Actuators.saturated_step, the plant's step."""
+        self.actuators.saturated_step(self.dt, self.plant.ctrl)
+        self.plant.step()
         self.k_phys += 1
 
     def compile_samples(self) -> None:
@@ -366,8 +362,9 @@ class CoSimulation:
     def run_compiled(self, max_samples: int = SAMPLES_PER_CALL) -> int:
         """Samples from k on, up to max_samples, in one compiled call; the loop is left where
         it stopped (sample, step, log rows, reading, a failure's reason). Returns the stop
-        (compiled_loop's codes), or HANDOVER uncalled past ARENA_COMPILED of MuJoCo's arena."""
-        if self.data.maxuse_arena >= self.arena_compiled:
+        (compiled_loop's codes), or HANDOVER uncalled where the plant cannot step compiled
+        (past mujoco_plant.ARENA_COMPILED of MuJoCo's arena)."""
+        if not self.plant.can_step_compiled():
             return HANDOVER
         pos, log = self._position, self.log
         pos[0] = (self.k, self.k_phys, self._k_checked, log.n, 0, 0, self.gap, self.step_us)

@@ -1,23 +1,25 @@
 """The co-simulation loop's compiled kernels (haptic_sim.cosim): what one physics step and
 one controller sample do to the plant's numbers, each a compiled call on the loop's records
-(haptic_sim.loop_state: MuJoCo's buffers and the blocks' state); the interpreted loop calls
+(haptic_sim.loop_state: the plant's buffers and the blocks' state); the interpreted loop calls
 them one at a time (:func:`bind`), haptic_sim.compiled_loop many samples of them in one
 call. The thesis' equations are named in each docstring.
 
-A physics step is taken in one of three ways, all on the same inputs kernel
-(:func:`_physics_inputs`: the hand's force, the motor speeds, the actuators' step) and the
-same C mj_step, so a trajectory is the same bit for bit whichever takes it:
+A physics step is the plant's (engine.plant.plant_step on the loop's plant record: MuJoCo's
+C mj_step, haptic_sim.mujoco_plant, or an analytic plant's, engine.analytic_plant), taken in
+one of three ways, all on the same inputs kernel (:func:`_physics_inputs`: the hand's force,
+the motor speeds, the actuators' step), so a trajectory is the same bit for bit whichever
+takes it:
 
-- :func:`physics_steps`, compiled, the C mj_step called from compiled code
-  (haptic_sim.mujoco_c): the interpreted loop's advance and the compiled samples both call it;
-- :func:`_physics_inputs` then the bindings' ``mujoco.mj_step`` (CoSimulation.advance): kept
-  where Python must run between steps (a device's ``pre_step``) and past the arena guard
-  (cosim.ARENA_COMPILED), where only the bindings turn a fatal MuJoCo error into
-  ``mujoco.FatalError`` instead of ending the process;
+- :func:`physics_steps`, compiled, the plant's step called from compiled code: the
+  interpreted loop's advance and the compiled samples both call it;
+- :func:`_physics_inputs` then the plant object's ``step`` (CoSimulation.advance; MuJoCo:
+  the bindings' ``mujoco.mj_step``): kept where Python must run between steps (a device's
+  ``pre_step``) and past MuJoCo's arena guard (mujoco_plant.ARENA_COMPILED), where only the
+  bindings turn a fatal MuJoCo error into ``mujoco.FatalError`` instead of ending the process;
 - a step whose current loop saturates: :func:`_physics_inputs` returns False with its
   linear flow computed, and every path finishes that step with the one NumPy
   ``Actuators.saturated_step`` (mode switches and sub-steps of a rare case, kept out of the
-  compiled kernels), then mj_step.
+  compiled kernels), then the plant's step.
 
 tests/test_compiled_loop.py holds the compiled samples to the interpreted loop, and
 tests/test_mujoco_c.py the bindings' path to the compiled one (with saturating steps too)
@@ -30,10 +32,11 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from haptic_sim import mujoco_c
+from haptic_sim import mujoco_plant  # noqa: F401 - MuJoCo's plant functions (engine.plant)
 from haptic_sim.engine import actuators as act
 from haptic_sim.engine.environments import environment_force
 from haptic_sim.engine.jit import njit
+from haptic_sim.engine.plant import plant_step
 from haptic_sim.engine.stability import instability_check
 from haptic_sim.loop_state import Loop, bound
 
@@ -114,16 +117,16 @@ def plant_check(k, n, time, gap, time_due, divergence, new_text, ok):
 
 
 @njit
-def physics_steps(k, stop, first, mj, contact, motors, drive):
+def physics_steps(k, stop, first, plant, contact, motors, drive):
     """Physics steps k, k + 1, ... up to stop (excluded) in one compiled call: each one
-    :func:`_physics_inputs`, then MuJoCo's C mj_step (haptic_sim.mujoco_c.step, on the
-    addresses of ``mj``, loop_state.MuJoCo); the contact's F_hand holds the hand's block
+    :func:`_physics_inputs`, then the plant's step (engine.plant.plant_step on its record:
+    MuJoCo's C mj_step, haptic_sim.mujoco_c.step, or an analytic plant's); the contact's F_hand holds the hand's block
     from step ``first`` (engine.hand.HandOnGrid). Returns the step it stopped at: stop, or a
     step whose current loop saturates (its inputs computed, not stepped: the caller finishes it)."""
     while k < stop:
         if not _physics_inputs(k - first, contact, motors, drive):
             return k
-        mujoco_c.step(mj.step, mj.model, mj.data)
+        plant_step(plant)
         k += 1
     return k
 
@@ -185,7 +188,7 @@ def bind(loop: Loop) -> Kernels:
     compiled, on a machine's first run) now, before a run's clock starts; their vector
     arguments are plain float64 vectors (loop_state.vector)."""
     c, mo, dr, tr, v = loop.contact, loop.motors, loop.drive, loop.truth, np.zeros(0)
-    return Kernels(bound(physics_steps, 0, 0, 0, loop.mj, c, mo, dr), bound(_physics_inputs, 0, c, mo, dr),
+    return Kernels(bound(physics_steps, 0, 0, 0, loop.plant, c, mo, dr), bound(_physics_inputs, 0, c, mo, dr),
                    bound(sample_checks, 0, 0.0, c, mo, tr, loop.monitor),
                    bound(plant_check, 0, 0, 0.0, 0.0, 0.0, loop.divergence, False, True),
                    bound(record_sample, 0, 0.0, 0.0, 0.0, v, loop.log, c, mo, dr, tr, v, v),

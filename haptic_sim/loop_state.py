@@ -6,8 +6,8 @@ path runs a sample, interpreted or many samples per compiled call.
 Each record is a ``typing.NamedTuple`` of NumPy arrays and scalars. Why that form: numba
 takes a namedtuple as one argument, reads its fields by name in nopython mode and caches
 kernels typed on one (the class is pickled by reference, its fields typed as any
-argument); the arrays in a record are the buffers themselves, MuJoCo's (qpos, ctrl,
-xfrc_applied) and the blocks' own state (the actuators', the monitor's), so a kernel writes
+argument); the arrays in a record are the buffers themselves, the plant's (MuJoCo's qpos,
+ctrl, xfrc_applied, or an analytic plant's own: engine.analytic_plant) and the blocks' own state (the actuators', the monitor's), so a kernel writes
 where the bindings and the Python objects read, with no copy in or out. A structured array
 cannot hold views of other buffers, and numba caches no kernel that takes a jitclass. The
 loop's position, the one state written by compiled code and read back by Python, is a
@@ -45,12 +45,12 @@ class Contact(NamedTuple):
     F_hand: np.ndarray  #: the hand's part K_T x_ref + R_T v_ref on the physics grid (engine.hand.HandOnGrid.F) [N]
     K_T: float  #: [N/m]
     R_T: float  #: [N s/m]
-    qpos: np.ndarray  #: MuJoCo's
-    qvel: np.ndarray  #: MuJoCo's
+    qpos: np.ndarray  #: the plant's
+    qvel: np.ndarray  #: the plant's
     knob_q: np.ndarray  #: the knob's qpos addresses
     knob_v: np.ndarray  #: the knob's dof addresses
     knob_s: np.ndarray  #: the knob's axis scales
-    F_knob: np.ndarray  #: the hand's force on the knob, each physics step (its row of xfrc_applied) [N]
+    F_knob: np.ndarray  #: the hand's force on the knob, each physics step (MuJoCo: its row of xfrc_applied) [N]
     F_op: np.ndarray  #: F_op of the last checked sample (logged) [N]
 
 
@@ -62,8 +62,8 @@ class Motors(NamedTuple):
     scale: np.ndarray  #: motor angle per joint coordinate
     omega: np.ndarray  #: the motor speeds of the step [rad/s]
     i_hold: np.ndarray  #: the held current references [A]
-    torque: np.ndarray  #: MuJoCo's actuator_force of the motors [N m]
-    ctrl: np.ndarray  #: MuJoCo's ctrl, the torques the actuators hand the plant [N m]
+    torque: np.ndarray  #: the plant's actuator_force of the motors [N m]
+    ctrl: np.ndarray  #: the plant's ctrl, the torques the actuators hand it [N m]
 
 
 class Drive(NamedTuple):
@@ -113,7 +113,9 @@ class Divergence(NamedTuple):
 
 
 class MuJoCo(NamedTuple):
-    """The addresses of the C mj_step, the bindings' mjModel and mjData (haptic_sim.mujoco_c)."""
+    """MuJoCo's plant record (haptic_sim.mujoco_plant): the addresses of the C mj_step, the
+    bindings' mjModel and mjData (haptic_sim.mujoco_c). An analytic plant's record is
+    engine.analytic_plant.Analytic; the kernels step either through engine.plant."""
 
     step: int
     model: int
@@ -126,7 +128,7 @@ class LogTargets(NamedTuple):
     rows: np.ndarray
     body_xpos: np.ndarray
     body_xquat: np.ndarray
-    xpos: np.ndarray  #: MuJoCo's body positions
+    xpos: np.ndarray  #: MuJoCo's body positions (an analytic plant's device fills the log's after the run)
     xquat: np.ndarray  #: MuJoCo's body orientations
     start: int  #: the first column of the plant's block (P_x_m)
     i_gap: int  #: the column of the constraint gap
@@ -144,7 +146,7 @@ class Loop(NamedTuple):
     truth: Truth
     monitor: Monitor
     divergence: Divergence
-    mj: MuJoCo
+    plant: tuple  #: the plant's record: MuJoCo, or an analytic plant's (engine.analytic_plant.Analytic)
     log: LogTargets
 
 

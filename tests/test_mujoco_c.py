@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from haptic_sim import bench, cosim, loop_kernels, mujoco_c, mujoco_log
+from haptic_sim import bench, cosim, loop_kernels, mujoco_c, mujoco_log, mujoco_plant
 from haptic_sim.config.scenario import validate_scenario
 from haptic_sim.engine import actuators as act
 from haptic_sim.engine.jit import njit
@@ -70,7 +70,7 @@ SATURATING = {**SCENARIO, "duration": 0.3, "environment": {"type": "spring", "K"
                                       ("arena", SATURATING), ("no C library", SATURATING)],
                          ids=["arena", "no C library", "arena, saturating", "no C library, saturating"])
 def test_the_loop_steps_through_the_bindings_past_half_the_arena_or_without_the_library(monkeypatch, why, spec):
-    """Once a run's arena high-water mark passes cosim.ARENA_COMPILED of MuJoCo's arena, the
+    """Once a run's arena high-water mark passes mujoco_plant.ARENA_COMPILED of MuJoCo's arena, the
     loop steps with mujoco.mj_step (a fatal error would raise mujoco.FatalError there, not
     end the process), and so it does where mujoco_c found no C library (MJ_STEP 0): no
     compiled step is taken, and the run is the compiled one's bit for bit (the compiled
@@ -87,7 +87,7 @@ def test_the_loop_steps_through_the_bindings_past_half_the_arena_or_without_the_
     calls = []
     monkeypatch.setattr(loop_kernels, "physics_steps", lambda *a: calls.append(a) or a[0])
     if why == "arena":
-        monkeypatch.setattr(cosim, "ARENA_COMPILED", 0.0)  # as if the arena were used up
+        monkeypatch.setattr(mujoco_plant, "ARENA_COMPILED", 0.0)  # as if the arena were used up
     else:
         monkeypatch.setattr(mujoco_c, "MJ_STEP", 0)
     bindings = cosim.simulate(scn)

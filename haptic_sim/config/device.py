@@ -24,6 +24,14 @@ class DeviceOverrides(StrictModel):
                                "the gear and belt stages (haptic_sim/config/friction.py); all off by default")
 
 
+#: the plant the loop steps (haptic_sim.cosim): the device's MJCF model in MuJoCo, or its
+#: analytic model in minimal coordinates (haptic_sim.engine.analytic_plant; each device's
+#: models/*/README.md says what it carries and refuses)
+Backend = Literal["mujoco", "analytic"]
+_BACKEND = ("the plant the loop steps: 'mujoco' (the MJCF model) or 'analytic' (the device's equations of motion "
+            "in minimal coordinates; models/<device>/README.md says which scenarios it refuses)")
+
+
 class HapticInterfaceSpec(StrictModel):
     """The redundant haptic interface of the thesis (models/haptic_interface/)."""
 
@@ -32,6 +40,7 @@ class HapticInterfaceSpec(StrictModel):
                        "data (the repository root in a checkout), or absolute")
     keyframe: str = Field("work", description="MJCF keyframe giving the initial state (and so P0); 'work' is "
                           "P = [0, 0, 0.511] m with theta_m = 77.5 deg")
+    backend: Backend = Field("mujoco", description=_BACKEND)
     overrides: DeviceOverrides = Field(default_factory=DeviceOverrides)
 
 
@@ -53,6 +62,7 @@ class OneDofSpec(StrictModel):
                        "repository root in a checkout), or absolute")
     keyframe: str = Field("rest", description="MJCF keyframe giving the initial state; 'rest' is the carriage "
                           "at rest at x = 0")
+    backend: Backend = Field("mujoco", description=_BACKEND)
     overrides: OneDofOverrides = Field(default_factory=OneDofOverrides)
 
 
@@ -75,6 +85,7 @@ class SlothSpec(StrictModel):
     model: str = Field("models/sloth/scene.xml", description="MJCF scene, relative to the repository root")
     keyframe: str = Field("home", description="MJCF keyframe giving the initial state; 'home' is the platform at "
                           "rest at the centre of the useful workspace, P = [0, 0, 0.38] m")
+    backend: Backend = Field("mujoco", description=_BACKEND)
     overrides: SlothOverridesSpec = Field(default_factory=SlothOverridesSpec)
 
 

@@ -29,5 +29,11 @@ def device_module(name: str) -> ModuleType:
 
 
 def simulated_device(scn):
-    """The scenario's device in the co-simulation loop (a SimulatedDevice)."""
-    return importlib.import_module(f"{__name__}.{scn.device.type}.simulated").build(scn)
+    """The scenario's device in the co-simulation loop (a SimulatedDevice); a device without
+    an analytic plant refuses ``device.backend: analytic`` (DeviceModelError)."""
+    pl = importlib.import_module(f"{__name__}.{scn.device.type}.simulated").build(scn)
+    if getattr(scn.device, "backend", "mujoco") == "analytic" and pl.analytic is None:
+        from .simulated import DeviceModelError
+        raise DeviceModelError(f"device.backend: the {scn.device.type} device has no analytic plant; "
+                               "set device.backend: mujoco")
+    return pl

@@ -58,6 +58,10 @@ class SimulatedDevice:
       state-dependent friction limits of haptic_sim.devices.haptic_interface.friction);
     - ``gap_rows``: the constraint rows (of ``data.efc_pos``, equality rows first) whose
       largest violation is the constraint check :meth:`gap` (none: no closed chains).
+    - ``analytic``: None (the loop steps ``model``, ``data``), or the device's analytic
+      plant (engine.analytic_plant.AnalyticPlant, ``device.backend: analytic``), which the
+      loop steps instead; the JointSignals then address its buffers, and ``model``,
+      ``data`` describe the device (joint names, the logged body poses after the run).
 
     ``data.actuator_force`` starts with the motors, in ctrl order; passive actuators (LuGre
     friction elements) may follow them.
@@ -77,6 +81,7 @@ class SimulatedDevice:
     value_joints: JointSignals | None = None
     pre_step: Callable[[], None] | None = None
     gap_rows: np.ndarray = np.zeros(0, dtype=np.int64)
+    analytic: object = None
 
     def motor_q(self) -> np.ndarray:
         return self.motor_joints.position()
@@ -165,6 +170,35 @@ def load_plant(scn, adjust: Callable[[mujoco.MjModel], None] | None = None,
     mujoco.mj_resetDataKeyframe(model, data, key)
     mujoco.mj_forward(model, data)
     return model, data
+
+
+def contacts_possible(model: mujoco.MjModel) -> bool:
+    """Whether MuJoCo can make a contact in this model: a pair, a flex, or two geoms whose
+    contype and conaffinity match (mj_collision's filter), contacts not disabled."""
+    if model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT:
+        return False
+    if model.npair or model.nflex:
+        return True
+    ct, ca = model.geom_contype, model.geom_conaffinity
+    return bool(np.any((ct[:, None] & ca[None, :]) | (ca[:, None] & ct[None, :])))
+
+
+def analytic_refusal(field: str, why: str, fix: str) -> DeviceModelError:
+    """The error of a scenario the device's analytic plant cannot carry (``device.backend:
+    analytic``): names the field, why, and the fix (or device.backend: mujoco)."""
+    return DeviceModelError(f"device.backend: analytic cannot simulate {field}: {why}; {fix}, or set "
+                            f"device.backend: mujoco")
+
+
+def poses_from_qpos(log, model: mujoco.MjModel, data: mujoco.MjData, qpos_of_row: Callable[[int], np.ndarray]) -> None:
+    """The logged body poses (log.body_xpos, body_xquat) of a run whose plant was not
+    ``model``: each logged row's MuJoCo configuration ``qpos_of_row(n)`` (nv-independent:
+    positions only), its forward kinematics (mj_kinematics), the bodies' poses."""
+    for n in range(log.n):
+        data.qpos[:] = qpos_of_row(n)
+        mujoco.mj_kinematics(model, data)
+        log.body_xpos[n] = data.xpos
+        log.body_xquat[n] = data.xquat
 
 
 @njit

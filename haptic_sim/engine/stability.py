@@ -111,15 +111,22 @@ class StabilityMonitor:
     """Per-sample checks of the module docstring; :meth:`check` returns the reason of
     the first one that fails, or ``""``."""
 
-    def __init__(self, spec, Tc: float, i_peak, model):
+    def __init__(self, spec, Tc: float, i_peak, model, limits=None):
+        """``model``: the MuJoCo model whose limited joints' stops are checked, their qpos
+        addresses into the loop's qpos; ``limits``: None, or the stops of another plant's
+        qpos instead (an analytic plant's minimal coordinates): (addresses, lower, upper,
+        names)."""
         self.spec, self.Tc = spec, float(Tc)
         self.i_clamp = np.asarray(i_peak, float) * (1.0 - 1e-9)
         self.sat_since = np.full(len(self.i_clamp), np.nan)
-        lim = np.flatnonzero(np.asarray(model.jnt_limited, bool)
-                             & np.isin(model.jnt_type, (2, 3)))  # mjJNT_SLIDE, mjJNT_HINGE
-        self.j_adr = model.jnt_qposadr[lim].astype(np.int64)
-        self.j_lo, self.j_hi = model.jnt_range[lim, 0].copy(), model.jnt_range[lim, 1].copy()
-        self.j_names = [model.joint(int(j)).name for j in lim]
+        if limits is None:
+            lim = np.flatnonzero(np.asarray(model.jnt_limited, bool)
+                                 & np.isin(model.jnt_type, (2, 3)))  # mjJNT_SLIDE, mjJNT_HINGE
+            limits = (model.jnt_qposadr[lim], model.jnt_range[lim, 0], model.jnt_range[lim, 1],
+                      [model.joint(int(j)).name for j in lim])
+        self.j_adr = np.asarray(limits[0]).astype(np.int64)
+        self.j_lo, self.j_hi = (np.array(v, dtype=float) for v in limits[1:3])
+        self.j_names = list(limits[3])
         win_n = max(1, int(round(spec.oscillation_window_s / self.Tc)))
         self.hist = np.zeros(11)
         self.hist[7] = np.nan
@@ -127,7 +134,7 @@ class StabilityMonitor:
                              spec.oscillation_growth, spec.oscillation_windows, spec.oscillation_floor_N], float)
         self.out = np.zeros(3)
         instability_check(0.0, np.zeros(len(self.i_clamp)), self.i_clamp, self.sat_since.copy(),
-                          np.zeros(max(1, model.nq)), self.j_adr, self.j_lo, self.j_hi, np.zeros(3), self.hist.copy(),
+                          np.zeros(max(1, model.nq, int(self.j_adr.max(initial=-1)) + 1)), self.j_adr, self.j_lo, self.j_hi, np.zeros(3), self.hist.copy(),
                           self.lim, self.out)  # load the kernel
 
     def check(self, t: float, i_ref, qpos, F_op) -> str:

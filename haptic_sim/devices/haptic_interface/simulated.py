@@ -14,6 +14,7 @@ from haptic_sim.devices.simulated import JointSignals, SimulatedDevice, bandwidt
 from haptic_sim import signals as S
 from haptic_sim.engine import motors
 
+from . import analytic as hi_analytic
 from . import friction as hi_friction
 from . import redundancy_kernels as red_kern
 from . import plant as hi_plant
@@ -70,14 +71,23 @@ class HapticInterface(SimulatedDevice):
         self.motors = motor_params(scn)
         a = scn.actuators
         self.current_bandwidth_hz = [bandwidth_of(a.kollmorgen_1214)] * 3 + [bandwidth_of(a.kollmorgen_1514)]
-        self.motor_joints = JointSignals(d, idx.motor_q, idx.motor_dq)
-        self.knob_joints = JointSignals(d, self.ee_qadr + np.arange(3), self.ee_dadr + np.arange(3))
-        self.value_joints = JointSignals(d, idx.q)
+        if scn.device.backend == "analytic":  # the loop steps the minimal model, its buffers read as MuJoCo's
+            self.analytic = pa = hi_analytic.plant(scn, m, d, idx)
+            a4, a3 = np.arange(4), np.arange(3)
+            self.motor_joints = JointSignals(pa, hi_analytic.MOT + a4)
+            self.knob_joints = JointSignals(pa, hi_analytic.KNOB + a3)
+            self.value_joints = JointSignals(pa, hi_analytic.Q + a4)
+        else:
+            self.motor_joints = JointSignals(d, idx.motor_q, idx.motor_dq)
+            self.knob_joints = JointSignals(d, self.ee_qadr + np.arange(3), self.ee_dadr + np.arange(3))
+            self.value_joints = JointSignals(d, idx.q)
+            self.gap_rows = np.arange(idx.n_connect_rows)  # the parallelograms' closures
         self.values = self.value_joints.position
-        self.gap_rows = np.arange(idx.n_connect_rows)  # the parallelograms' closures
 
     def finish(self, log) -> None:
         log.data[: log.n, log.index[S.ICT.column()]] = ict_series(log)
+        if self.analytic is not None:  # the MJCF's bodies along the analytic plant's logged q
+            hi_analytic.fill_poses(log, self.model, self.data, self.columns)
 
 
 def ict_series(log) -> np.ndarray:

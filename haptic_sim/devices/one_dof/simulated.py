@@ -9,9 +9,12 @@ the handle on the carriage; P = x axis.
 from __future__ import annotations
 
 import mujoco
+import numpy as np
 
+from haptic_sim import signals as S
 from haptic_sim.engine import motors
 from ..simulated import JointSignals, SimulatedDevice, bandwidth_of, load_plant, motor_with_overrides
+from . import analytic as one_dof_analytic
 from .params import DEFAULT
 
 
@@ -38,8 +41,18 @@ class OneDof(SimulatedDevice):
         self.motors = [motor_with_overrides(motors.KOLLMORGEN_1214, scn.actuators.kollmorgen_1214)]
         self.current_bandwidth_hz = [bandwidth_of(scn.actuators.kollmorgen_1214)]
         qadr, dadr = int(m.jnt_qposadr[jid]), int(m.jnt_dofadr[jid])
-        self.motor_joints = JointSignals(d, [qadr], [dadr], 1.0 / p.capstan_radius_m)  # capstan: theta_mot = x / r
-        self.knob_joints = JointSignals(d, [qadr] * 3, [dadr] * 3, p.axis)  # P = axis x
+        self.joint, buffers = jid, d
+        if scn.device.backend == "analytic":  # the slide's equation, its x read as MuJoCo's
+            carriage = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "carriage")
+            self.analytic = buffers = one_dof_analytic.plant(scn, m, d, jid, carriage)
+            qadr = dadr = 0
+        self.motor_joints = JointSignals(buffers, [qadr], [dadr], 1.0 / p.capstan_radius_m)  # theta_mot = x / r
+        self.knob_joints = JointSignals(buffers, [qadr] * 3, [dadr] * 3, p.axis)  # P = axis x
+
+    def finish(self, log) -> None:
+        if self.analytic is not None:  # the MJCF's bodies along the analytic plant's logged x
+            axis = int(np.argmax(np.abs(self.params.axis)))
+            one_dof_analytic.fill_poses(log, self.model, self.data, self.joint, S.P.column("xyz"[axis]), axis)
 
 
 def build(scn) -> OneDof:
