@@ -12,13 +12,18 @@ shown because they answer different questions:
   trajectory is not the run's: the device falls to its stops, with fewer active
   contacts and constraint rows than a run on the hand's trajectory, so a step costs less
   (about 39 vs 45 us on the default scenario) and loop / free fall overstates the glue.
-- replay: the run's own physics inputs (ctrl and xfrc_applied of every physics step,
+- replay (MuJoCo): the run's own physics inputs (ctrl and xfrc_applied of every physics step,
   recorded from one loop run) replayed through MuJoCo's C mj_step in one compiled loop
   from the run's initial state, checked to reproduce the run's final qpos bit for bit.
   Same trajectory, same steps, nothing else: loop / replay is the loop's glue alone (1 =
   none). Not available where the device changes its model between steps (a ``pre_step``,
   e.g. state-dependent friction limits): replaying ctrl and forces alone would not
   reproduce the run.
+
+With ``device.backend: analytic`` the bare physics is the analytic plant's own step
+(engine.analytic_plant.bare_steps_s: the run's number of steps, each from the initial state),
+and there is no replay. Both backends print the µs per simulated ms of the loop and of the
+bare physics.
 """
 from __future__ import annotations
 
@@ -31,6 +36,7 @@ import numpy as np
 
 from . import mujoco_c
 from . import signals as S
+from .engine import analytic_plant
 from .engine.jit import njit
 
 #: the controller's step time: the log column, and the key of its percentiles in a result
@@ -163,9 +169,10 @@ def bench_scenario(scenario_path: str | Path, repeats: int = 5, overrides=()) ->
 
     scn = load_scenario(scenario_path, overrides)
     pl = build_plant(scn)
+    analytic = pl.analytic is not None  # device.backend: analytic: the bare physics is its own step
     n = int(round(scn.duration / scn.rates.dt))
     key = mujoco.mj_name2id(pl.model, mujoco.mjtObj.mjOBJ_KEY, scn.device.keyframe)
-    inputs = recorded_inputs(scn) if mujoco_c.MJ_STEP else None  # no C mj_step found: no replay
+    inputs = recorded_inputs(scn) if mujoco_c.MJ_STEP and not analytic else None  # no C mj_step: no replay
     if inputs is not None:
         replay_s(pl.model, pl.data, inputs)  # the replay kernel loads (or compiles) before the clock
     walls, bare, replay, p50, p99 = [], [], [], [], []
@@ -175,16 +182,23 @@ def bench_scenario(scenario_path: str | Path, repeats: int = 5, overrides=()) ->
         step = res.log.column(STEP)[1:]
         p50.append(float(np.percentile(step, 50)))
         p99.append(float(np.percentile(step, 99)))
-        mujoco.mj_resetDataKeyframe(pl.model, pl.data, key)  # same start, zero torque: it falls
-        t0 = time.perf_counter()
-        mujoco.mj_step(pl.model, pl.data, n)
-        bare.append(time.perf_counter() - t0)
+        if analytic:
+            bare.append(analytic_plant.bare_steps_s(pl.analytic, n))
+        else:
+            mujoco.mj_resetDataKeyframe(pl.model, pl.data, key)  # same start, zero torque: it falls
+            t0 = time.perf_counter()
+            mujoco.mj_step(pl.model, pl.data, n)
+            bare.append(time.perf_counter() - t0)
         if inputs is not None:
             replay.append(replay_s(pl.model, pl.data, inputs))
     ratios = [w / b for w, b in zip(walls, bare)]
     wall, bare_s = min(walls), min(bare)
     return {
         "scenario": str(scenario_path), "overrides": list(overrides), "sim_time_s": scn.duration,
+        "backend": "analytic" if analytic else "mujoco",
+        "us_per_sim_ms": {"loop": wall / scn.duration * 1e3, "bare": bare_s / scn.duration * 1e3,
+                          "loop_median": statistics.median(walls) / scn.duration * 1e3,
+                          "bare_median": statistics.median(bare) / scn.duration * 1e3},
         "dt_s": scn.rates.dt, "Tc_s": scn.rates.Tc,
         "wall_time_s": wall, "realtime_factor": scn.duration / wall,
         "bare_mj_step_s": bare_s, "bare_realtime_factor": scn.duration / bare_s,
@@ -193,6 +207,7 @@ def bench_scenario(scenario_path: str | Path, repeats: int = 5, overrides=()) ->
         "loop_over_replay": wall / min(replay) if replay else None,
         STEP: {"p50": min(p50), "p99": min(p99)},
         "median": {"realtime_factor": scn.duration / statistics.median(walls),
+                   "bare_realtime_factor": scn.duration / statistics.median(bare),
                    "loop_over_bare_physics": statistics.median(ratios),
                    "loop_over_replay": (statistics.median([w / r for w, r in zip(walls, replay)])
                                         if replay else None),
@@ -221,9 +236,15 @@ def profile_scenario(scenario_path: str | Path, top: int = 15, overrides=()) -> 
 
 
 def format_scenario(res: dict) -> str:
-    c, med = res[STEP], res["median"]
+    c, med, us = res[STEP], res["median"], res["us_per_sim_ms"]
     mc = med[STEP]
-    replay = ("  replay mj_step     n/a (a device that changes its model between steps, pre_step, or no C mj_step)"
+    analytic = res["backend"] == "analytic"
+    bare = (f"  bare analytic step {res['bare_mj_step_s']:.3f} s   realtime x{res['bare_realtime_factor']:.2f} "
+            f"({med['bare_realtime_factor']:.2f}) (the plant's own steps alone)" if analytic else
+            f"  bare mj_step       {res['bare_mj_step_s']:.3f} s   realtime x{res['bare_realtime_factor']:.2f} "
+            f"(free fall)")
+    replay = ("  replay             n/a (the analytic plant: its bare step is the replay)" if analytic else
+              "  replay mj_step     n/a (a device that changes its model between steps, pre_step, or no C mj_step)"
               if res["replay_mj_step_s"] is None else
               f"  replay mj_step     {res['replay_mj_step_s']:.3f} s   realtime "
               f"x{res['sim_time_s'] / res['replay_mj_step_s']:.2f} (the run's own inputs)")
@@ -233,10 +254,12 @@ def format_scenario(res: dict) -> str:
         f"(best of {res['repeats']} runs; median in brackets)",
         f"  co-simulation      {res['wall_time_s']:.3f} s   realtime x{res['realtime_factor']:.2f} "
         f"({med['realtime_factor']:.2f})",
-        f"  bare mj_step       {res['bare_mj_step_s']:.3f} s   realtime x{res['bare_realtime_factor']:.2f} "
-        f"(free fall)",
+        bare,
         replay,
-        f"  loop / bare        {res['loop_over_bare_physics']:.2f} ({med['loop_over_bare_physics']:.2f}) free fall"
+        f"  us per sim. ms     loop {us['loop']:.1f} ({us['loop_median']:.1f})   bare {us['bare']:.1f} "
+        f"({us['bare_median']:.1f})",
+        f"  loop / bare        {res['loop_over_bare_physics']:.2f} ({med['loop_over_bare_physics']:.2f})"
+        + ("" if analytic else " free fall")
         + ("" if res["loop_over_replay"] is None else
            f";  {res['loop_over_replay']:.2f} ({med['loop_over_replay']:.2f}) replay"),
         f"  controller step    p50 {c['p50']:.1f} us   p99 {c['p99']:.1f} us "

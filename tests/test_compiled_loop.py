@@ -63,6 +63,11 @@ CASES = {
     "unstable, saturating": (["environment.K=1e6"], "unstable", {compiled_loop.SATURATED, compiled_loop.UNSTABLE}),
     "closure gap": (["divergence.max_constraint_violation_m=1e-9"], "diverged", {compiled_loop.CHECK_FAILED}),
     "contact force": (["divergence.force_max_N=10"], "unstable", {compiled_loop.UNSTABLE}),
+    # the analytic plant (engine.analytic_plant) behind the same kernels
+    "analytic plant, full controller": (["duration=2.2", "device.backend=analytic", *full_controller_overrides()],
+                                        "ok", {compiled_loop.HANDOVER}),
+    "analytic plant, unstable, saturating": (["environment.K=1e6", "device.backend=analytic"], "unstable",
+                                             {compiled_loop.SATURATED, compiled_loop.UNSTABLE}),
 }
 
 

@@ -51,6 +51,9 @@ def operating_point(scn: Scenario, t: float | None = None) -> OperatingPoint:
     if scn.teleop is not None:
         raise ScenarioError("teleop: a teleoperation scenario has two plants; linearize runs a single-device "
                             "scenario (set teleop: null, or give the master's or the slave's own scenario)")
+    if scn.device.backend != "mujoco":
+        raise ScenarioError("device.backend: linearize differentiates MuJoCo's model at the operating point; "
+                            "set device.backend: mujoco")
     if t is None:
         t = min(SETTLE_S, scn.duration)
     if not (np.isfinite(t) and 0.0 <= t <= scn.duration):

@@ -223,3 +223,31 @@ class AnalyticPlant:
     def compiled_struct(self):
         """What the compiled samples read beyond the record: nothing (haptic_sim.compiled_loop)."""
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+
+
+@njit
+def _bare_steps(plant, x0, n):
+    for _ in range(n):
+        for i in range(x0.size):
+            plant.x[i] = x0[i]
+        plant_step(plant)
+
+
+def bare_steps_s(plant: AnalyticPlant, n: int) -> float:
+    """Wall time [s] of ``n`` physics steps of the plant alone (the bench's bare physics),
+    each from its initial state with zero torque and no hand (a free fall would leave the
+    workspace: the steps' arithmetic is the same at every state); the state is restored
+    after."""
+    import time
+
+    r = plant.record
+    x0, t0_, ctrl0 = r.x.copy(), r.time.copy(), r.ctrl.copy()
+    r.ctrl[:] = 0.0
+    r.F_knob[:] = 0.0
+    _bare_steps(r, x0, 1)  # loads (or compiles) before the clock
+    t0 = time.perf_counter()
+    _bare_steps(r, x0, n)
+    wall = time.perf_counter() - t0
+    r.x[:], r.time[:], r.ctrl[:] = x0, t0_, ctrl0
+    plant.refresh()
+    return wall

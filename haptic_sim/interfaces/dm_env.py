@@ -83,6 +83,9 @@ class HapticSimEnv(dm_env.Environment):
 
     # ---- episode ---------------------------------------------------------------------
     def _build(self) -> None:
+        if self.scn.device.backend != "mujoco":
+            raise ScenarioError("device.backend: the dm_env view's true state is MuJoCo's qpos and qvel; set "
+                                "device.backend: mujoco")
         commanded = self._commanded
         make = None if commanded is None else (lambda scn, environment, pl: build_controller(scn, commanded, pl))
         self.sim = CoSimulation(self.scn, make)
