@@ -52,9 +52,11 @@ def analytic_hi():
     return cosim.build_plant(load_scenario(DEFAULT, ["device.backend=analytic"])).analytic
 
 
-def analytic_run(pa, taus, n_int=1, method=ap.RK4) -> np.ndarray:
-    """q after each step of a fresh analytic plant (the device of ``pa``) from the reference's
-    start, driven by ``taus`` with the knob force F_KNOB."""
+def analytic_run(pa, taus, n_int=None, method=None) -> np.ndarray:
+    """q after each step of a fresh analytic plant (the device of ``pa``; the shipped method
+    and step unless given) from the reference's start, driven by ``taus`` with the knob force F_KNOB."""
+    n_int = pa.record.n_int if n_int is None else n_int
+    method = pa.record.method if method is None else method
     r = pa.record
     x0 = np.concatenate([reference(0.0)[0], reference(0.0)[1]])
     p = ap.AnalyticPlant(r.device, x0, DT, n_int, method, np.stack([r.lo, r.hi], axis=1), N_QPOS, N_QPOS)
@@ -70,7 +72,8 @@ def analytic_run(pa, taus, n_int=1, method=ap.RK4) -> np.ndarray:
 def test_analytic_hi_follows_mujoco_open_loop(analytic_hi):
     """Both plants driven by the same motor torques for 0.2 s (MuJoCo with RK4 at 0.5 ms, pin
     friction off, the hand's force on the knob body as the loop applies it; the analytic
-    plant at J^T F on P): q(t) agree within 3e-5 rad (module docstring), on excursions of
+    plant as shipped, at J^T F on P): q(t) agree within 3e-5 rad (module docstring; the
+    shipped midpoint step's own error is 7e-6 rad here, RK4's 1e-11), on excursions of
     0.3 rad; the torques are within the motors' ranges (nothing clamped)."""
     taus = torque_sequence()
     assert np.all(np.abs(taus) < analytic_hi.record.hi)
@@ -117,7 +120,7 @@ def test_integrator_order_of_convergence(analytic_hi, method, order):
     over it) shrinks the error of q after 0.2 s against 64 RK4 steps per physics step by
     2^order: the observed order is the method's within 0.5."""
     taus = torque_sequence()
-    ref = analytic_run(analytic_hi, taus, 64)[-1]
+    ref = analytic_run(analytic_hi, taus, 64, ap.RK4)[-1]
     errs = [np.abs(analytic_run(analytic_hi, taus, n, method)[-1] - ref).max() for n in (1, 2, 4)]
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     print(f"\nmethod {method}: errors {errs}, orders {orders}")
@@ -172,3 +175,13 @@ def test_teleoperation_refuses_the_analytic_backend(tmp_path):
     ans = call(["run", str(SCENARIOS_DIR / "teleop" / "contact.yaml"), "--set", "device.backend=analytic",
                 "--no-rrd", "--out", str(tmp_path / "out")], tmp_path)
     assert ans.rc == 2 and "device.backend" in ans.out + ans.err
+
+
+def test_logged_poses_come_from_the_initialisers_configuration():
+    """plant.qpos_along (the logged body poses of an analytic run) is plant.qpos_for, row by row."""
+    from haptic_sim.devices.haptic_interface.checks import random_configurations
+    from haptic_sim.devices.haptic_interface.plant import qpos_along, qpos_for
+
+    m = mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL))
+    Q = np.array(random_configurations(20, seed=5))
+    assert np.abs(qpos_along(m, Q) - np.array([qpos_for(m, q) for q in Q])).max() < 1e-12

@@ -36,11 +36,11 @@ from . import kernels as kern
 from .constants import consts
 from .joint_map import ARM_JOINTS
 from .params import DEFAULT
-from .plant import qpos_for
+from .plant import qpos_along
 
 #: the integration chosen by the convergence study of models/haptic_interface/README.md:
 #: method and integration steps per physics step
-METHOD, N_INT = ap.RK4, 1
+METHOD, N_INT = ap.MIDPOINT, 1
 #: qpos (and qvel) layout: q, the motor angles, P
 Q, MOT, KNOB = 0, 4, 8
 N_QPOS = 11
@@ -192,6 +192,6 @@ def plant(scn, model, data, idx) -> ap.AnalyticPlant:
 
 def fill_poses(log, model, data, columns) -> None:
     """The logged body poses from the logged q (``columns``: theta_11..13, theta_m): the
-    MJCF's configuration that realises each q (plant.qpos_for), its kinematics."""
-    Q_log = np.stack([log.column(c) for c in columns], axis=1)
-    poses_from_qpos(log, model, data, lambda n: qpos_for(model, Q_log[n]))
+    MJCF's configuration that realises each q (plant.qpos_along), its kinematics."""
+    qpos = qpos_along(model, np.stack([log.column(c) for c in columns], axis=1))
+    poses_from_qpos(log, model, data, lambda n: qpos[n])

@@ -10,7 +10,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .joint_map import ARM_JOINTS, MOTOR_JOINTS, joint_values
+from .joint_map import ARM_JOINTS, MOTOR_JOINTS, joint_values, joint_values_along
 from .kinematics import ik
 from .params import DEFAULT, HapticInterfaceParams
 
@@ -34,6 +34,17 @@ def qpos_for(model_or_xml, q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
         adr = model.jnt_qposadr[jid]
         qpos[adr : adr + np.size(val)] = val
     return qpos
+
+
+def qpos_along(model: mujoco.MjModel, Q, p: HapticInterfaceParams = DEFAULT) -> np.ndarray:
+    """:func:`qpos_for` of every row of Q (n, 4): (n, nq), vectorised (joint_map.joint_values_along)."""
+    values = joint_values_along(Q, p)
+    out = np.tile(model.qpos0, (len(next(iter(values.values()))), 1))
+    for name, val in values.items():
+        adr = model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)]
+        val = np.asarray(val)
+        out[:, adr : adr + (val.shape[1] if val.ndim == 2 else 1)] = val.reshape(len(out), -1)
+    return out
 
 
 def set_configuration(model: mujoco.MjModel, data: mujoco.MjData, q, p: HapticInterfaceParams = DEFAULT) -> None:
