@@ -185,3 +185,17 @@ def test_logged_poses_come_from_the_initialisers_configuration():
     m = mujoco.MjModel.from_xml_path(str(DEFAULT_MODEL))
     Q = np.array(random_configurations(20, seed=5))
     assert np.abs(qpos_along(m, Q) - np.array([qpos_for(m, q) for q in Q])).max() < 1e-12
+
+
+@pytest.mark.parametrize("backend", ["mujoco", "analytic"])
+def test_bench_prints_the_physics_cost_for_either_backend(backend):
+    """haptic-sim bench: us per simulated ms of the loop and of the bare plant, their ratio and
+    the realtime factor, on either backend (figures printed, not asserted)."""
+    from haptic_sim import bench
+
+    res = bench.bench_scenario(DEFAULT, repeats=1, overrides=["duration=0.2", f"device.backend={backend}"])
+    assert res["backend"] == backend
+    us = res["us_per_sim_ms"]
+    assert us["loop"] > 0 and us["bare"] > 0 and res["loop_over_bare_physics"] > 0 and res["realtime_factor"] > 0
+    text = bench.format_scenario(res)
+    assert "us per sim. ms" in text and "loop / bare" in text and "realtime x" in text
