@@ -199,3 +199,15 @@ def test_bench_prints_the_physics_cost_for_either_backend(backend):
     assert us["loop"] > 0 and us["bare"] > 0 and res["loop_over_bare_physics"] > 0 and res["realtime_factor"] > 0
     text = bench.format_scenario(res)
     assert "us per sim. ms" in text and "loop / bare" in text and "realtime x" in text
+
+
+def test_one_dof_analytic_plant_is_mujocos_slide():
+    """The 1-DOF rig's wall on both backends: the same linear equation (m x'' + b x' = F, RK4 at
+    dt, the MJCF's numbers), so the same knob path to round-off, and the same columns."""
+    runs = [cosim.simulate(load_scenario(SCENARIOS_DIR / "one_dof" / "wall.yaml", ["duration=0.3", f"device.backend={b}"]))
+            for b in ("mujoco", "analytic")]
+    mj, an = runs
+    assert mj.status == an.status == "ok" and mj.log.columns == an.log.columns
+    z_mj, z_an = mj.log.column("P_z_m"), an.log.column("P_z_m")
+    assert np.ptp(z_mj) > 1e-4
+    assert np.abs(z_an - z_mj).max() < 1e-12
