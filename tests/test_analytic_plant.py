@@ -211,3 +211,23 @@ def test_one_dof_analytic_plant_is_mujocos_slide():
     z_mj, z_an = mj.log.column("P_z_m"), an.log.column("P_z_m")
     assert np.ptp(z_mj) > 1e-4
     assert np.abs(z_an - z_mj).max() < 1e-12
+
+
+@pytest.mark.parametrize("override", ["device.overrides.payload_mass_kg=0.3", "device.overrides.gravity=false"])
+def test_payload_and_gravity_off_are_carried(override):
+    """The default scenario with a payload at P, or without gravity: the analytic plant's
+    largest force error is MuJoCo's with RK4 and the pins' friction off (the difference with
+    MuJoCo's shipped implicitfast, about 1 %, is that integrator's first-order error), within
+    0.3 %; and the override changes it (it is not ignored)."""
+    from haptic_sim.outputs import metrics as metrics_mod
+
+    def err(*sets):
+        scn = load_scenario(DEFAULT, ["duration=1.0", override, *sets])
+        return metrics_mod.compute(cosim.simulate(scn), scn)["force_error_max_N"]["norm"]
+
+    mj = err("device.overrides.frictionloss=0", "device.overrides.damping=0", "rates.integrator=RK4")
+    an = err("device.backend=analytic")
+    plain = metrics_mod.compute(cosim.simulate(s := load_scenario(DEFAULT, ["duration=1.0", "device.backend=analytic"])),
+                                s)["force_error_max_N"]["norm"]
+    assert abs(an - mj) < 3e-3 * mj
+    assert abs(an - plain) > 0.1 * plain
