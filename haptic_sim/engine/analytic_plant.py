@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 from typing import Callable, NamedTuple
 
+import numba
 import numpy as np
 from numba.extending import overload
 
@@ -191,6 +192,8 @@ class AnalyticPlant:
             r.F_knob
         self.limits = limits
         self.refresh()
+        sig = (numba.typeof(self.record),)  # the Python-side kernels load (or compile) now, not inside a run
+        self._step, self._gap = _step.compile(sig), _gap.compile(sig)
 
     def refresh(self) -> None:
         """qpos, qvel from the state (the device's outputs), as after a step."""
@@ -207,14 +210,14 @@ class AnalyticPlant:
 
     def step(self) -> None:
         """One physics step (compiled :func:`plant_step`)."""
-        _step(self.record)
+        self._step(self.record)
 
     def time(self) -> float:
         return float(self.record.time[0])
 
     def gap(self) -> float:
         """0, or NaN where the state is not finite (no constraints to violate)."""
-        return float(_gap(self.record))
+        return float(self._gap(self.record))
 
     def can_step_compiled(self) -> bool:
         """Always: nothing of the step needs Python."""
