@@ -212,8 +212,8 @@ def test_overflowing_results_end_diverged_not_ok(tmp_path, override):
 
 
 def test_a_wild_payload_ends_diverged_with_the_mujoco_warning_kept_in_the_run(tmp_path):
-    # a 1e6 kg payload crashed the metrics with LinAlgError
-    m = _diverged(tmp_path, "device.overrides.payload_mass_kg=1e6", fragment="MuJoCo warning")
+    # a payload MuJoCo cannot invert beside the mechanism's masses: its mjWARN_INERTIA ends the run
+    m = _diverged(tmp_path, "device.overrides.payload_mass_kg=1e300", fragment="MuJoCo warning")
     assert m["mujoco_warnings"], "MuJoCo's text goes into the run's metrics.json, not MUJOCO_LOG.TXT in the cwd"
 
 
@@ -378,7 +378,7 @@ def test_an_internal_error_is_one_line_and_its_traceback_needs_debug(tmp_path, m
 def test_a_divergence_between_decimated_samples_has_its_row(tmp_path):
     # found by the fuzz suite: logging.decimation beyond the run's samples left no row for the
     # sample a divergence stops at (IndexError in the loop)
-    _diverged(tmp_path, "device.overrides.payload_mass_kg=1e6", "logging.decimation=1000000",
+    _diverged(tmp_path, "device.overrides.payload_mass_kg=1e300", "logging.decimation=1000000",
               fragment="MuJoCo warning")
 
 

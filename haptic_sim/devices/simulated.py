@@ -127,7 +127,8 @@ def compiled_scene(path: Path) -> mujoco.MjModel:
 def load_plant(scn, adjust: Callable[[mujoco.MjModel], None] | None = None,
                build: Callable[..., mujoco.MjModel] | None = None) -> tuple[mujoco.MjModel, mujoco.MjData]:
     """The scenario's MJCF scene with timestep rates.dt, ``adjust(model)`` applied (the
-    device's overrides), data reset to device.keyframe and mj_forward run. ``build(path)``,
+    device's overrides; a changed body mass sets the model's derived constants again, mj_setConst),
+    data reset to device.keyframe and mj_forward run. ``build(path)``,
     if given, compiles the scene instead of MuJoCo's XML loader (e.g. from an edited MjSpec)."""
     path = DATA_ROOT / scn.device.model
     try:
@@ -154,9 +155,12 @@ def load_plant(scn, adjust: Callable[[mujoco.MjModel], None] | None = None,
     model.opt.timestep = scn.rates.dt
     if scn.rates.integrator != "model":
         model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{scn.rates.integrator.upper()}")
+    mass0 = model.body_mass.copy()
     if adjust is not None:
         adjust(model)
     data = mujoco.MjData(model)
+    if not np.array_equal(model.body_mass, mass0):  # MuJoCo's inertia (dof_M0) is set from the masses it compiled
+        mujoco.mj_setConst(model, data)
     key = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, scn.device.keyframe)
     if key < 0:
         names = [model.key(k).name for k in range(model.nkey)]
