@@ -11,7 +11,7 @@ The MuJoCo plant (models/sloth) carries the same bodies: the screw and the Oldha
 as equalities (here exact: theta_i = (2 pi/p)(q_i - q_i,home)), the rods as the lumped
 masses of dynamics.py, the platform's payload on the platform (m_P + payload), the viscous
 friction b at the carriage, gravity, and the carriage travel as joint limits. The stops
-f_stop are MuJoCo's soft limit (solref (t_c, zeta) of mjcf.LIMIT_SOLREF, the default
+f_stop are MuJoCo's soft limit (solref (t_c, zeta) of params.LIMIT_SOLREF, the default
 solimp): a carriage past its stop by r < 0 gets the force that sets its acceleration to
 
     q_i'' = d a_ref + (1 - d) a_free,   a_ref = -(2 / (d_max t_c)) q_i' - (d / (d_max t_c zeta)²) r
@@ -36,8 +36,8 @@ import numpy as np
 from haptic_sim.engine.jit import njit, stack_empty
 
 from .dynamics import Buffers, Masses, terms_kernel
-from .kinematics import KinematicsError, Ru, inv3
-from .params import DEFAULT, SlothParams
+from .kinematics import KinematicsError, Ru, home_q, inv3, travel_limits
+from .params import DEFAULT, LIMIT_SOLREF, SlothParams
 
 #: the integrator of the loop: models/sloth/README.md, "Analytic plant"
 INTEGRATOR = "ralston3"
@@ -90,9 +90,6 @@ def constants(p: SlothParams = DEFAULT, payload_kg: float = 0.0, gravity: bool =
               integrator: str = INTEGRATOR) -> Constants:
     """The plant's constants for the parameters ``p`` (the scenario's lead, friction and motor),
     a payload on the platform and gravity on or off."""
-    from .kinematics import home_q
-    from .mjcf import LIMIT_SOLREF, travel_limits
-
     masses = Masses(Ru(p), p.L, p.m_C, p.m_reflected, p.m_P + payload_kg, p.b_carriage, p.gravity if gravity else 0.0)
     lo, hi = travel_limits(p)
     A, b = TABLEAUX[integrator]

@@ -37,7 +37,7 @@ import numpy as np
 from haptic_sim.devices import KinematicsError  # raised where the pose is out of reach or singular
 from haptic_sim.engine.jit import njit
 
-from .params import DEFAULT, SlothParams
+from .params import DEFAULT, TRAVEL_MARGIN, SlothParams
 
 
 def Ru(p: SlothParams) -> np.ndarray:
@@ -216,3 +216,9 @@ def workspace_conditioning(p: SlothParams = DEFAULT, **grid) -> dict:
 def home_q(p: SlothParams = DEFAULT) -> np.ndarray:
     """Carriage heights at home [m] (the zero of every motor angle): ik of ``p.home_P``."""
     return ik(np.asarray(p.home_P, float), p)
+
+
+def travel_limits(p: SlothParams = DEFAULT) -> tuple[float, float]:
+    """Carriage stroke [m]: the useful workspace's carriage-height range plus TRAVEL_MARGIN."""
+    lo, hi = workspace_conditioning(p, n_r=4, n_phi=36, n_z=2)["q_range"]
+    return lo - TRAVEL_MARGIN, hi + TRAVEL_MARGIN

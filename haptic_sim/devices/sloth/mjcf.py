@@ -19,8 +19,8 @@ import numpy as np
 import mujoco
 
 from ...paths import MODELS_DIR, REPO_ROOT
-from .kinematics import ik, rod_vectors
-from .params import DEFAULT, SlothParams
+from .kinematics import ik, rod_vectors, travel_limits
+from .params import DEFAULT, LIMIT_SOLREF, SlothParams
 
 MODEL_DIR = MODELS_DIR / "sloth"
 
@@ -28,9 +28,6 @@ MODEL_DIR = MODELS_DIR / "sloth"
 TIMESTEP = 5e-4
 EQ_SOLREF = (1e-3, 1.0)
 EQ_SOLIMP = (0.9999, 0.99999, 1e-4, 0.5, 2.0)
-LIMIT_SOLREF = (2e-3, 1.0)
-#: carriage travel limits [m]: 10 mm beyond the heights the useful workspace needs
-TRAVEL_MARGIN = 0.010
 #: the rods' axial inertia [kg m^2]: the point-mass lumping (dynamics.py) has none; MuJoCo
 #: needs a positive one. 1e-12 keeps the rod spin's share of M below 1e-11 kg
 ROD_AXIAL_INERTIA = 1e-12
@@ -44,14 +41,6 @@ ROD_RADIUS = 0.006
 
 def _quat_z(phi: float) -> list[float]:
     return [float(np.cos(phi / 2)), 0.0, 0.0, float(np.sin(phi / 2))]
-
-
-def travel_limits(p: SlothParams = DEFAULT) -> tuple[float, float]:
-    """Carriage stroke [m]: the useful workspace's carriage-height range plus TRAVEL_MARGIN."""
-    from .kinematics import workspace_conditioning
-
-    lo, hi = workspace_conditioning(p, n_r=4, n_phi=36, n_z=2)["q_range"]
-    return lo - TRAVEL_MARGIN, hi + TRAVEL_MARGIN
 
 
 def build_spec(p: SlothParams = DEFAULT) -> mujoco.MjSpec:

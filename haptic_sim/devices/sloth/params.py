@@ -116,3 +116,9 @@ class SlothParams:
 
 
 DEFAULT = SlothParams()
+
+#: carriage travel beyond the heights the useful workspace needs, at each end [m] (kinematics.travel_limits)
+TRAVEL_MARGIN = 0.010
+#: the carriage stops' solref (time constant [s], damping ratio): MuJoCo's soft joint limits,
+#: carried by the analytic plant too (analytic.py)
+LIMIT_SOLREF = (2e-3, 1.0)
