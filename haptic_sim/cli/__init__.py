@@ -6,7 +6,8 @@ from __future__ import annotations
 # first: commands.STARTED is the clock at the CLI's start (run --timings)
 from haptic_sim.cli.commands import (EXIT_INTERNAL, bad_input, cmd_bench, cmd_check_model, cmd_converge,
                                      cmd_export_fmu, cmd_impedance, cmd_linearize, cmd_redundancy, cmd_report, cmd_run, cmd_schema,
-                                     cmd_sweep, cmd_sweep_summary, cmd_view, cmd_zwidth, cmd_zwidth_report)
+                                     cmd_sweep, cmd_sweep_summary, cmd_validate, cmd_view, cmd_zwidth,
+                                     cmd_zwidth_report)
 
 import argparse
 import os
@@ -189,6 +190,17 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("--docs-dir", default=str(REPO_ROOT / "docs"), help="folder of redundancy.md (with --docs)")
     rd.set_defaults(func=cmd_redundancy)
 
+    va = sub.add_parser("validate", help="cross-validation: each case on the MuJoCo and on the analytic plant "
+                        "(device.backend), the headline metrics compared within 1 %% or their floor")
+    va.add_argument("--docs", nargs="?", const=str(REPO_ROOT / "docs" / "validation.md"), metavar="PAGE",
+                    help="write the page (default docs/validation.md) instead of printing the table")
+    va.add_argument("--workers", type=worker_count, help="worker processes (default: every core)")
+    va.add_argument("--case", action="append", metavar="NAME", help="run only this case (repeat; default: all)")
+    va.add_argument("--set", action="append", metavar="PATH=VALUE", help="override applied to every run")
+    va.add_argument("--against", action="append", metavar="PATH=VALUE",
+                    help="compare the MuJoCo plant against itself with these overrides instead of against the "
+                         "analytic plant (repeat), e.g. rates.dt=2.5e-4: the MuJoCo side's own convergence")
+    va.set_defaults(func=cmd_validate)
     ss = sub.add_parser("sweep-summary", help="print a sweep's table and plot its headline metrics")
     ss.add_argument("dir", help="the --out folder of a sweep")
     ss.add_argument("--metric", action="append", metavar="COLUMN", help="metric column to show and plot "

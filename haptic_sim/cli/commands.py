@@ -398,3 +398,36 @@ def cmd_redundancy(args) -> int:
     rows = run_study(Path(args.out), methods, *([names] if names else []), workers=args.workers, log=log)
     print(f"{len(rows)} rows; wrote {args.out}/summary.json and summary.parquet")
     return EXIT_OK
+
+
+def cmd_validate(args) -> int:
+    from haptic_sim.batch.validation import cases as C
+    from haptic_sim.batch.validation.compare import AGREES, EXPLAINED
+    from haptic_sim.batch.validation.page import summary, table, write_page
+    from haptic_sim.batch.validation.run import cross_validate
+    from haptic_sim.config.scenario import ScenarioError
+
+    try:
+        cases = C.select(args.case)
+    except ValueError as e:
+        return bad_input(str(e))
+    sides = C.SIDES if not args.against else (C.SIDES[0], ("MuJoCo " + ", ".join(args.against),
+                                                           (*C.SIDES[0][1], *args.against)))
+    t0 = time.perf_counter()
+    try:
+        rows = cross_validate(cases, sides, args.workers, args.set or (),
+                              on_row=lambda r: print(f"{r['values']['case']:>28} {r['values']['side']}: "
+                                                     f"{r['status']}", file=sys.stderr))
+    except ScenarioError as e:
+        return bad_input(str(e))
+    wall = time.perf_counter() - t0
+    if args.docs:
+        command = "haptic-sim validate --docs" + "".join(f" --{k} {v}" for k, vs in
+                                                        (("case", args.case), ("set", args.set),
+                                                         ("against", args.against)) for v in vs or ())
+        print(f"wrote {write_page(Path(args.docs), rows, list(cases), command, wall, sides)} ({wall:.0f} s)")
+    else:
+        print("\n".join(table(rows, sides)))
+    n = summary(rows)
+    print(", ".join(f"{k}: {v}" for k, v in n.items()))
+    return EXIT_OK if n[AGREES] + n[EXPLAINED] == len(rows) else EXIT_CHECK_FAILED

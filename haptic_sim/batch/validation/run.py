@@ -1,0 +1,60 @@
+"""The runs of ``haptic-sim validate``: every case on each side (cases.SIDES: the MuJoCo and
+the analytic plant), as tasks of the sweep's process pool (batch.sweep.ProcessPoolBackend:
+one worker process per core, each run deterministic, its row as batch.worker.run_task
+writes it). The longest runs are handed out first so that the cores finish together."""
+from __future__ import annotations
+
+from typing import Iterable
+
+from haptic_sim.config.scenario import load_scenario
+from haptic_sim.paths import SCENARIOS_DIR
+
+from .cases import EXPLANATIONS, SIDES, Case
+from .compare import Compared, compare
+
+
+def tasks_of(cases: Iterable[Case], sides=SIDES, overrides: Iterable[str] = ()) -> list[dict]:
+    """One sweep task per case and side, every scenario validated first (a bad override is a
+    ScenarioError before anything runs); ``overrides`` apply to every run."""
+    from haptic_sim.batch.sweep import run_id_of
+
+    tasks = []
+    for case in cases:
+        for label, side in sides:
+            scn = load_scenario(SCENARIOS_DIR / case.file, [*case.overrides, *overrides, *side])
+            resolved = scn.resolved_dict()
+            tasks.append({"run_id": run_id_of(resolved), "values": {"case": case.name, "side": label},
+                          "scenario": resolved, "artifacts": None, "rrd": False,
+                          "cost": scn.duration / scn.rates.dt})
+    return sorted(tasks, key=lambda t: -t["cost"])
+
+
+def run_pairs(cases: Iterable[Case], sides=SIDES, workers: int | None = None, overrides: Iterable[str] = (),
+              on_row=None) -> dict[str, dict[str, dict]]:
+    """{case name: {side label: row}} of every case on every side; ``on_row(row)`` is called
+    as each run comes back."""
+    from haptic_sim.batch.sweep import ProcessPoolBackend
+
+    tasks = tasks_of(cases, sides, overrides)
+    out: dict[str, dict[str, dict]] = {}
+
+    def got(row):
+        out.setdefault(row["values"]["case"], {})[row["values"]["side"]] = row
+        if on_row is not None:
+            on_row(row)
+
+    backend = ProcessPoolBackend(workers)
+    try:
+        backend.run(tasks, got)
+    finally:
+        backend.close()
+    return out
+
+
+def cross_validate(cases: Iterable[Case], sides=SIDES, workers: int | None = None, overrides: Iterable[str] = (),
+                   explanations: dict = EXPLANATIONS, on_row=None) -> list[Compared]:
+    """The page's rows: every case run on both sides (:func:`run_pairs`) and compared."""
+    cases = list(cases)
+    runs = run_pairs(cases, sides, workers, overrides, on_row)
+    (ref, _), (other, _) = sides
+    return [r for c in cases for r in compare(c, runs[c.name][ref], runs[c.name][other], explanations, (ref, other))]
