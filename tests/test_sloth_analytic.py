@@ -10,11 +10,14 @@ residual over the equalities' 1 ms time constant, VEL_TOL.
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import mujoco
 import numpy as np
 import pytest
 
 from haptic_sim.devices.sloth import analytic as A
+from haptic_sim.engine import analytic_plant as ap
 from haptic_sim.devices.sloth.params import DEFAULT
 from haptic_sim.devices.sloth.plant import Indices
 from haptic_sim.paths import MODELS_DIR
@@ -40,11 +43,23 @@ def _mujoco(tau, T, F=None, payload=0.0):
             d.qpos[idx.motor_q].copy(), d.qvel[idx.motor_dq].copy())
 
 
-def _analytic(tau, T, F=None, payload=0.0, integrator=A.INTEGRATOR, dt=DT):
-    pl = A.Plant(A.constants(payload_kg=payload, integrator=integrator), dt)
+class _Run(NamedTuple):
+    x: np.ndarray
+    theta: np.ndarray
+    dtheta: np.ndarray
+    P: np.ndarray
+
+
+def _analytic(tau, T, F=None, payload=0.0, method=A.METHOD, dt=DT) -> _Run:
+    dev = A.device(payload_kg=payload)
+    pl = A.analytic_plant(dev, dt, dev.q_home, method=method)
+    pl.ctrl[:] = tau
+    if F is not None:
+        pl.F_knob[:] = F
     for _ in range(int(round(T / dt))):
-        pl.step(tau, F)
-    return pl
+        pl.step()
+    mot, knob = slice(A.MOT, A.MOT + 3), slice(A.KNOB, A.KNOB + 3)
+    return _Run(pl.x.copy(), pl.qpos[mot].copy(), pl.qvel[mot].copy(), pl.qpos[knob].copy())
 
 
 # (name, torques beyond those that hold the platform at home [N m], duration [s], force on the platform [N], payload [kg])
@@ -60,7 +75,7 @@ def test_open_loop_matches_the_mujoco_plant(name, dtau, T, F, payload):
     tau = A.hold_torques() + np.array(dtau)
     q, qd, P, theta, dtheta = _mujoco(tau, T, F, payload)
     pl = _analytic(tau, T, F, payload)
-    assert np.max(np.abs(pl.x[:3] - A.constants().q_home)) > 0.02  # it moved: at least 20 mm on a carriage
+    assert np.max(np.abs(pl.x[:3] - A.device().q_home)) > 0.02  # it moved: at least 20 mm on a carriage
     assert np.max(np.abs(pl.x[:3] - q)) < POS_TOL
     assert np.max(np.abs(pl.P - P)) < POS_TOL
     assert np.max(np.abs(pl.x[3:] - qd)) < VEL_TOL
@@ -78,32 +93,32 @@ def test_torques_beyond_the_motor_peak_are_clamped_as_mujoco_clamps_ctrl():
     assert np.array_equal(_analytic(big, 0.01).x, _analytic(clamped, 0.01).x)
 
 
-@pytest.mark.parametrize("integrator", sorted(A.ORDER))
-def test_integrator_converges_at_its_order(integrator):
+@pytest.mark.parametrize("method,order", [(ap.EULER, 1), (ap.MIDPOINT, 2), (ap.RK4, 4)])
+def test_integrator_converges_at_its_order(method, order):
     tau = A.hold_torques() + np.array([1.0, -0.6, -0.2])
     T = 0.03
-    ref = _analytic(tau, T, integrator="rk4", dt=DT / 32).x[:3]
-    err = [np.max(np.abs(_analytic(tau, T, integrator=integrator, dt=dt).x[:3] - ref)) for dt in (1e-3, 5e-4)]
-    assert np.log2(err[0] / err[1]) == pytest.approx(A.ORDER[integrator], abs=0.15)
+    ref = _analytic(tau, T, method=ap.RK4, dt=DT / 32).x[:3]
+    err = [np.max(np.abs(_analytic(tau, T, method=method, dt=dt).x[:3] - ref)) for dt in (1e-3, 5e-4)]
+    assert np.log2(err[0] / err[1]) == pytest.approx(order, abs=0.15)
 
 
 def test_the_loops_integrator_is_converged_far_below_the_mujoco_difference():
     """At the loop's dt the integrator's error along the duty-like push is below a hundredth
     of what separates the two plants (POS_TOL)."""
     tau = A.hold_torques() + np.array([1.0, -0.6, -0.2])
-    ref = _analytic(tau, 0.06, integrator="rk4", dt=DT / 32).x[:3]
+    ref = _analytic(tau, 0.06, method=ap.RK4, dt=DT / 32).x[:3]
     assert np.max(np.abs(_analytic(tau, 0.06).x[:3] - ref)) < POS_TOL / 100
 
 
 def test_a_carriage_driven_up_comes_to_rest_on_its_stop():
-    k = A.constants()
-    tau = A.hold_torques() + np.array([0.0, 0.3, 0.3])
-    pl = A.Plant(k, DT)
+    dev = A.device()
+    pl = A.analytic_plant(dev, DT, dev.q_home)
+    pl.ctrl[:] = A.hold_torques() + np.array([0.0, 0.3, 0.3])
     peak = -np.inf
     for _ in range(int(0.4 / DT)):
-        pl.step(tau)
+        pl.step()
         peak = max(peak, pl.x[1])
-    hi = k.stops.hi
+    hi = dev.stops.hi
     assert peak > hi  # it reached the stop
     assert peak - hi < 3e-3  # soft (solref 2 ms), as MuJoCo's: a few mm at 2 m/s
     assert abs(pl.x[4]) < 1e-3 and pl.x[1] - hi < 1e-3  # at rest against it
@@ -115,13 +130,14 @@ def test_the_mujoco_plants_payload_is_in_its_inertia_as_in_the_analytic_model():
     from haptic_sim.config.scenario import load_scenario
     from haptic_sim.cosim import build_plant
     from haptic_sim.devices.sloth.checks import projected_dynamics
+    from haptic_sim.devices.sloth.dynamics import terms_kernel
     from haptic_sim.paths import SCENARIOS_DIR
 
     pl = build_plant(load_scenario(SCENARIOS_DIR / "sloth" / "pick_place.yaml",
                                    ["device.overrides.payload_mass_kg=0.5"]))
-    k = A.constants(payload_kg=0.5)
-    q = k.q_home + np.array([0.02, -0.01, 0.0])
+    dev = A.device(payload_kg=0.5)
+    q = dev.q_home + np.array([0.02, -0.01, 0.0])
     M, G, _, _ = projected_dynamics(pl.model, pl.data, q, np.zeros(3), pl.idx)
-    an = A.Plant(k, DT, q).buf
-    np.testing.assert_allclose(M, an.M, rtol=1e-9)
-    np.testing.assert_allclose(G, an.G, rtol=1e-9)
+    terms_kernel(q, np.zeros(3), dev.masses, dev.buf)
+    np.testing.assert_allclose(M, dev.buf.M, rtol=1e-9)
+    np.testing.assert_allclose(G, dev.buf.G, rtol=1e-9)

@@ -1,31 +1,30 @@
-"""The S.L.O.T.H. as an analytic plant: the joint-space dynamics of dynamics.py (D.1-D.4)
-integrated in the carriage heights, no MuJoCo.
+"""The S.L.O.T.H.'s analytic plant (``device.backend: analytic``): the joint-space dynamics
+of dynamics.py (D.1-D.4) in the carriage heights q, integrated by engine.analytic_plant.
 
 State x = [q, q'] (carriage heights [m] and speeds [m/s]); inputs the motor torques tau_m
-[N·m] (clamped to the motor's C_max, as the MuJoCo plant's ctrlrange) and the force F_ext on
-the platform at P [N] (the operator's hand). The right-hand side is (D.1) solved for q'':
+[N·m] (clamped to the motors' ctrlrange C_max by the analytic plant, as MuJoCo clamps ctrl)
+and the hand's force F_knob on the platform [N]. The right-hand side is (D.1) solved for q'':
 
-    q'' = M(q)^-1 (F + J^T F_ext - C(q, q') q' - G(q) - b q' + f_stop),  F = (2 pi/p) tau_m
+    q'' = M(q)^-1 (F + J^T F_knob - C(q, q') q' - G(q) - b q' + f_stop),  F = (2 pi/p) tau_m
 
 The MuJoCo plant (models/sloth) carries the same bodies: the screw and the Oldham coupling
 as equalities (here exact: theta_i = (2 pi/p)(q_i - q_i,home)), the rods as the lumped
-masses of dynamics.py, the platform's payload on the platform (m_P + payload), the viscous
+masses of dynamics.py (exactly: the MJCF's rods are two point masses m_rod/2 at their ends
+as a rigid body), the platform's payload on the platform (m_P + payload), the viscous
 friction b at the carriage, gravity, and the carriage travel as joint limits. The stops
 f_stop are MuJoCo's soft limit (solref (t_c, zeta) of params.LIMIT_SOLREF, the default
-solimp): a carriage past its stop by r < 0 gets the force that sets its acceleration to
+solimp): a carriage past its stop by r (q - bound) gets the force that sets its acceleration to
 
     q_i'' = d a_ref + (1 - d) a_free,   a_ref = -(2 / (d_max t_c)) q_i' - (d / (d_max t_c zeta)²) r
 
-on the row's exact effective mass (M^-1)_ii here, MuJoCo's inverse-weight approximation
-there; inside the travel f_stop = 0 and nothing of it is evaluated.
+on the row's exact effective mass (M^-1)_ii, where MuJoCo's regularisation takes its
+inverse-weight approximation at qpos0; inside the travel f_stop = 0.
 
-Loop-facing outputs: the motor angles theta = (2 pi/p)(q - q_home) and speeds (2 pi/p) q',
-the platform P (kinematics K.3) and its velocity J q' (K.4), the carriage heights, the
-platform tilt (0: the parallelograms are exact here) and the closure gap (0).
-
-The integrator is an explicit Runge-Kutta scheme (:data:`TABLEAUX`, :func:`rk_step`), the
-torque held over the step (the current loop's step mean); models/sloth/README.md gives the
-convergence study behind :data:`INTEGRATOR`.
+The loop-facing buffers (what the device's JointSignals address): qpos = [theta (3), P (3),
+q (3), tilt], qvel = [theta' (3), V (3), q' (3), 0]: the motor angles theta = (2 pi/p)(q -
+q_home) and speeds (2 pi/p) q', the platform P by the direct kinematics (K.3) and V = J q'
+(K.4), the carriage heights, and the platform tilt, 0: the parallelograms are exact here
+(so is the closure: the plant's gap is 0).
 """
 from __future__ import annotations
 
@@ -33,25 +32,26 @@ from typing import NamedTuple
 
 import numpy as np
 
+from haptic_sim import signals as S
+from haptic_sim.engine import analytic_plant as ap
 from haptic_sim.engine.jit import njit, stack_empty
 
+from ..simulated import analytic_refusal, contacts_possible, poses_from_qpos
 from .dynamics import Buffers, Masses, terms_kernel
-from .kinematics import KinematicsError, Ru, home_q, inv3, travel_limits
+from .kinematics import Ru, home_q, inv3, travel_limits
 from .params import DEFAULT, LIMIT_SOLREF, SlothParams
+from .plant import configuration_qpos
 
-#: the integrator of the loop: models/sloth/README.md, "Analytic plant"
-INTEGRATOR = "ralston3"
+#: the MJCF the analytic model's numbers are those of (mjcf.py writes it from params.py;
+#: check-model holds the two to 1e-9)
+SHIPPED_MODEL = "models/sloth/scene.xml"
 
-#: explicit Runge-Kutta tableaux (A strictly lower triangular, weights b), by name
-TABLEAUX = {
-    "euler": (np.zeros((1, 1)), np.array([1.0])),
-    "midpoint": (np.array([[0.0, 0.0], [0.5, 0.0]]), np.array([0.0, 1.0])),
-    "ralston3": (np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.0, 0.75, 0.0]]), np.array([2.0, 3.0, 4.0]) / 9.0),
-    "rk4": (np.array([[0.0, 0.0, 0.0, 0.0], [0.5, 0.0, 0.0, 0.0], [0.0, 0.5, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]]),
-            np.array([1.0, 2.0, 2.0, 1.0]) / 6.0),
-}
-#: order of each tableau's global error
-ORDER = {"euler": 1, "midpoint": 2, "ralston3": 3, "rk4": 4}
+#: the integration chosen by the convergence study of models/sloth/README.md ("Analytic plant"):
+#: method and integration steps per physics step
+METHOD, N_INT = ap.RK4, 1
+#: qpos (and qvel) layout: the motor angles, P, q, the tilt
+MOT, KNOB, Q, TILT = 0, 3, 6, 9
+N_QPOS = 10
 
 #: MuJoCo's default solimp (d0, d_width, width, midpoint, power): the stops of the MJCF set none
 SOLIMP_DEFAULT = (0.9, 0.95, 0.001, 0.5, 2.0)
@@ -72,29 +72,26 @@ class Stops(NamedTuple):
     power: float
 
 
-class Constants(NamedTuple):
-    """What the plant's kernels read: the dynamics' constants (dynamics.Masses, the platform's
-    payload included), the screw ratio 2 pi/p [rad/m], the carriage heights at home [m], the
-    torque clamp C_max [N·m], the stops and the integrator's tableau."""
+class SlothDevice(NamedTuple):
+    """The S.L.O.T.H.'s record in an analytic plant (engine.analytic_plant.Analytic.device):
+    the dynamics' constants (dynamics.Masses, the platform's payload included), the screw
+    ratio 2 pi/p [rad/m], the carriage heights at home [m], the stops, the dynamics' scratch."""
 
     masses: Masses
     ratio: float
     q_home: np.ndarray
-    tau_max: float
     stops: Stops
-    A: np.ndarray
-    b: np.ndarray
+    buf: Buffers
 
 
-def constants(p: SlothParams = DEFAULT, payload_kg: float = 0.0, gravity: bool = True,
-              integrator: str = INTEGRATOR) -> Constants:
-    """The plant's constants for the parameters ``p`` (the scenario's lead, friction and motor),
-    a payload on the platform and gravity on or off."""
+def device(p: SlothParams = DEFAULT, payload_kg: float = 0.0, gravity: bool = True) -> SlothDevice:
+    """The record for the parameters ``p`` (the scenario's lead, friction and motor), a payload
+    on the platform and gravity on or off."""
     masses = Masses(Ru(p), p.L, p.m_C, p.m_reflected, p.m_P + payload_kg, p.b_carriage, p.gravity if gravity else 0.0)
     lo, hi = travel_limits(p)
-    A, b = TABLEAUX[integrator]
-    return Constants(masses, p.screw_ratio, home_q(p), p.motor.C_max, Stops(lo, hi, *LIMIT_SOLREF, *SOLIMP_DEFAULT),
-                     A.copy(), b.copy())
+    z3, z33 = np.zeros(3), np.zeros((3, 3))
+    buf = Buffers(z3.copy(), z3.copy(), z33.copy(), z33.copy(), z33.copy(), z3.copy(), z33.copy(), z3.copy(), z3.copy())
+    return SlothDevice(masses, p.screw_ratio, home_q(p), Stops(lo, hi, *LIMIT_SOLREF, *SOLIMP_DEFAULT), buf)
 
 
 @njit
@@ -113,23 +110,24 @@ def _impedance(r, s):
 
 
 @njit
-def accel(q, qd, tau, F_ext, k, buf, qdd):
-    """q'' of (D.1) at (q, q') into qdd, for the motor torques tau [N·m] (clamped to C_max)
-    and the platform force F_ext [N]; buf (dynamics.Buffers) holds P, J, M, h after the call.
-    Returns det D (0: the chains cannot close or are singular; qdd is then not written)."""
-    det = terms_kernel(q, qd, k.masses, buf)
-    if det == 0.0:
-        return 0.0
+def rhs(dev, x, tau, F, xdot):
+    """[q', q''] of (D.1) at x = [q, q'] into xdot (module docstring), for the clamped motor
+    torques tau [N·m] and the platform force F [N]. Returns 0, or 1 where the chains cannot
+    close or are singular (xdot not written)."""
+    q, qd = x[:3], x[3:]
+    buf = dev.buf
+    if terms_kernel(q, qd, dev.masses, buf) == 0.0:
+        return 1
     J, M, h = buf.J, buf.M, buf.h
-    rhs = stack_empty(3)
+    rhs_ = stack_empty(3)
     Minv = stack_empty((3, 3))
     for r in range(3):
-        t = min(max(tau[r], -k.tau_max), k.tau_max)
-        rhs[r] = k.ratio * t + J[0, r] * F_ext[0] + J[1, r] * F_ext[1] + J[2, r] * F_ext[2] - h[r]
+        rhs_[r] = dev.ratio * tau[r] + J[0, r] * F[0] + J[1, r] * F[1] + J[2, r] * F[2] - h[r]
     inv3(M, Minv)
     for r in range(3):
-        qdd[r] = Minv[r, 0] * rhs[0] + Minv[r, 1] * rhs[1] + Minv[r, 2] * rhs[2]
-    s = k.stops
+        xdot[r] = qd[r]
+        xdot[3 + r] = Minv[r, 0] * rhs_[0] + Minv[r, 1] * rhs_[1] + Minv[r, 2] * rhs_[2]
+    s = dev.stops
     for i in range(3):  # the soft stops, one row each on its exact effective mass (module docstring)
         r = q[i] - s.lo if q[i] < s.lo else (q[i] - s.hi if q[i] > s.hi else 0.0)
         if r == 0.0:
@@ -137,92 +135,75 @@ def accel(q, qd, tau, F_ext, k, buf, qdd):
         d = _impedance(r, s)
         dmax_tc = s.d_width * s.t_c
         a_ref = -(2.0 / dmax_tc) * qd[i] - d / (dmax_tc * s.zeta) ** 2 * r
-        a_target = d * a_ref + (1.0 - d) * qdd[i]
-        f = (a_target - qdd[i]) / Minv[i, i]
+        f = d * (a_ref - xdot[3 + i]) / Minv[i, i]
         if (r < 0.0 and f > 0.0) or (r > 0.0 and f < 0.0):  # a stop pushes, never pulls
             for j in range(3):
-                qdd[j] += Minv[j, i] * f
-    return det
+                xdot[3 + j] += Minv[j, i] * f
+    return 0
 
 
 @njit
-def rk_step(x, tau, F_ext, dt, k, buf, stages):
-    """One step of dt of the state x = [q, q'] in place, with the explicit Runge-Kutta tableau
-    (k.A, k.b) and the inputs held over the step; ``stages`` (s, 6) is scratch. Returns
-    False where a stage's configuration cannot close (x then unchanged)."""
-    A, b = k.A, k.b
-    n_st = b.size
-    xs = stack_empty(6)
-    qdd = stack_empty(3)
-    for s in range(n_st):
-        for j in range(6):
-            acc = x[j]
-            for m in range(s):
-                acc += dt * A[s, m] * stages[m, j]
-            xs[j] = acc
-        if accel(xs[:3], xs[3:], tau, F_ext, k, buf, qdd) == 0.0:
-            return False
-        for j in range(3):
-            stages[s, j] = xs[3 + j]
-            stages[s, 3 + j] = qdd[j]
-    for j in range(6):
-        acc = 0.0
-        for s in range(n_st):
-            acc += b[s] * stages[s, j]
-        x[j] += dt * acc
-    return True
-
-
-@njit
-def outputs(x, k, buf, theta, dtheta, P, V):
-    """The loop-facing signals of the state x: motor angles theta = (2 pi/p)(q - q_home) [rad],
-    speeds (2 pi/p) q' [rad/s], the platform P (K.3) and V = J q' (K.4). Returns det D (0:
-    unreachable, nothing written)."""
+def outputs(dev, x, qpos, qvel):
+    """The loop-facing buffers of x (module docstring); NaN where the chains cannot close."""
     q, qd = x[:3], x[3:]
-    det = terms_kernel(q, qd, k.masses, buf)
-    if det == 0.0:
-        return 0.0
+    buf = dev.buf
+    ok = terms_kernel(q, qd, dev.masses, buf) != 0.0
     for i in range(3):
-        theta[i] = k.ratio * (q[i] - k.q_home[i])
-        dtheta[i] = k.ratio * qd[i]
-        P[i] = buf.P[i]
-        V[i] = buf.Pd[i]
-    return det
+        qpos[MOT + i] = dev.ratio * (q[i] - dev.q_home[i])
+        qvel[MOT + i] = dev.ratio * qd[i]
+        qpos[KNOB + i] = buf.P[i] if ok else np.nan
+        qvel[KNOB + i] = buf.Pd[i] if ok else np.nan
+        qpos[Q + i] = q[i]
+        qvel[Q + i] = qd[i]
+    qpos[TILT] = 0.0
+    qvel[TILT] = 0.0
 
 
-class Plant:
-    """The analytic S.L.O.T.H. stepped from Python: ``step(tau, F_ext)`` advances dt, ``theta``,
-    ``dtheta``, ``P``, ``V`` the outputs after it (tests, studies; the co-simulation loop calls
-    the kernels)."""
+ap.register(SlothDevice, rhs, outputs)
 
-    def __init__(self, k: Constants, dt: float, q0=None, qd0=None):
-        self.k, self.dt = k, dt
-        self.x = np.concatenate([k.q_home if q0 is None else np.asarray(q0, float),
-                                 np.zeros(3) if qd0 is None else np.asarray(qd0, float)])
-        z3, z33 = np.zeros(3), np.zeros((3, 3))
-        self.buf = Buffers(z3.copy(), z3.copy(), *(z33.copy() for _ in range(3)), z3.copy(), z33.copy(), z3.copy(),
-                           z3.copy())
-        self.stages = np.zeros((k.b.size, 6))
-        self.theta, self.dtheta, self.P, self.V = (np.zeros(3) for _ in range(4))
-        self._update()
 
-    def _update(self):
-        if outputs(self.x, self.k, self.buf, self.theta, self.dtheta, self.P, self.V) == 0.0:
-            raise KinematicsError(f"q = {self.x[:3].tolist()} is unreachable or singular")
+def analytic_plant(dev: SlothDevice, dt: float, q0, qd0=None, ctrl_range=None, method: int = METHOD,
+                   n_int: int = N_INT) -> ap.AnalyticPlant:
+    """The analytic plant of the record ``dev`` from the carriage heights q0 and speeds qd0,
+    the motor torques clamped to ``ctrl_range`` (3, 2) [N·m] (default +-C_max of the motor),
+    stepping dt by ``n_int`` steps of ``method``; the stability monitor checks the carriage stops."""
+    x0 = np.concatenate([np.asarray(q0, float), np.zeros(3) if qd0 is None else np.asarray(qd0, float)])
+    s = dev.stops
+    limits = (Q + np.arange(3, dtype=np.int64), np.full(3, s.lo), np.full(3, s.hi),
+              [f"carriage_{k}" for k in (1, 2, 3)])
+    if ctrl_range is None:
+        ctrl_range = np.tile([-DEFAULT.motor.C_max, DEFAULT.motor.C_max], (3, 1))
+    return ap.AnalyticPlant(dev, x0, dt, n_int, method, ctrl_range, N_QPOS, N_QPOS, limits)
 
-    def step(self, tau, F_ext=None) -> None:
-        F = np.zeros(3) if F_ext is None else np.asarray(F_ext, float)
-        if not rk_step(self.x, np.asarray(tau, float), F, self.dt, self.k, self.buf, self.stages):
-            raise KinematicsError(f"q = {self.x[:3].tolist()}: the chains cannot close within the step")
-        self._update()
+
+def plant(scn, p: SlothParams, model, data, idx) -> ap.AnalyticPlant:
+    """The scenario's analytic plant (``p``: its parameters, devices.sloth.simulated.device_params)
+    from the MJCF at the scenario's keyframe (the carriage heights and speeds; the motors'
+    ctrlrange); refuses what the joint-space model cannot carry."""
+    if scn.rates.integrator != "model":
+        raise analytic_refusal(f"rates.integrator = {scn.rates.integrator!r}", "it chooses MuJoCo's integrator; the "
+                               "analytic plant has its own (models/sloth/README.md)", "remove rates.integrator")
+    if scn.device.model != SHIPPED_MODEL:
+        raise analytic_refusal(f"device.model = {scn.device.model!r}", "the joint-space model is that of params.py, "
+                               f"the numbers of {SHIPPED_MODEL}; another MJCF's are not read", "use the shipped model")
+    if contacts_possible(model):
+        raise analytic_refusal(f"device.model = {scn.device.model!r}", "its geoms can make contacts, which the "
+                               "joint-space model does not have", "use a model without contacts")
+    ov = scn.device.overrides
+    return analytic_plant(device(p, ov.payload_mass_kg, ov.gravity), scn.rates.dt, data.qpos[idx.q],
+                          data.qvel[idx.qd], model.actuator_ctrlrange[:3])
+
+
+def fill_poses(log, model, data, p: SlothParams, idx) -> None:
+    """The logged body poses from the logged carriage heights: the MJCF's configuration that
+    realises each q (plant.configuration_qpos), its kinematics."""
+    Q_log = np.stack([log.column(c) for c in S.Q.columns()], axis=1)
+    q_home = home_q(p)
+    poses_from_qpos(log, model, data, lambda n: configuration_qpos(model, Q_log[n], p, idx, q_home))
 
 
 def hold_torques(p: SlothParams = DEFAULT, q=None, payload_kg: float = 0.0) -> np.ndarray:
     """The motor torques that hold the platform still at q (home by default): G(q) p / (2 pi) [N·m]."""
-    k = constants(p, payload_kg)
-    buf = Plant(k, 1e-3, q).buf
-    return buf.G / k.ratio
-
-
-__all__ = ["Constants", "Plant", "Stops", "TABLEAUX", "ORDER", "INTEGRATOR", "accel", "rk_step", "outputs",
-           "constants", "hold_torques", "math"]
+    dev = device(p, payload_kg)
+    terms_kernel(home_q(p) if q is None else np.asarray(q, float), np.zeros(3), dev.masses, dev.buf)
+    return dev.buf.G / dev.ratio

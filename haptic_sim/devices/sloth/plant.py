@@ -48,27 +48,35 @@ class Indices:
         self.connect_rows = np.concatenate([np.arange(s, s + 3) for s in starts[self.eq_connect]])
 
 
-def set_configuration(model, data, q, p: SlothParams = DEFAULT, idx: Indices | None = None) -> np.ndarray:
-    """qpos from the carriage heights q through the analytic model (DK for the platform,
-    the rod angles of each rod vector, the rotors at (2 pi/p)(q - q_home)), qvel = 0,
-    mj_forward; returns P."""
+def configuration_qpos(model, q, p: SlothParams = DEFAULT, idx: Indices | None = None,
+                       q_home: np.ndarray | None = None) -> np.ndarray:
+    """The MJCF's qpos at the carriage heights q through the analytic model: DK for the
+    platform, the rod angles of each rod vector, the rotors at (2 pi/p)(q - q_home)."""
     idx = idx or Indices(model)
     q = np.asarray(q, float)
     P = dk(q, p)
     D = rod_vectors(P, q, p)
-    data.qpos[:] = model.qpos0
-    data.qvel[:] = 0.0
-    data.qpos[idx.q] = q
-    data.qpos[idx.motor_q] = p.screw_ratio * (q - home_q(p))
+    qpos = model.qpos0.copy()
+    qpos[idx.q] = q
+    qpos[idx.motor_q] = p.screw_ratio * (q - (home_q(p) if q_home is None else q_home))
     for i in range(3):
         th1, th2 = rod_angles(D[i], p.u[i], p.t[i], p.L)
         for a, b in idx.rods[i]:
-            data.qpos[model.jnt_qposadr[a]] = th1
-            data.qpos[model.jnt_qposadr[b]] = th2
-    data.qpos[idx.P:idx.P + 3] = P
-    data.qpos[idx.P + 3:idx.P + 7] = (1.0, 0.0, 0.0, 0.0)
+            qpos[model.jnt_qposadr[a]] = th1
+            qpos[model.jnt_qposadr[b]] = th2
+    qpos[idx.P:idx.P + 3] = P
+    qpos[idx.P + 3:idx.P + 7] = (1.0, 0.0, 0.0, 0.0)
+    return qpos
+
+
+def set_configuration(model, data, q, p: SlothParams = DEFAULT, idx: Indices | None = None) -> np.ndarray:
+    """qpos from the carriage heights q (:func:`configuration_qpos`), qvel = 0, mj_forward;
+    returns P."""
+    idx = idx or Indices(model)
+    data.qpos[:] = configuration_qpos(model, q, p, idx)
+    data.qvel[:] = 0.0
     mujoco.mj_forward(model, data)
-    return P
+    return data.qpos[idx.P:idx.P + 3].copy()
 
 
 def equality_jacobian(model, data) -> np.ndarray:

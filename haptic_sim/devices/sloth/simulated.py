@@ -6,7 +6,8 @@ shafts (rotor hinges ``motor_i``, quantised by the loop's Resolver), no force se
 platform is the knob: an operator trajectory, if the scenario has one, pulls it (the
 virtual environments on the slave); without one the device runs on its own from the
 controller's reference. Constraint check: the larger of the closure gap of the six rods
-and the screw slip (seen at the carriage). Log columns: the carriage heights, the platform
+and the screw slip (seen at the carriage). With ``device.backend: analytic`` the loop steps
+the joint-space model instead (analytic.py), the MJCF describing the device. Log columns: the carriage heights, the platform
 tilt; after the run, the platform tracking error |P - P_ref| where the controller logs a
 reference.
 """
@@ -19,6 +20,7 @@ import numpy as np
 from haptic_sim import signals as S
 from haptic_sim.engine import motors
 from ..simulated import JointSignals, SimulatedDevice, bandwidth_of, load_plant, motor_with_overrides
+from . import analytic as sloth_analytic
 from .kinematics import home_q
 from .params import DEFAULT
 from .plant import Indices, screw_slip, tilt
@@ -56,6 +58,14 @@ class Sloth(SimulatedDevice):
         self._ratio, self._q_home = p.screw_ratio, home_q(p)
         self.motors = [p.motor] * 3
         self.current_bandwidth_hz = [bandwidth_of(scn.actuators.yaskawa_sgm7j_04a)] * 3
+        if scn.device.backend == "analytic":  # the joint-space model, its buffers read as MuJoCo's
+            self.analytic = pa = sloth_analytic.plant(scn, p, m, d, idx)
+            a3 = np.arange(3)
+            self.motor_joints = JointSignals(pa, sloth_analytic.MOT + a3)
+            self.knob_joints = JointSignals(pa, sloth_analytic.KNOB + a3)
+            self.value_joints = JointSignals(pa, sloth_analytic.Q + np.arange(4))  # q and the tilt
+            self.values = self.value_joints.position
+            return
         self.motor_joints = JointSignals(d, idx.motor_q, idx.motor_dq)
         self.knob_joints = JointSignals(d, idx.P + np.arange(3), idx.V + np.arange(3))
         self.gap_rows = idx.connect_rows  # the six rods' closures
@@ -70,10 +80,15 @@ class Sloth(SimulatedDevice):
         self.values = values
 
     def gap(self) -> float:
-        """The larger of the rods' closure gap (gap_rows) and the screw slip."""
+        """The larger of the rods' closure gap (gap_rows) and the screw slip; the analytic
+        plant's (0, NaN where its state is not finite)."""
+        if self.analytic is not None:
+            return self.analytic.gap()
         return max(super().gap(), screw_slip(self.data, self.idx, self._ratio, self._q_home))
 
     def finish(self, log) -> None:
+        if self.analytic is not None:  # the MJCF's bodies along the analytic plant's logged q
+            sloth_analytic.fill_poses(log, self.model, self.data, self.params, self.idx)
         n = log.n
         if S.P_REF.column("x") not in log.index:
             for c in self.post_columns:
