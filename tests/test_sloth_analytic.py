@@ -10,6 +10,7 @@ residual over the equalities' 1 ms time constant, VEL_TOL.
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import NamedTuple
 
 import mujoco
@@ -130,7 +131,7 @@ def test_the_mujoco_plants_payload_is_in_its_inertia_as_in_the_analytic_model():
     from haptic_sim.config.scenario import load_scenario
     from haptic_sim.cosim import build_plant
     from haptic_sim.devices.sloth.checks import projected_dynamics
-    from haptic_sim.devices.sloth.dynamics import terms_kernel
+    from haptic_sim.devices.sloth.dynamics import Terms
     from haptic_sim.paths import SCENARIOS_DIR
 
     pl = build_plant(load_scenario(SCENARIOS_DIR / "sloth" / "pick_place.yaml",
@@ -138,6 +139,6 @@ def test_the_mujoco_plants_payload_is_in_its_inertia_as_in_the_analytic_model():
     dev = A.device(payload_kg=0.5)
     q = dev.q_home + np.array([0.02, -0.01, 0.0])
     M, G, _, _ = projected_dynamics(pl.model, pl.data, q, np.zeros(3), pl.idx)
-    terms_kernel(q, np.zeros(3), dev.masses, dev.buf)
-    np.testing.assert_allclose(M, dev.buf.M, rtol=1e-9)
-    np.testing.assert_allclose(G, dev.buf.G, rtol=1e-9)
+    t = Terms(replace(DEFAULT, m_platform=DEFAULT.m_platform + 0.5)).update(q, np.zeros(3))  # m_P + payload
+    np.testing.assert_allclose(M, t.M, rtol=1e-9)
+    np.testing.assert_allclose(G, t.G, rtol=1e-9)

@@ -28,6 +28,7 @@ q_home) and speeds (2 pi/p) q', the platform P by the direct kinematics (K.3) an
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
@@ -37,8 +38,8 @@ from haptic_sim.engine import analytic_plant as ap
 from haptic_sim.engine.jit import njit, stack_empty
 
 from ..simulated import analytic_refusal, contacts_possible, poses_from_qpos
-from .dynamics import Buffers, Masses, terms_kernel
-from .kinematics import Ru, home_q, inv3, travel_limits
+from .dynamics import terms_into
+from .kinematics import Ru, home_q, inv3, motion_kernel, travel_limits
 from .params import DEFAULT, LIMIT_SOLREF, SlothParams
 from .plant import configuration_qpos
 
@@ -74,24 +75,30 @@ class Stops(NamedTuple):
 
 class SlothDevice(NamedTuple):
     """The S.L.O.T.H.'s record in an analytic plant (engine.analytic_plant.Analytic.device):
-    the dynamics' constants (dynamics.Masses, the platform's payload included), the screw
-    ratio 2 pi/p [rad/m], the carriage heights at home [m], the stops, the dynamics' scratch."""
+    the constants of (D.2)-(D.4) as dynamics.Masses names them (the platform's payload in
+    m_P), the screw ratio 2 pi/p [rad/m], the carriage heights at home [m] and the stops.
+    Scalars and two small arrays: the kernels take their scratch on the stack
+    (engine.jit.stack_empty), no record of arrays is passed per call."""
 
-    masses: Masses
+    Ru: np.ndarray
+    L: float
+    m_C: float
+    m_rot: float
+    m_P: float
+    b: float
+    g: float
     ratio: float
     q_home: np.ndarray
     stops: Stops
-    buf: Buffers
 
 
 def device(p: SlothParams = DEFAULT, payload_kg: float = 0.0, gravity: bool = True) -> SlothDevice:
     """The record for the parameters ``p`` (the scenario's lead, friction and motor), a payload
     on the platform and gravity on or off."""
-    masses = Masses(Ru(p), p.L, p.m_C, p.m_reflected, p.m_P + payload_kg, p.b_carriage, p.gravity if gravity else 0.0)
     lo, hi = travel_limits(p)
-    z3, z33 = np.zeros(3), np.zeros((3, 3))
-    buf = Buffers(z3.copy(), z3.copy(), z33.copy(), z33.copy(), z33.copy(), z3.copy(), z33.copy(), z3.copy(), z3.copy())
-    return SlothDevice(masses, p.screw_ratio, home_q(p), Stops(lo, hi, *LIMIT_SOLREF, *SOLIMP_DEFAULT), buf)
+    return SlothDevice(Ru(p), p.L, p.m_C, p.m_reflected, p.m_P + payload_kg, p.b_carriage,
+                       p.gravity if gravity else 0.0, p.screw_ratio, home_q(p),
+                       Stops(lo, hi, *LIMIT_SOLREF, *SOLIMP_DEFAULT))
 
 
 @njit
@@ -115,18 +122,19 @@ def rhs(dev, x, tau, F, xdot):
     torques tau [N·m] and the platform force F [N]. Returns 0, or 1 where the chains cannot
     close or are singular (xdot not written)."""
     q, qd = x[:3], x[3:]
-    buf = dev.buf
-    if terms_kernel(q, qd, dev.masses, buf) == 0.0:
+    P, Pd, Jdqd, h, G = stack_empty(3), stack_empty(3), stack_empty(3), stack_empty(3), stack_empty(3)
+    D, Dinv, J, M, Minv = (stack_empty((3, 3)), stack_empty((3, 3)), stack_empty((3, 3)), stack_empty((3, 3)),
+                           stack_empty((3, 3)))
+    if terms_into(q, qd, dev.Ru, dev.L, dev.m_C, dev.m_rot, dev.m_P, dev.b, dev.g, P, Pd, D, Dinv, J, Jdqd, M, h,
+                  G) == 0.0:
         return 1
-    J, M, h = buf.J, buf.M, buf.h
-    rhs_ = stack_empty(3)
-    Minv = stack_empty((3, 3))
+    f_q = stack_empty(3)
     for r in range(3):
-        rhs_[r] = dev.ratio * tau[r] + J[0, r] * F[0] + J[1, r] * F[1] + J[2, r] * F[2] - h[r]
+        f_q[r] = dev.ratio * tau[r] + J[0, r] * F[0] + J[1, r] * F[1] + J[2, r] * F[2] - h[r]
     inv3(M, Minv)
     for r in range(3):
         xdot[r] = qd[r]
-        xdot[3 + r] = Minv[r, 0] * rhs_[0] + Minv[r, 1] * rhs_[1] + Minv[r, 2] * rhs_[2]
+        xdot[3 + r] = Minv[r, 0] * f_q[0] + Minv[r, 1] * f_q[1] + Minv[r, 2] * f_q[2]
     s = dev.stops
     for i in range(3):  # the soft stops, one row each on its exact effective mass (module docstring)
         r = q[i] - s.lo if q[i] < s.lo else (q[i] - s.hi if q[i] > s.hi else 0.0)
@@ -144,15 +152,16 @@ def rhs(dev, x, tau, F, xdot):
 
 @njit
 def outputs(dev, x, qpos, qvel):
-    """The loop-facing buffers of x (module docstring); NaN where the chains cannot close."""
+    """The loop-facing buffers of x (module docstring); P, V NaN where the chains cannot close."""
     q, qd = x[:3], x[3:]
-    buf = dev.buf
-    ok = terms_kernel(q, qd, dev.masses, buf) != 0.0
+    P, Pd, Jdqd = stack_empty(3), stack_empty(3), stack_empty(3)
+    D, Dinv, J = stack_empty((3, 3)), stack_empty((3, 3)), stack_empty((3, 3))
+    ok = motion_kernel(q, qd, dev.Ru, dev.L, P, D, Dinv, J, Jdqd, Pd) != 0.0
     for i in range(3):
         qpos[MOT + i] = dev.ratio * (q[i] - dev.q_home[i])
         qvel[MOT + i] = dev.ratio * qd[i]
-        qpos[KNOB + i] = buf.P[i] if ok else np.nan
-        qvel[KNOB + i] = buf.Pd[i] if ok else np.nan
+        qpos[KNOB + i] = P[i] if ok else np.nan
+        qvel[KNOB + i] = Pd[i] if ok else np.nan
         qpos[Q + i] = q[i]
         qvel[Q + i] = qd[i]
     qpos[TILT] = 0.0
@@ -162,18 +171,20 @@ def outputs(dev, x, qpos, qvel):
 ap.register(SlothDevice, rhs, outputs)
 
 
-def analytic_plant(dev: SlothDevice, dt: float, q0, qd0=None, ctrl_range=None, method: int = METHOD,
-                   n_int: int = N_INT) -> ap.AnalyticPlant:
+def analytic_plant(dev: SlothDevice, dt: float, q0, qd0=None, ctrl_range=None, method: int | None = None,
+                   n_int: int | None = None) -> ap.AnalyticPlant:
     """The analytic plant of the record ``dev`` from the carriage heights q0 and speeds qd0,
     the motor torques clamped to ``ctrl_range`` (3, 2) [N·m] (default +-C_max of the motor),
-    stepping dt by ``n_int`` steps of ``method``; the stability monitor checks the carriage stops."""
+    stepping dt by ``n_int`` steps of ``method`` (default METHOD, N_INT); the stability monitor
+    checks the carriage stops."""
     x0 = np.concatenate([np.asarray(q0, float), np.zeros(3) if qd0 is None else np.asarray(qd0, float)])
     s = dev.stops
     limits = (Q + np.arange(3, dtype=np.int64), np.full(3, s.lo), np.full(3, s.hi),
               [f"carriage_{k}" for k in (1, 2, 3)])
     if ctrl_range is None:
         ctrl_range = np.tile([-DEFAULT.motor.C_max, DEFAULT.motor.C_max], (3, 1))
-    return ap.AnalyticPlant(dev, x0, dt, n_int, method, ctrl_range, N_QPOS, N_QPOS, limits)
+    return ap.AnalyticPlant(dev, x0, dt, N_INT if n_int is None else n_int, METHOD if method is None else method,
+                            ctrl_range, N_QPOS, N_QPOS, limits)
 
 
 def plant(scn, p: SlothParams, model, data, idx) -> ap.AnalyticPlant:
@@ -204,6 +215,7 @@ def fill_poses(log, model, data, p: SlothParams, idx) -> None:
 
 def hold_torques(p: SlothParams = DEFAULT, q=None, payload_kg: float = 0.0) -> np.ndarray:
     """The motor torques that hold the platform still at q (home by default): G(q) p / (2 pi) [N·m]."""
-    dev = device(p, payload_kg)
-    terms_kernel(home_q(p) if q is None else np.asarray(q, float), np.zeros(3), dev.masses, dev.buf)
-    return dev.buf.G / dev.ratio
+    from .dynamics import terms
+
+    t = terms(home_q(p) if q is None else q, p=replace(p, m_platform=p.m_platform + payload_kg))
+    return t.G / p.screw_ratio

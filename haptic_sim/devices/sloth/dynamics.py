@@ -60,11 +60,11 @@ class Buffers(NamedTuple):
 
 
 @njit
-def terms_kernel(q, qd, k, out):
-    """(D.2)-(D.4) at (q, q') into the :class:`Buffers` ``out``, with the :class:`Masses` k.
+def terms_into(q, qd, Ru, L, m_C, m_rot, m_P, b, g, P, Pd, D, Dinv, J, Jdqd, M, h, G):
+    """(D.2)-(D.4) at (q, q') into the given arrays (the kinematics of motion_kernel, M, h =
+    C q' + G + b q', G), with the constants of :class:`Masses` as plain arguments: a kernel
+    that calls it with its own scratch (engine.jit.stack_empty) passes no record of arrays.
     Returns det D (0: unreachable or singular, nothing written into M, h, G)."""
-    Ru, L, m_C, m_rot, m_P, b, g = k.Ru, k.L, k.m_C, k.m_rot, k.m_P, k.b, k.g
-    P, Pd, D, Dinv, J, Jdqd, M, h, G = out.P, out.Pd, out.D, out.Dinv, out.J, out.Jdqd, out.M, out.h, out.G
     det = motion_kernel(q, qd, Ru, L, P, D, Dinv, J, Jdqd, Pd)
     if det == 0.0:
         return 0.0
@@ -79,6 +79,14 @@ def terms_kernel(q, qd, k, out):
         G[r] = g * (m_C + m_P * J[2, r])
         h[r] = m_P * (J[0, r] * Jdqd[0] + J[1, r] * Jdqd[1] + J[2, r] * Jdqd[2]) + G[r] + b * qd[r]
     return det
+
+
+@njit
+def terms_kernel(q, qd, k, out):
+    """(D.2)-(D.4) at (q, q') into the :class:`Buffers` ``out``, with the :class:`Masses` k
+    (:func:`terms_into`). Returns det D (0: unreachable or singular, nothing written into M, h, G)."""
+    return terms_into(q, qd, k.Ru, k.L, k.m_C, k.m_rot, k.m_P, k.b, k.g, out.P, out.Pd, out.D, out.Dinv, out.J,
+                      out.Jdqd, out.M, out.h, out.G)
 
 
 class Terms:
