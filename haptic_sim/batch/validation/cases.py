@@ -19,14 +19,16 @@ REL_TOL = 0.01
 
 @dataclass(frozen=True)
 class Metric:
-    """A headline metric: its key in metrics.json (a list metric, one per motor, is compared
-    motor by motor), a label, its unit and its absolute floor in that unit."""
+    """A headline metric: its key in metrics.json (a list metric is compared entry by entry,
+    named by ``entries``, or motor 1, 2, ... where None), a label, its unit and its absolute
+    floor in that unit."""
 
     key: str
     label: str
     unit: str
     floor: float
     why: str  #: the floor's reason, printed on the page
+    entries: tuple[str, ...] | None = None
 
 
 def _force(key: str, label: str) -> Metric:
@@ -42,7 +44,8 @@ _HI = (
     _force("force_measured_rms_N.norm", "force measured RMS"),
     _torque("motor_torque_rms_Nm", "torque RMS"),
     Metric("ict_min", "ICT min", "", 1e-3, "a thousandth of the index's range 0..1"),
-    Metric("theta_m_range_deg", "theta_m range", "deg", 0.01, "the median base's range to a hundredth of a degree"),
+    Metric("theta_m_range_deg", "theta_m range", "deg", 0.01, "the median base's range to a hundredth of a degree",
+           ("min", "max")),
 )
 _SLOTH = (
     Metric("tracking_error_max_m", "tracking error max", "m", 1e-6, "twice the encoder's 0.6 µm at the carriage"),

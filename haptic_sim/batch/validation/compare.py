@@ -44,12 +44,14 @@ def within(reference: float, value: float, floor: float, rel_tol: float = REL_TO
 
 
 def _keys(metric: Metric, flat_a: dict, flat_b: dict) -> list[tuple[str, str]]:
-    """(key, label) of a metric: itself, or its entries .0, .1, ... (motor 1, 2, ...) for a list."""
+    """(key, label) of a metric: itself, or its entries .0, .1, ... for a list (named by
+    metric.entries, else motor 1, 2, ...)."""
     if metric.key in flat_a or metric.key in flat_b:
         return [(metric.key, metric.label)]
     out, i = [], 0
     while f"{metric.key}.{i}" in flat_a or f"{metric.key}.{i}" in flat_b:
-        out.append((f"{metric.key}.{i}", f"{metric.label}, motor {i + 1}"))
+        entry = metric.entries[i] if metric.entries and i < len(metric.entries) else f"motor {i + 1}"
+        out.append((f"{metric.key}.{i}", f"{metric.label}, {entry}"))
         i += 1
     return out
 
