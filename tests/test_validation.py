@@ -3,6 +3,7 @@ real case, and the command's contract."""
 from __future__ import annotations
 
 import re
+from dataclasses import replace
 
 import pytest
 
@@ -31,20 +32,24 @@ def test_each_motor_is_compared_and_a_difference_is_flagged_unless_explained():
                                                                         "motor_torque_rms_Nm.1": 0.7})
     other = _row(tracking_error_max_m=1.2e-4, tracking_error_rms_m=5.0001e-5, **{"motor_torque_rms_Nm.0": 0.8,
                                                                                  "motor_torque_rms_Nm.1": 0.75})
-    rows = {r.key: r for r in compare(SLOTH, ref, other, {})}
+    rows = {r.key: r for r in compare(SLOTH, ref, other)}
     assert set(rows) == {"tracking_error_max_m", "tracking_error_rms_m", "motor_torque_rms_Nm.0",
                          "motor_torque_rms_Nm.1"}  # the metrics neither run has are left out
     assert rows["tracking_error_max_m"].verdict == DIFFERS  # 20 µm apart: above 1 % and the 1 µm floor
     assert rows["tracking_error_max_m"].difference == pytest.approx(0.2)
     assert rows["tracking_error_rms_m"].verdict == AGREES
     assert rows["motor_torque_rms_Nm.1"].verdict == DIFFERS and rows["motor_torque_rms_Nm.1"].metric.endswith("motor 2")
-    why = {(SLOTH.name, "motor_torque_rms_Nm"): "the list's reason"}
-    explained = {r.key: r for r in compare(SLOTH, ref, other, why)}["motor_torque_rms_Nm.1"]
-    assert (explained.verdict, explained.note) == (EXPLAINED, "the list's reason")
+    # explained where the case's probe agrees: here the probe's analytic run is its own run
+    case = replace(SLOTH, explanation=C.Explanation("the cause", "the right one", ("x=1",)))
+    probe_ok = _row(tracking_error_max_m=1.2e-4, **{"motor_torque_rms_Nm.1": 0.75})
+    rows = {r.key: r for r in compare(case, ref, other, (probe_ok, other))}
+    assert rows["motor_torque_rms_Nm.1"].verdict == EXPLAINED and "0.75" in rows["motor_torque_rms_Nm.1"].note
+    rows = {r.key: r for r in compare(case, ref, other, (ref, other))}  # a probe that changes nothing
+    assert rows["motor_torque_rms_Nm.1"].verdict == DIFFERS
 
 
 def test_a_run_that_did_not_finish_is_one_row_naming_it():
-    rows = compare(SLOTH, _row(), _row("diverged"), {})
+    rows = compare(SLOTH, _row(), _row("diverged"))
     assert len(rows) == 1 and rows[0].verdict == FAILED and "analytic: diverged" in rows[0].note
 
 

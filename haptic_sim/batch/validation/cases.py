@@ -64,15 +64,30 @@ METRICS = {"haptic_interface": _HI, "sloth": _SLOTH, "one_dof": _ONE_DOF}
 
 
 @dataclass(frozen=True)
+class Explanation:
+    """Why a case's metrics differ between the plants, as a probe the command runs: the
+    case again with ``reference`` overrides on the MuJoCo side (e.g. without what the minimal
+    model does not carry) and ``other`` on the analytic side (none: its own run). A row
+    outside the tolerance is explained where the probe's two values agree within it;
+    ``right`` says which simulator is right."""
+
+    cause: str
+    right: str
+    reference: tuple[str, ...] = ()
+    other: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
 class Case:
     """One row group of the page: a scenario file (relative to scenarios/) with overrides,
-    its device's metrics, what it is."""
+    its device's metrics, what it is, and the explanation of its differences, if any."""
 
     name: str
     file: str
     device: str
     what: str
     overrides: tuple[str, ...] = field(default_factory=tuple)
+    explanation: Explanation | None = None
 
     @property
     def metrics(self) -> tuple[Metric, ...]:
@@ -80,12 +95,31 @@ class Case:
 
 
 _FULL = tuple(full_controller_overrides())
+
+#: the MJCF's pin friction (models/haptic_interface/README.md), which the minimal model does not carry
+PIN_FRICTION = Explanation(
+    "the MJCF's pin friction (frictionloss 0.002 N·m and damping 0.0005 N·m·s/rad at every passive pin), which "
+    "the minimal model of ch. 5 does not carry",
+    "MuJoCo, for the device with its pins: the end-effector is held, so the friction is a visible share of "
+    "the small torques and forces of self-motion",
+    ("device.overrides.frictionloss=0", "device.overrides.damping=0"))
 _THESIS = ("spring_traj1", "spring_traj2", "damper_traj4", "obstacle_traj3_v005", "obstacle_traj3_v010", "transparency")
 
+#: a maximum set by the resolvers' quantisation, not by the plant
+QUANTISATION = Explanation(
+    "the maximum sits on a sample-to-sample ripple of a few hundredths of a newton that the 16-bit resolvers' "
+    "quantisation puts on the force error, whose phase the two plants' round-off moves",
+    "neither: the two agree on the ripple's envelope, and without the quantisation on its maximum",
+    ("sensors.resolver_bits=24",), ("sensors.resolver_bits=24",))
+_THESIS_EXPLANATIONS = {"damper_traj4": QUANTISATION}
+
 CASES: tuple[Case, ...] = (
-    *(Case(n, f"thesis/{n}.yaml", "haptic_interface", "thesis §8.3, full controller", _FULL) for n in _THESIS),
-    Case("method9_ict", "method9_ict.yaml", "haptic_interface", "§4.8 with the end-effector held, G1 = 0"),
-    Case("method9_torque", "method9_torque.yaml", "haptic_interface", "§4.8 with the end-effector held, G1 = 1"),
+    *(Case(n, f"thesis/{n}.yaml", "haptic_interface", "thesis §8.3, full controller", _FULL,
+           _THESIS_EXPLANATIONS.get(n)) for n in _THESIS),
+    Case("method9_ict", "method9_ict.yaml", "haptic_interface", "§4.8 with the end-effector held, G1 = 0",
+         explanation=PIN_FRICTION),
+    Case("method9_torque", "method9_torque.yaml", "haptic_interface", "§4.8 with the end-effector held, G1 = 1",
+         explanation=PIN_FRICTION),
     Case("spring_traj1 K = 660", "thesis/spring_traj1.yaml", "haptic_interface",
          "held-out: twice the spring's stiffness", (*_FULL, "environment.K=660.0")),
     Case("spring_traj2 K_T = 1000", "thesis/spring_traj2.yaml", "haptic_interface",
@@ -101,9 +135,6 @@ CASES: tuple[Case, ...] = (
 #: the two plants compared: (label, the overrides that select it; none: the default, device.backend: mujoco)
 SIDES = (("MuJoCo", ()), ("analytic", ("device.backend=analytic",)))
 
-#: why a metric of a case differs by more than its tolerance, and which simulator is right:
-#: {(case name, metric key): text}, found by the studies the text names
-EXPLANATIONS: dict[tuple[str, str], str] = {}
 
 
 def select(names) -> tuple[Case, ...]:

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 
 from .cases import REL_TOL, Case, Metric
 
-#: verdicts: within the tolerance; outside it with a reason found (cases.EXPLANATIONS); outside
-#: it with none; a run that did not finish, or a metric one side lacks
+#: verdicts: within the tolerance; outside it and explained by the case's probe (cases.Explanation);
+#: outside it unexplained; a run that did not finish, or a metric one side lacks
 AGREES, EXPLAINED, DIFFERS, FAILED = "agrees", "explained", "DIFFERS", "run failed"
 
 
@@ -60,11 +60,31 @@ def _number(v) -> float | None:
     return None if v is None else float(v)
 
 
-def compare(case: Case, ref_row: dict, row: dict, explanations: dict, labels=("MuJoCo", "analytic")) -> list[Compared]:
+def _probe_note(case: Case, key: str, metric: Metric, probe: tuple[dict, dict] | None, labels) -> tuple[bool, str]:
+    """(explained, note) of a row outside the tolerance: the case's probe (its Explanation's
+    two runs) agrees within it, and the note says so with the probe's values."""
+    ex = case.explanation
+    if ex is None or probe is None:
+        return False, ""
+    if any(r["status"] != "ok" for r in probe):
+        return False, "its probe did not finish"
+    a, b = (_number(r["metrics"].get(key)) for r in probe)
+    if a is None or b is None:
+        return False, ""
+    sides = [f"{label} with {', '.join(f'`{o}`' for o in over)}" if over else label
+             for label, over in zip(labels, (ex.reference, ex.other))]
+    agree = within(a, b, metric.floor)
+    diff = f"{100 * (b - a) / abs(a):+.2f} %" if a else f"{b - a:+.3g}"
+    note = f"probe: {sides[0]} {a:.5g}, {sides[1]} {b:.5g} ({diff}{'' if agree else ', outside the tolerance'})"
+    return agree, note
+
+
+def compare(case: Case, ref_row: dict, row: dict, probe: tuple[dict, dict] | None = None,
+            labels=("MuJoCo", "analytic")) -> list[Compared]:
     """The page's rows of one case: ``ref_row`` the reference run's sweep row (the MuJoCo
-    plant's), ``row`` the other's (the analytic plant's), ``labels`` theirs; ``explanations``
-    {(case, key): why} for rows outside the tolerance (a per-motor key also finds the
-    explanation of its list's key)."""
+    plant's), ``row`` the other's (the analytic plant's), ``labels`` theirs; ``probe`` the rows
+    of the case's Explanation (MuJoCo's, the analytic's), which explain a row outside the
+    tolerance where they agree within it."""
     failed = [f"{side}: {r['status']} ({r.get('reason') or 'no reason'})" for side, r in
               zip(labels, (ref_row, row)) if r["status"] != "ok"]
     if failed:
@@ -74,7 +94,6 @@ def compare(case: Case, ref_row: dict, row: dict, explanations: dict, labels=("M
     for metric in case.metrics:
         for key, label in _keys(metric, a, b):
             ref, val = _number(a.get(key)), _number(b.get(key))
-            why = explanations.get((case.name, key)) or explanations.get((case.name, metric.key), "")
             if ref is None and val is None:
                 continue  # neither run has it (e.g. no ICT on a device without redundancy)
             if ref is None or val is None:
@@ -82,6 +101,7 @@ def compare(case: Case, ref_row: dict, row: dict, explanations: dict, labels=("M
             elif within(ref, val, metric.floor):
                 verdict, note = AGREES, ""
             else:
-                verdict, note = (EXPLAINED, why) if why else (DIFFERS, "")
+                explained, note = _probe_note(case, key, metric, probe, labels)
+                verdict = EXPLAINED if explained else DIFFERS
             out.append(Compared(case.name, label, key, metric.unit, ref, val, metric.floor, verdict, note))
     return out

@@ -35,6 +35,12 @@ def _verdict(r: Compared) -> str:
     return r.verdict + (f": {r.note}" if r.note else "")
 
 
+def _probe(case: Case, sides) -> str:
+    ex = case.explanation
+    return "; ".join(f"{label}: {', '.join(f'`{o}`' for o in over)}" for (label, _), over in
+                     zip(sides, (ex.reference, ex.other)) if over)
+
+
 def _overrides(over) -> str:
     return ", ".join(f"`{o}`" for o in over) or "the default plant, `device.backend: mujoco`"
 
@@ -91,6 +97,17 @@ def page(rows: list[Compared], cases: list[Case], command: str, when: str, where
         "| metric | floor | why |",
         "|---|---|---|",
         *(f"| {label} | {floor:g} {unit} | {why} |" for (label, unit, floor), why in floors.items()),
+        "",
+        "## Explanations",
+        "",
+        "A case with an explanation runs a probe: the case again with the overrides that remove the "
+        "cause; a row outside the tolerance is explained where the probe's two values agree within it "
+        "(the probe's values are in the row).",
+        "",
+        "| scenario | cause | probe | which simulator is right |",
+        "|---|---|---|---|",
+        *(f"| {c.name} | {c.explanation.cause} | {_probe(c, sides)} | {c.explanation.right} |" for c in cases
+          if c.explanation is not None),
         "",
         "## Table",
         "",

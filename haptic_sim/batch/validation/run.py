@@ -9,18 +9,35 @@ from typing import Iterable
 from haptic_sim.config.scenario import load_scenario
 from haptic_sim.paths import SCENARIOS_DIR
 
-from .cases import EXPLANATIONS, SIDES, Case
+from .cases import SIDES, Case
 from .compare import Compared, compare
 
 
+#: the side labels of a case's probe runs (its Explanation's overrides)
+PROBE = " (probe)"
+
+
+def _sides_of(case: Case, sides) -> list[tuple[str, tuple[str, ...]]]:
+    """The runs of a case: each side, and the probe of its explanation (MuJoCo's with the
+    reference overrides, the analytic's with the other overrides where it has some)."""
+    out = list(sides)
+    ex = case.explanation
+    if ex is not None:
+        (ref, ref_over), (other, other_over) = sides
+        out.append((ref + PROBE, (*ref_over, *ex.reference)))
+        if ex.other:
+            out.append((other + PROBE, (*other_over, *ex.other)))
+    return out
+
+
 def tasks_of(cases: Iterable[Case], sides=SIDES, overrides: Iterable[str] = ()) -> list[dict]:
-    """One sweep task per case and side, every scenario validated first (a bad override is a
-    ScenarioError before anything runs); ``overrides`` apply to every run."""
+    """One sweep task per case and run (:func:`_sides_of`), every scenario validated first (a
+    bad override is a ScenarioError before anything runs); ``overrides`` apply to every run."""
     from haptic_sim.batch.sweep import run_id_of
 
     tasks = []
     for case in cases:
-        for label, side in sides:
+        for label, side in _sides_of(case, sides):
             scn = load_scenario(SCENARIOS_DIR / case.file, [*case.overrides, *overrides, *side])
             resolved = scn.resolved_dict()
             tasks.append({"run_id": run_id_of(resolved), "values": {"case": case.name, "side": label},
@@ -31,8 +48,8 @@ def tasks_of(cases: Iterable[Case], sides=SIDES, overrides: Iterable[str] = ()) 
 
 def run_pairs(cases: Iterable[Case], sides=SIDES, workers: int | None = None, overrides: Iterable[str] = (),
               on_row=None) -> dict[str, dict[str, dict]]:
-    """{case name: {side label: row}} of every case on every side; ``on_row(row)`` is called
-    as each run comes back."""
+    """{case name: {side label: row}} of every case on every side (and its probe); ``on_row(row)``
+    is called as each run comes back."""
     from haptic_sim.batch.sweep import ProcessPoolBackend
 
     tasks = tasks_of(cases, sides, overrides)
@@ -52,9 +69,17 @@ def run_pairs(cases: Iterable[Case], sides=SIDES, workers: int | None = None, ov
 
 
 def cross_validate(cases: Iterable[Case], sides=SIDES, workers: int | None = None, overrides: Iterable[str] = (),
-                   explanations: dict = EXPLANATIONS, on_row=None) -> list[Compared]:
-    """The page's rows: every case run on both sides (:func:`run_pairs`) and compared."""
+                   on_row=None) -> list[Compared]:
+    """The page's rows: every case run on both sides (:func:`run_pairs`) and compared, a
+    difference checked against the case's probe."""
     cases = list(cases)
     runs = run_pairs(cases, sides, workers, overrides, on_row)
     (ref, _), (other, _) = sides
-    return [r for c in cases for r in compare(c, runs[c.name][ref], runs[c.name][other], explanations, (ref, other))]
+    out = []
+    for c in cases:
+        r = runs[c.name]
+        probe = None
+        if c.explanation is not None:
+            probe = (r[ref + PROBE], r.get(other + PROBE, r[other]))
+        out += compare(c, r[ref], r[other], probe, (ref, other))
+    return out
