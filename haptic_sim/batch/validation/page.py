@@ -104,9 +104,10 @@ def page(rows: list[Compared], cases: list[Case], command: str, when: str, where
         "cause; a row outside the tolerance is explained where the probe's two values agree within it "
         "(the probe's values are in the row).",
         "",
-        "| scenario | cause | probe | which simulator is right |",
-        "|---|---|---|---|",
-        *(f"| {c.name} | {c.explanation.cause} | {_probe(c, sides)} | {c.explanation.right} |" for c in cases
+        "| scenario | cause | probe | which simulator is right | rows it explains here |",
+        "|---|---|---|---|---|",
+        *(f"| {c.name} | {c.explanation.cause} | {_probe(c, sides)} | {c.explanation.right} | "
+          f"{sum(r.case == c.name and r.verdict == EXPLAINED for r in rows)} |" for c in cases
           if c.explanation is not None),
         "",
         "## Table",

@@ -1,7 +1,7 @@
 """The runs of ``haptic-sim validate``: every case on each side (cases.SIDES: the MuJoCo and
 the analytic plant), as tasks of the sweep's process pool (batch.sweep.ProcessPoolBackend:
-one worker process per core, each run deterministic, its row as batch.worker.run_task
-writes it). The longest runs are handed out first so that the cores finish together."""
+one worker process per core, the longest runs first, each run deterministic, its row as
+batch.worker.run_task writes it)."""
 from __future__ import annotations
 
 from typing import Iterable
@@ -41,9 +41,8 @@ def tasks_of(cases: Iterable[Case], sides=SIDES, overrides: Iterable[str] = ()) 
             scn = load_scenario(SCENARIOS_DIR / case.file, [*case.overrides, *overrides, *side])
             resolved = scn.resolved_dict()
             tasks.append({"run_id": run_id_of(resolved), "values": {"case": case.name, "side": label},
-                          "scenario": resolved, "artifacts": None, "rrd": False,
-                          "cost": scn.duration / scn.rates.dt})
-    return sorted(tasks, key=lambda t: -t["cost"])
+                          "scenario": resolved, "artifacts": None, "rrd": False})
+    return tasks
 
 
 def run_pairs(cases: Iterable[Case], sides=SIDES, workers: int | None = None, overrides: Iterable[str] = (),
