@@ -142,3 +142,15 @@ def test_the_mujoco_plants_payload_is_in_its_inertia_as_in_the_analytic_model():
     t = Terms(replace(DEFAULT, m_platform=DEFAULT.m_platform + 0.5)).update(q, np.zeros(3))  # m_P + payload
     np.testing.assert_allclose(M, t.M, rtol=1e-9)
     np.testing.assert_allclose(G, t.G, rtol=1e-9)
+
+
+@pytest.mark.parametrize("override,field", [("rates.integrator=RK4", "rates.integrator"),
+                                            ("device.model=models/sloth/sloth.xml", "device.model")])
+def test_what_the_joint_space_model_cannot_carry_is_refused_naming_the_field(override, field, capsys):
+    from haptic_sim.cli import main
+    from haptic_sim.paths import SCENARIOS_DIR
+
+    code = main(["run", str(SCENARIOS_DIR / "sloth" / "pick_place.yaml"), "--set", "device.backend=analytic",
+                 "--set", override, "--set", "duration=0.01", "--out", "never"])
+    err = capsys.readouterr().err
+    assert code == 2 and field in err and "device.backend: mujoco" in err

@@ -129,6 +129,10 @@ CASES: tuple[Case, ...] = (
     Case("sloth_pick_place", "sloth/pick_place.yaml", "sloth", "§2.1 duty, computed torque"),
     Case("sloth_pick_place + 0.5 kg", "sloth/pick_place.yaml", "sloth",
          "held-out: a 0.5 kg payload the controller does not know", ("device.overrides.payload_mass_kg=0.5",)),
+    Case("sloth_pick_place lead 50 mm", "sloth/pick_place.yaml", "sloth", "held-out: another screw lead",
+         ("device.overrides.lead=0.05",)),
+    Case("sloth_pick_place_cartesian_impedance", "sloth/pick_place_cartesian_impedance.yaml", "sloth",
+         "the duty under Cartesian impedance"),
     Case("one_dof_wall", "one_dof/wall.yaml", "one_dof", "sampled virtual wall, 3000 N/m"),
 )
 
