@@ -33,11 +33,13 @@ import numba
 import numpy as np
 from numba.extending import overload
 
-from haptic_sim.engine.jit import njit
+from haptic_sim.engine.jit import njit, stack_empty
 from haptic_sim.engine.plant import is_record, plant_gap, plant_step, plant_time
 
 #: integration methods (:class:`Analytic` ``method``)
 EULER, MIDPOINT, RK4 = 1, 2, 4
+#: the largest state (2 n) and number of rotor torques an analytic plant takes (the step's stack scratch)
+MAX_STATE = 16
 
 
 class Analytic(NamedTuple):
@@ -55,7 +57,6 @@ class Analytic(NamedTuple):
     F_knob: np.ndarray  #: the hand's force on the knob [N]
     qpos: np.ndarray  #: the loop-facing positions (the device's layout)
     qvel: np.ndarray  #: the loop-facing velocities (the device's layout)
-    stages: np.ndarray  #: scratch (5, 2 n): the stages' slopes and state
     device: tuple  #: the device's record (its constants and scratch)
 
 
@@ -91,14 +92,23 @@ def _plant_step(plant):
     rhs, outputs = eq
 
     def step(plant):
-        p, x, s = plant, plant.x, plant.stages
-        tau, dev, F = plant.actuator_force, plant.device, plant.F_knob
-        for j in range(tau.size):
-            tau[j] = min(max(p.ctrl[j], p.lo[j]), p.hi[j])
-        n2 = x.size
+        p = plant
+        n2, nu = p.x.size, p.ctrl.size
         n = n2 // 2
         h = p.h
-        k1, k2, k3, k4, xs = s[0], s[1], s[2], s[3], s[4]
+        # the stages on the stack (engine.jit.stack_empty): the kernels' calls pass no heap array but the device's
+        buf = stack_empty((6, MAX_STATE))
+        x, k1, k2, k3, k4, xs = buf[0, :n2], buf[1, :n2], buf[2, :n2], buf[3, :n2], buf[4, :n2], buf[5, :n2]
+        io = stack_empty((2, MAX_STATE))
+        tau, F = io[0, :nu], io[1, :3]
+        for i in range(n2):
+            x[i] = p.x[i]
+        for j in range(nu):
+            tau[j] = min(max(p.ctrl[j], p.lo[j]), p.hi[j])
+            p.actuator_force[j] = tau[j]
+        for j in range(3):
+            F[j] = p.F_knob[j]
+        dev = plant.device
         for _ in range(p.n_int):
             if rhs(dev, x, tau, F, k1) != 0:
                 _nan_state(x)
@@ -132,6 +142,8 @@ def _plant_step(plant):
                 break
             for i in range(n2):
                 x[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+        for i in range(n2):
+            p.x[i] = x[i]
         outputs(dev, x, p.qpos, p.qvel)
         for _ in range(p.n_int):
             p.time[0] += h
@@ -176,21 +188,27 @@ class AnalyticPlant:
     haptic_sim.mujoco_plant.MujocoPlant is MuJoCo's): its ``record`` (:class:`Analytic`) and
     buffers, one step (:meth:`step`, compiled), its time and gap, and the joint limits
     the loop's stability monitor checks (``limits``: qpos addresses, lower and upper bounds
-    [rad or m], names). A device builds it (its ``analytic`` module)."""
+    [rad or m], names), and ``memo``: the array, if any, in which the device's kernels keep
+    what they carry from one step to the next (part of the plant's state, as x: the bare
+    steps restore it with x). A device builds it (its ``analytic`` module)."""
 
     pre_step = None  #: nothing runs between steps
 
     def __init__(self, device, x0, dt: float, n_int: int, method: int, ctrl_range, n_qpos: int, n_qvel: int,
-                 limits: tuple | None = None):
+                 limits: tuple | None = None, memo: np.ndarray | None = None):
         x0 = np.ascontiguousarray(x0, dtype=float)
+        if x0.size > MAX_STATE or len(ctrl_range) > MAX_STATE:
+            raise ValueError(f"an analytic plant takes at most {MAX_STATE} states and torques, not {x0.size} and "
+                             f"{len(ctrl_range)}: raise engine.analytic_plant.MAX_STATE")
         lo, hi = (np.ascontiguousarray(np.asarray(ctrl_range, dtype=float)[:, i]) for i in (0, 1))
         self.record = Analytic(x0.copy(), np.zeros(1), float(dt) / n_int, int(n_int), int(method), np.zeros(lo.size),
                                lo, hi, np.zeros(lo.size), np.zeros(3), np.zeros(n_qpos), np.zeros(n_qvel),
-                               np.zeros((5, x0.size)), device)
+                               device)
         r = self.record
         self.qpos, self.qvel, self.ctrl, self.actuator_force, self.F_knob = r.qpos, r.qvel, r.ctrl, r.actuator_force, \
             r.F_knob
         self.limits = limits
+        self.memo = np.zeros(0) if memo is None else memo
         self.refresh()
         sig = (numba.typeof(self.record),)  # the Python-side kernels load (or compile) now, not inside a run
         self._step, self._gap = _step.compile(sig), _gap.compile(sig)
@@ -229,27 +247,31 @@ class AnalyticPlant:
 
 
 @njit
-def _bare_steps(plant, x0, n):
+def _bare_steps(plant, x0, memo, memo0, n):
     for _ in range(n):
         for i in range(x0.size):
             plant.x[i] = x0[i]
+        for i in range(memo0.size):
+            memo[i] = memo0[i]
         plant_step(plant)
 
 
 def bare_steps_s(plant: AnalyticPlant, n: int) -> float:
     """Wall time [s] of ``n`` physics steps of the plant alone (the bench's bare physics),
-    each from its initial state with zero torque and no hand (a free fall would leave the
-    workspace: the steps' arithmetic is the same at every state); the state is restored
-    after."""
+    each from its initial state (x and the device's memo of it) with zero torque and no
+    hand (a free fall would leave the workspace: the steps' arithmetic is the same at every
+    state); the state is restored after."""
     import time
 
     r = plant.record
     x0, t0_, ctrl0 = r.x.copy(), r.time.copy(), r.ctrl.copy()
     r.ctrl[:] = 0.0
     r.F_knob[:] = 0.0
-    _bare_steps(r, x0, 1)  # loads (or compiles) before the clock
+    plant.refresh()  # the memo of x0
+    memo0 = plant.memo.copy()
+    _bare_steps(r, x0, plant.memo, memo0, 1)  # loads (or compiles) before the clock
     t0 = time.perf_counter()
-    _bare_steps(r, x0, n)
+    _bare_steps(r, x0, plant.memo, memo0, n)
     wall = time.perf_counter() - t0
     r.x[:], r.time[:], r.ctrl[:] = x0, t0_, ctrl0
     plant.refresh()

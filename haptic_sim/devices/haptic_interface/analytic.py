@@ -47,19 +47,29 @@ N_QPOS = 11
 
 
 class HIDevice(NamedTuple):
-    """The haptic interface's record in an analytic plant (engine.analytic_plant.Analytic.device)."""
+    """The haptic interface's record in an analytic plant (engine.analytic_plant.Analytic.device):
+    the constants, the payload and the memo of the state-only terms. The kernels take their
+    scratch on the stack (engine.jit.stack_empty), no record of arrays is passed per call."""
 
     c: np.ndarray  #: the kernels' constants (constants.consts; G = 0 without gravity)
     payload_kg: float  #: the point mass carried by P [kg]
-    terms: dyn.Terms  #: the dynamics' scratch (H, C q_dot, G, J, ...)
-    J: np.ndarray  #: the outputs' Jacobian scratch (3x4)
+    memo: np.ndarray  #: (N_MEMO,) the terms of :func:`outputs`' last state, keyed by it (:func:`rhs`)
+
+
+#: the memo's layout: the state x it is of (NaN: none), then at x the Cholesky factor L of H
+#: (4x4, row-major), C q_dot, G, J (3x4) and T_v (4x4); none of them depends on the inputs
+M_X, M_L, M_CV, M_G, M_J, M_TV, N_MEMO = 0, 8, 24, 28, 32, 44, 60
+
+
+def new_memo() -> np.ndarray:
+    """An empty memo (:class:`HIDevice`)."""
+    return np.full(N_MEMO, math.nan)
 
 
 @njit
-def _cholesky_solve(H, b, out):
-    """out = H^-1 b, H (4x4) symmetric positive definite (Cholesky, in place of a copy).
-    Returns False where H is not positive definite."""
-    L = stack_empty((4, 4))
+def _cholesky(H, L):
+    """L L^T = H, H (4x4) symmetric positive definite, into L (its lower triangle). Returns
+    False where H is not positive definite."""
     for i in range(4):
         for j in range(i + 1):
             s = H[i, j]
@@ -71,6 +81,12 @@ def _cholesky_solve(H, b, out):
                 L[i, i] = math.sqrt(s)
             else:
                 L[i, j] = s / L[j, j]
+    return True
+
+
+@njit
+def _cholesky_solve(L, b, out):
+    """out = H^-1 b by the factor L of :func:`_cholesky` (forward, then back substitution)."""
     y = stack_empty(4)
     for i in range(4):
         s = b[i]
@@ -82,60 +98,114 @@ def _cholesky_solve(H, b, out):
         for k in range(i + 1, 4):
             s -= L[k, i] * out[k]
         out[i] = s / L[i, i]
+
+
+@njit
+def _state_terms(dev, x, L, cv, G, J, Tv):
+    """At x = [q, q_dot]: P relative to O' (eq. 3.15-3.22), the factor L of H (4x4), C q_dot,
+    G, J and T_v of dynamics_terms (eq. 5.6-5.25), into the arrays given.
+    Returns (status, px, py, pz): kernels.OK, a kinematics status, or SINGULAR where H is not
+    positive definite."""
+    q, qd = stack_empty(4), stack_empty(4)
+    for i in range(4):
+        q[i], qd[i] = x[i], x[4 + i]
+    c = dev.c
+    st, px, py, pz = kern.delta_dk(q[0], q[1], q[2], c)
+    if st != kern.OK:
+        return st, px, py, pz
+    H = stack_empty((4, 4))
+    t = dyn.Terms(H, cv, G, J, stack_empty(3), Tv, stack_empty(3))
+    st = dyn.dynamics_terms(q, qd, px, py, pz, dev.payload_kg, c, t)
+    if st != kern.OK:
+        return st, px, py, pz
+    if not _cholesky(H, L):
+        return kern.SINGULAR, px, py, pz
+    return kern.OK, px, py, pz
+
+
+@njit
+def _memo_holds(memo, x):
+    """Whether the memo is of the state x (every component equal; NaN never is)."""
+    for i in range(8):
+        if memo[M_X + i] != x[i]:
+            return False
     return True
+
+
+@njit
+def _memo_copy(memo, to_memo, L, cv, G, J, Tv):
+    """The memo's terms into L, cv, G, J, Tv, or (to_memo) theirs into the memo."""
+    for r in range(4):
+        for k in range(4):
+            if to_memo:
+                memo[M_L + 4 * r + k], memo[M_TV + 4 * r + k] = L[r, k], Tv[r, k]
+            else:
+                L[r, k], Tv[r, k] = memo[M_L + 4 * r + k], memo[M_TV + 4 * r + k]
+        if to_memo:
+            memo[M_CV + r], memo[M_G + r] = cv[r], G[r]
+        else:
+            cv[r], G[r] = memo[M_CV + r], memo[M_G + r]
+    for r in range(3):
+        for k in range(4):
+            if to_memo:
+                memo[M_J + 4 * r + k] = J[r, k]
+            else:
+                J[r, k] = memo[M_J + 4 * r + k]
 
 
 @njit
 def rhs(dev, x, tau, F, xdot):
     """x_dot = [q_dot, q_ddot] of the module docstring's equation at x = [q, q_dot], tau the
-    rotor torques (4) [N m], F the knob force (3) [N]. Returns a status (kernels.OK, or
-    where the kinematics or H fail)."""
-    q, qd = stack_empty(4), stack_empty(4)
-    for i in range(4):
-        q[i], qd[i] = x[i], x[4 + i]
-    c, t = dev.c, dev.terms
-    st, px, py, pz = kern.delta_dk(q[0], q[1], q[2], c)
-    if st != kern.OK:
-        return st
-    st = dyn.dynamics_terms(q, qd, px, py, pz, dev.payload_kg, c, t)
-    if st != kern.OK:
-        return st
-    H, Tv, J = t.H, t.Tv, t.J
+    rotor torques (4) [N m], F the knob force (3) [N]. The terms that depend on x alone come
+    from the memo where it is of x (the step's first stage after :func:`outputs`), else from
+    :func:`_state_terms`. Returns a status (kernels.OK, or where the kinematics or H fail)."""
+    L, cv, G, J, Tv = stack_empty((4, 4)), stack_empty(4), stack_empty(4), stack_empty((3, 4)), stack_empty((4, 4))
+    if _memo_holds(dev.memo, x):
+        _memo_copy(dev.memo, False, L, cv, G, J, Tv)
+    else:
+        st = _state_terms(dev, x, L, cv, G, J, Tv)[0]
+        if st != kern.OK:
+            return st
     b = stack_empty(4)
     for r in range(4):
         b[r] = (Tv[0, r] * tau[0] + Tv[1, r] * tau[1] + Tv[2, r] * tau[2] + Tv[3, r] * tau[3]
-                + J[0, r] * F[0] + J[1, r] * F[1] + J[2, r] * F[2] - t.cv[r] - t.G[r])
+                + J[0, r] * F[0] + J[1, r] * F[1] + J[2, r] * F[2] - cv[r] - G[r])
     qdd = stack_empty(4)
-    if not _cholesky_solve(H, b, qdd):
-        return kern.SINGULAR
+    _cholesky_solve(L, b, qdd)
     for i in range(4):
-        xdot[i], xdot[4 + i] = qd[i], qdd[i]
+        xdot[i], xdot[4 + i] = x[4 + i], qdd[i]
     return kern.OK
 
 
 @njit
 def outputs(dev, x, qpos, qvel):
-    """qpos, qvel of the module docstring from x (NaN where the kinematics fail)."""
-    c, J = dev.c, dev.J
-    q = stack_empty(4)
-    for i in range(4):
-        q[i] = x[i]
-        qpos[Q + i], qvel[Q + i] = x[i], x[4 + i]
-    st, theta_n, beta, pz_base, _, _ = kern.lower_dk(q[3], c)
-    st2, px, py, pz = kern.delta_dk(q[0], q[1], q[2], c)
-    if st != kern.OK or st2 != kern.OK or kern.jacobian(px, py, pz, q, theta_n, c, J) != kern.OK:
+    """qpos, qvel of the module docstring from x (NaN where the kinematics or H fail), with the
+    terms of x into the memo (for the next step's first :func:`rhs`; the memo is emptied
+    where they fail)."""
+    c, memo = dev.c, dev.memo
+    L, cv, G, J, Tv = stack_empty((4, 4)), stack_empty(4), stack_empty(4), stack_empty((3, 4)), stack_empty((4, 4))
+    st, px, py, pz = _state_terms(dev, x, L, cv, G, J, Tv)
+    if st == kern.OK:
+        _memo_copy(memo, True, L, cv, G, J, Tv)
+        for i in range(8):
+            memo[M_X + i] = x[i]
+    else:
+        memo[M_X] = math.nan
+    st2, theta_n, beta, pz_base, _, _ = kern.lower_dk(x[3], c)
+    if st != kern.OK or st2 != kern.OK:
         for i in range(N_QPOS):
             qpos[i] = qvel[i] = math.nan
         return
+    for i in range(4):
+        qpos[Q + i], qvel[Q + i] = x[i], x[4 + i]
     # the motor angles, eq. 3.30, 3.35, 3.38 (transmission.motor_angles), and omega_mot = T_v q_dot
-    dm = q[3] - c[kern.THETA_M0]
+    dm = x[3] - c[kern.THETA_M0]
     db = (beta - c[kern.BETA_0]) * (1.0 + 1.0 / c[kern.TAU_56])
-    t_ii, t_i3, t_44 = kern.tv_entries(q[3], c)
     for i in range(3):
-        ing = (q[i] - c[kern.THETA_10]) / c[kern.TAU_56] + db
+        ing = (x[i] - c[kern.THETA_10]) / c[kern.TAU_56] + db
         qpos[MOT + i] = ing / c[kern.TAU_34] + dm * (1.0 - 1.0 / c[kern.TAU_34])
-        qvel[MOT + i] = t_ii * x[4 + i] + t_i3 * x[7]
-    qpos[MOT + 3], qvel[MOT + 3] = dm / c[kern.TAU_12], t_44 * x[7]
+        qvel[MOT + i] = Tv[i, i] * x[4 + i] + Tv[i, 3] * x[7]
+    qpos[MOT + 3], qvel[MOT + 3] = dm / c[kern.TAU_12], Tv[3, 3] * x[7]
     qpos[KNOB], qpos[KNOB + 1], qpos[KNOB + 2] = px, py, pz + pz_base  # eq. 3.26
     for a in range(3):
         qvel[KNOB + a] = J[a, 0] * x[4] + J[a, 1] * x[5] + J[a, 2] * x[6] + J[a, 3] * x[7]
@@ -176,9 +246,7 @@ def plant(scn, model, data, idx) -> ap.AnalyticPlant:
     if not scn.device.overrides.gravity:
         c = c.copy()
         c[kern.G] = 0.0
-    terms = dyn.Terms(np.zeros((4, 4)), np.zeros(4), np.zeros(4), np.zeros((3, 4)), np.zeros(3), np.zeros((4, 4)),
-                      np.zeros(3))
-    dev = HIDevice(c, float(scn.device.overrides.payload_mass_kg), terms, np.zeros((3, 4)))
+    dev = HIDevice(c, float(scn.device.overrides.payload_mass_kg), new_memo())
     x0 = np.concatenate([data.qpos[idx.q], data.qvel[idx.dq]])
     limited = model.actuator_ctrllimited.astype(bool)[:, None]
     ctrl_range = np.where(limited, model.actuator_ctrlrange, [-np.inf, np.inf])
@@ -187,7 +255,7 @@ def plant(scn, model, data, idx) -> ap.AnalyticPlant:
     on = [i for i, j in enumerate(jids) if model.jnt_limited[j]]
     limits = (np.array(on, dtype=np.int64), model.jnt_range[[jids[i] for i in on], 0],
               model.jnt_range[[jids[i] for i in on], 1], [names[i] for i in on])
-    return ap.AnalyticPlant(dev, x0, scn.rates.dt, N_INT, METHOD, ctrl_range, N_QPOS, N_QPOS, limits)
+    return ap.AnalyticPlant(dev, x0, scn.rates.dt, N_INT, METHOD, ctrl_range, N_QPOS, N_QPOS, limits, dev.memo)
 
 
 def fill_poses(log, model, data, columns) -> None:
