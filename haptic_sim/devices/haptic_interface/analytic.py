@@ -110,12 +110,14 @@ def _state_terms(dev, x, L, cv, G, J, Tv):
     for i in range(4):
         q[i], qd[i] = x[i], x[4 + i]
     c = dev.c
-    st, px, py, pz = kern.delta_dk(q[0], q[1], q[2], c)
+    trig = stack_empty((4, 3))
+    sin_m = dyn.arm_trig(q, c, trig)
+    st, px, py, pz = kern.delta_dk_trig(trig[0, 0], trig[1, 0], trig[0, 1], trig[1, 1], trig[0, 2], trig[1, 2], c)
     if st != kern.OK:
         return st, px, py, pz
     H = stack_empty((4, 4))
     t = dyn.Terms(H, cv, G, J, stack_empty(3), Tv, stack_empty(3))
-    st = dyn.dynamics_terms(q, qd, px, py, pz, dev.payload_kg, c, t)
+    st = dyn.dynamics_terms_trig(q, qd, trig, sin_m, px, py, pz, dev.payload_kg, c, t)
     if st != kern.OK:
         return st, px, py, pz
     if not _cholesky(H, L):

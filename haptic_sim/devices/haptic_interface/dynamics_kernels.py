@@ -14,7 +14,7 @@ import numpy as np
 from haptic_sim.engine.jit import dot, njit, stack_empty
 
 from .kernels import (A, B, CPHI, EC, I_ARM, I_M, J_ING, J_MOT, K, K_A, K_V, M, M_P, M_Z, N, OK, PHASE0, ROD_OPEN,
-                      SINGULAR, SPHI, TAU_12, TAU_34, TAU_56, gravity_torques, inv3, motor_torques)
+                      SINGULAR, SPHI, TAU_12, TAU_34, TAU_56, gravity_torques_trig, inv3, motor_torques)
 
 
 @njit
@@ -37,9 +37,10 @@ def lower_rates(theta_m, c):
 
 
 @njit
-def delta_rates(q, qd, px, py, pz, c, Jd, acc):
+def delta_rates(qd, cq, sq, px, py, pz, c, Jd, acc):
     """J_delta (3x3) into Jd and dJ_delta/dt theta_dot into acc (3) (eq. 4.16-4.18 and the
-    second derivative of the closure |p - e_i - a_i| = b, eq. 3.17):
+    second derivative of the closure |p - e_i - a_i| = b, eq. 3.17), cq and sq the cosines
+    and sines of the arm angles:
     J_x p_ddot = J_q theta_ddot + w, w_i = j_i . a_i'' theta_dot_i^2 - |p_dot - a_i' theta_dot_i|^2 / b.
     Returns a status code."""
     a, b, ec = c[A], c[B], c[EC]
@@ -49,7 +50,7 @@ def delta_rates(q, qd, px, py, pz, c, Jd, acc):
     jq = stack_empty(3)
     for i in range(3):
         cf, sf = c[CPHI + i], c[SPHI + i]
-        ct, st = math.cos(q[i]), math.sin(q[i])
+        ct, st = cq[i], sq[i]
         rho = ec + a * ct
         rows[3 * i], rows[3 * i + 1], rows[3 * i + 2] = (px - rho * cf) / b, (py - rho * sf) / b, (pz - a * st) / b
         tang[3 * i], tang[3 * i + 1], tang[3 * i + 2] = -a * st * cf, -a * st * sf, a * ct  # a_i'
@@ -91,12 +92,31 @@ class Terms(NamedTuple):
 
 
 @njit
+def arm_trig(q, c, trig):
+    """cos theta_1i, sin theta_1i, cos psi_i, sin psi_i (psi_i = theta_1i - phase0, the sector
+    angle of eq. 5.15) into the rows of trig (4x3), and returns sin theta_m: the sines and
+    cosines :func:`dynamics_terms_trig` takes, each computed once."""
+    for i in range(3):
+        psi = q[i] - c[PHASE0]
+        trig[0, i], trig[1, i], trig[2, i], trig[3, i] = math.cos(q[i]), math.sin(q[i]), math.cos(psi), math.sin(psi)
+    return math.sin(q[3])
+
+
+@njit
 def dynamics_terms(q, qd, px, py, pz, payload_kg, c, out):
     """The :class:`Terms` ``out`` at (q, q_dot), p = (px, py, pz) the position of P relative
     to O' (eq. 5.6-5.25; the model is described in dynamics.py). Returns a status code."""
+    trig = stack_empty((4, 3))
+    sin_m = arm_trig(q, c, trig)
+    return dynamics_terms_trig(q, qd, trig, sin_m, px, py, pz, payload_kg, c, out)
+
+
+@njit
+def dynamics_terms_trig(q, qd, trig, sin_m, px, py, pz, payload_kg, c, out):
+    """:func:`dynamics_terms` with the sines and cosines of :func:`arm_trig` (trig, sin_m)."""
     H, cv, Gv, J, acc, Tv, rates = out.H, out.cv, out.G, out.J, out.Jdot_qd, out.Tv, out.rates
     Jd = stack_empty((3, 3))
-    st = delta_rates(q, qd, px, py, pz, c, Jd, acc)
+    st = delta_rates(qd, trig[0], trig[1], px, py, pz, c, Jd, acc)
     if st != OK:
         return st
     st, s, ds, bg, dbg = lower_rates(q[3], c)
@@ -128,10 +148,9 @@ def dynamics_terms(q, qd, px, py, pz, payload_kg, c, out):
     Jing = c[J_ING]
     I_ii = c[I_ARM] + Jing * inv56 * inv56
     for i in range(3):
-        th, thd = q[i], qd[i]
-        psi = th - c[PHASE0]
-        k = c[K_A] * math.cos(th) + c[K_V] * math.cos(psi)  # sum mu rho cos(alpha), eq. 5.7, 5.16
-        kp = c[K_A] * math.sin(th) + c[K_V] * math.sin(psi)
+        thd = qd[i]
+        k = c[K_A] * trig[0, i] + c[K_V] * trig[2, i]  # sum mu rho cos(alpha), eq. 5.7, 5.16
+        kp = c[K_A] * trig[1, i] + c[K_V] * trig[3, i]
         Jm = c[J_MOT + i]
         H[i, i] += I_ii + Jm * tii * tii
         h_i4 = H[i, 3] + s * k + Jing * inv56 * g_ing + Jm * tii * T_i4
@@ -147,7 +166,7 @@ def dynamics_terms(q, qd, px, py, pz, payload_kg, c, out):
             J[r, k] = Jd[r, k]
         J[r, 3] = 0.0
     J[2, 3] = s
-    gravity_torques(q, J[2], payload_kg, c, Gv)
+    gravity_torques_trig(trig[0], trig[2], sin_m, J[2], payload_kg, c, Gv)
     for r in range(4):
         for k in range(4):
             Tv[r, k] = 0.0

@@ -74,11 +74,18 @@ def delta_dk(t1, t2, t3, c):
     spheres |p - (e_i + a_i)| = b (3.17) by trilateration (the planes 3.18 and the line
     3.20, without the divisions by m_2 of the closed form), '+' root of 3.22 (P above the
     arms). Returns (status, px, py, pz)."""
+    return delta_dk_trig(math.cos(t1), math.sin(t1), math.cos(t2), math.sin(t2), math.cos(t3), math.sin(t3), c)
+
+
+@njit
+def delta_dk_trig(c1, s1, c2, s2, c3, s3, c):
+    """:func:`delta_dk` from the cosines and sines of the arm angles (for a caller that has
+    them already)."""
     a, ec = c[A], c[EC]
-    r1, r2, r3 = ec + a * math.cos(t1), ec + a * math.cos(t2), ec + a * math.cos(t3)
-    s10, s11, s12 = r1 * c[CPHI], r1 * c[SPHI], a * math.sin(t1)
-    s20, s21, s22 = r2 * c[CPHI + 1], r2 * c[SPHI + 1], a * math.sin(t2)
-    s30, s31, s32 = r3 * c[CPHI + 2], r3 * c[SPHI + 2], a * math.sin(t3)
+    r1, r2, r3 = ec + a * c1, ec + a * c2, ec + a * c3
+    s10, s11, s12 = r1 * c[CPHI], r1 * c[SPHI], a * s1
+    s20, s21, s22 = r2 * c[CPHI + 1], r2 * c[SPHI + 1], a * s2
+    s30, s31, s32 = r3 * c[CPHI + 2], r3 * c[SPHI + 2], a * s3
     # planes: 2 (S_i - S_3) . x = |S_i|^2 - |S_3|^2   (3.18)
     n3 = s30 * s30 + s31 * s31 + s32 * s32
     a00, a01, a02 = 2 * (s10 - s30), 2 * (s11 - s31), 2 * (s12 - s32)
@@ -229,10 +236,20 @@ def gravity_torques(q, Jz, payload_kg, c, out):
     turn about A_i (first moments k_a, k_v; the sector angle of 5.15 is theta_1i - phase0);
     what moves with P rises with J[2, i]; what the median base carries rises with
     dp_z'/dtheta_m = J[2, 3]; crank centres, wheels 4-5 and N-ends of n with m sin theta_m."""
+    cq, cpsi = stack_empty(3), stack_empty(3)
+    for i in range(3):
+        cq[i], cpsi[i] = math.cos(q[i]), math.cos(q[i] - c[PHASE0])
+    gravity_torques_trig(cq, cpsi, math.sin(q[3]), Jz, payload_kg, c, out)
+
+
+@njit
+def gravity_torques_trig(cq, cpsi, sin_m, Jz, payload_kg, c, out):
+    """:func:`gravity_torques` from cos theta_1i (cq), cos(theta_1i - phase0) (cpsi) and
+    sin theta_m (for a caller that has them already)."""
     g, m_P = c[G], c[M_P] + payload_kg
     for i in range(3):
-        out[i] = g * (c[K_A] * math.cos(q[i]) + c[K_V] * math.cos(q[i] - c[PHASE0]) + m_P * Jz[i])
-    out[3] = g * ((c[M_Z] + m_P) * Jz[3] + c[M_CRANK] * c[M] * math.sin(q[3]))
+        out[i] = g * (c[K_A] * cq[i] + c[K_V] * cpsi[i] + m_P * Jz[i])
+    out[3] = g * ((c[M_Z] + m_P) * Jz[3] + c[M_CRANK] * c[M] * sin_m)
 
 
 # --------------------------------------------------------------------------- one sample
