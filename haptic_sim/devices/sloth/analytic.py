@@ -38,7 +38,7 @@ from haptic_sim.engine import analytic_plant as ap
 from haptic_sim.engine.jit import njit, stack_empty
 
 from ..simulated import analytic_refusal, contacts_possible, poses_from_qpos
-from .dynamics import terms_into
+from .dynamics import Buffers, Masses, terms_kernel
 from .kinematics import Ru, home_q, inv3, motion_kernel, travel_limits
 from .params import DEFAULT, LIMIT_SOLREF, SlothParams
 from .plant import configuration_qpos
@@ -75,18 +75,12 @@ class Stops(NamedTuple):
 
 class SlothDevice(NamedTuple):
     """The S.L.O.T.H.'s record in an analytic plant (engine.analytic_plant.Analytic.device):
-    the constants of (D.2)-(D.4) as dynamics.Masses names them (the platform's payload in
-    m_P), the screw ratio 2 pi/p [rad/m], the carriage heights at home [m] and the stops.
-    Scalars and two small arrays: the kernels take their scratch on the stack
-    (engine.jit.stack_empty), no record of arrays is passed per call."""
+    the constants of (D.2)-(D.4) (dynamics.Masses, the platform's payload in m_P), the screw
+    ratio 2 pi/p [rad/m], the carriage heights at home [m] and the stops. The kernels take
+    their scratch on the stack (engine.jit.stack_empty): no record of heap arrays is
+    passed per call beyond the constants' own."""
 
-    Ru: np.ndarray
-    L: float
-    m_C: float
-    m_rot: float
-    m_P: float
-    b: float
-    g: float
+    masses: Masses
     ratio: float
     q_home: np.ndarray
     stops: Stops
@@ -96,8 +90,8 @@ def device(p: SlothParams = DEFAULT, payload_kg: float = 0.0, gravity: bool = Tr
     """The record for the parameters ``p`` (the scenario's lead, friction and motor), a payload
     on the platform and gravity on or off."""
     lo, hi = travel_limits(p)
-    return SlothDevice(Ru(p), p.L, p.m_C, p.m_reflected, p.m_P + payload_kg, p.b_carriage,
-                       p.gravity if gravity else 0.0, p.screw_ratio, home_q(p),
+    return SlothDevice(Masses(Ru(p), p.L, p.m_C, p.m_reflected, p.m_P + payload_kg, p.b_carriage,
+                              p.gravity if gravity else 0.0), p.screw_ratio, home_q(p),
                        Stops(lo, hi, *LIMIT_SOLREF, *SOLIMP_DEFAULT))
 
 
@@ -122,12 +116,11 @@ def rhs(dev, x, tau, F, xdot):
     torques tau [N·m] and the platform force F [N]. Returns 0, or 1 where the chains cannot
     close or are singular (xdot not written)."""
     q, qd = x[:3], x[3:]
-    P, Pd, Jdqd, h, G = stack_empty(3), stack_empty(3), stack_empty(3), stack_empty(3), stack_empty(3)
-    D, Dinv, J, M, Minv = (stack_empty((3, 3)), stack_empty((3, 3)), stack_empty((3, 3)), stack_empty((3, 3)),
-                           stack_empty((3, 3)))
-    if terms_into(q, qd, dev.Ru, dev.L, dev.m_C, dev.m_rot, dev.m_P, dev.b, dev.g, P, Pd, D, Dinv, J, Jdqd, M, h,
-                  G) == 0.0:
+    out = Buffers(stack_empty(3), stack_empty(3), stack_empty((3, 3)), stack_empty((3, 3)), stack_empty((3, 3)),
+                  stack_empty(3), stack_empty((3, 3)), stack_empty(3), stack_empty(3))
+    if terms_kernel(q, qd, dev.masses, out) == 0.0:
         return 1
+    J, M, h, Minv = out.J, out.M, out.h, stack_empty((3, 3))
     f_q = stack_empty(3)
     for r in range(3):
         f_q[r] = dev.ratio * tau[r] + J[0, r] * F[0] + J[1, r] * F[1] + J[2, r] * F[2] - h[r]
@@ -156,7 +149,7 @@ def outputs(dev, x, qpos, qvel):
     q, qd = x[:3], x[3:]
     P, Pd, Jdqd = stack_empty(3), stack_empty(3), stack_empty(3)
     D, Dinv, J = stack_empty((3, 3)), stack_empty((3, 3)), stack_empty((3, 3))
-    ok = motion_kernel(q, qd, dev.Ru, dev.L, P, D, Dinv, J, Jdqd, Pd) != 0.0
+    ok = motion_kernel(q, qd, dev.masses.Ru, dev.masses.L, P, D, Dinv, J, Jdqd, Pd) != 0.0
     for i in range(3):
         qpos[MOT + i] = dev.ratio * (q[i] - dev.q_home[i])
         qvel[MOT + i] = dev.ratio * qd[i]

@@ -60,33 +60,26 @@ class Buffers(NamedTuple):
 
 
 @njit
-def terms_into(q, qd, Ru, L, m_C, m_rot, m_P, b, g, P, Pd, D, Dinv, J, Jdqd, M, h, G):
-    """(D.2)-(D.4) at (q, q') into the given arrays (the kinematics of motion_kernel, M, h =
-    C q' + G + b q', G), with the constants of :class:`Masses` as plain arguments: a kernel
-    that calls it with its own scratch (engine.jit.stack_empty) passes no record of arrays.
-    Returns det D (0: unreachable or singular, nothing written into M, h, G)."""
-    det = motion_kernel(q, qd, Ru, L, P, D, Dinv, J, Jdqd, Pd)
+def terms_kernel(q, qd, k, out):
+    """(D.2)-(D.4) at (q, q') into the :class:`Buffers` ``out`` (the kinematics of
+    motion_kernel, M, h = C q' + G + b q', G), with the :class:`Masses` k. Returns det D
+    (0: unreachable or singular, nothing written into M, h, G). A kernel may pass Buffers of
+    its own stack scratch (engine.jit.stack_empty)."""
+    det = motion_kernel(q, qd, k.Ru, k.L, out.P, out.D, out.Dinv, out.J, out.Jdqd, out.Pd)
     if det == 0.0:
         return 0.0
-    m_d = m_C + m_rot
+    J, M, G, h = out.J, out.M, out.G, out.h
+    m_d = k.m_C + k.m_rot
     for r in range(3):
         for c in range(3):
             acc = 0.0
             for j in range(3):
                 acc += J[j, r] * J[j, c]
-            M[r, c] = m_P * acc + (m_d if r == c else 0.0)
+            M[r, c] = k.m_P * acc + (m_d if r == c else 0.0)
     for r in range(3):
-        G[r] = g * (m_C + m_P * J[2, r])
-        h[r] = m_P * (J[0, r] * Jdqd[0] + J[1, r] * Jdqd[1] + J[2, r] * Jdqd[2]) + G[r] + b * qd[r]
+        G[r] = k.g * (k.m_C + k.m_P * J[2, r])
+        h[r] = k.m_P * (J[0, r] * out.Jdqd[0] + J[1, r] * out.Jdqd[1] + J[2, r] * out.Jdqd[2]) + G[r] + k.b * qd[r]
     return det
-
-
-@njit
-def terms_kernel(q, qd, k, out):
-    """(D.2)-(D.4) at (q, q') into the :class:`Buffers` ``out``, with the :class:`Masses` k
-    (:func:`terms_into`). Returns det D (0: unreachable or singular, nothing written into M, h, G)."""
-    return terms_into(q, qd, k.Ru, k.L, k.m_C, k.m_rot, k.m_P, k.b, k.g, out.P, out.Pd, out.D, out.Dinv, out.J,
-                      out.Jdqd, out.M, out.h, out.G)
 
 
 class Terms:
