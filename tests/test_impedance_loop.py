@@ -34,6 +34,15 @@ CONVERGED_B0 = 12897.0
 #: at DT = Tc/32 and Tc/64 (the order, observed on Tc/8 to Tc/64, is 1.0 to 1.8)
 CONVERGED_TC2_DA = {0.0: 3861.0, 50.0: 6404.0}
 
+#: K_max at B = 0 with the full controller (tau_f + tau_d + tau_oss + tau_n), dt-converged:
+#: 2 K(Tc/32) - K(Tc/16) = 2 * 4332.68 - 4354.58 of
+#:   haptic-sim zwidth scenarios/zwidth/haptic_interface_wall.yaml --out DIR --B 0 --K-range 1000,40000
+#:     --K-points 6 --rel-tol 0.002 --set rates.dt=DT --set controller.inverse_dynamics=true
+#:     --set controller.disturbance_observer=true --set controller.internal_motion=true
+#: at DT = 6.25e-5 (Tc/16) and 3.125e-5 (Tc/32)
+CONVERGED_FULL_B0 = 4311.0
+FULL = ["controller.inverse_dynamics=true", "controller.disturbance_observer=true", "controller.internal_motion=true"]
+
 
 @pytest.fixture(scope="module")
 def loop():
@@ -178,3 +187,22 @@ def test_operating_point_at_the_current_clamp_is_refused():
     op = operating_point(scn, 0.04)
     with pytest.raises(ScenarioError, match="--at: a current reference is at its clamp"):
         il.controller_map(op)
+
+
+def test_neutral_poles_are_taken_out_one_each():
+    """without_neutral drops, per neutral pole, the closest pole within NEUTRAL_TOL only."""
+    poles = np.array([1.00005, 0.99, 0.5 + 0.5j, 0.5 - 0.5j])
+    assert sorted(np.abs(il.without_neutral(poles, np.array([1.00004])))) == sorted(np.abs(poles[1:]))
+    assert il.without_neutral(poles, np.array([1.01])).size == poles.size  # too far: not that pole
+
+
+@pytest.mark.slow
+def test_full_controller_boundary_meets_the_converged_map():
+    """With every block on, tau_n (its s_0 saturated) leaves the self-motion one real pole at
+    z = 1 that no wall moves: set aside as neutral, the other poles' boundary is the
+    simulated map's, dt-converged (CONVERGED_FULL_B0), within the issue's 5 %."""
+    op = operating_point(load_scenario(SCENARIO, FULL))
+    wl = il.WallLoop(op, plant_at(op))
+    assert wl.neutral.size == 1 and abs(wl.neutral[0].imag) < 1e-9 and abs(wl.neutral[0] - 1.0) < il.NEUTRAL_TOL
+    assert wl.radius(2000.0, 0.0) < 1.0
+    assert wl.boundary(0.0) == pytest.approx(CONVERGED_FULL_B0, rel=0.05)

@@ -330,13 +330,27 @@ def free_s0(op) -> float:
     return float(out["im_sig"][InternalMotionControl.signal_names.index(S.QDD0_M.column())])
 
 
+@dataclass(frozen=True)
+class ControllerMap:
+    """The controller's sample linearised: rows (x_v+, x_p+, i_ref, P, v), columns (x_v, x_p,
+    theta_mot, F_m, F_d); the operating point's F_d0, P0, v0."""
+
+    M: np.ndarray
+    n_v: int  #: velocity-filter states
+    n_p: int  #: PID states
+    n_mot: int
+    F_d0: np.ndarray
+    P0: np.ndarray
+    v0: np.ndarray
+    n_e: int = 0  #: the other blocks' states (after x_p)
+    state_names: tuple[str, ...] = ()  #: the state words' names (word_names)
+
+
 def controller_map(op):
     """The sample linearised at the operating point over its states (module docstring), as
-    the impedance loop's :class:`~.impedance_loop.ControllerMap`: the states ordered velocity
+    the impedance loop's :class:`ControllerMap`: the states ordered velocity
     filter, PID, then the other blocks' in the order of the words; each lumped class by its
     first state."""
-    from .impedance_loop import ControllerMap
-
     check_clamp(op)
     wj = jacobian(op)
     names = word_names(wj.w0)

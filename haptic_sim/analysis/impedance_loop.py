@@ -54,6 +54,8 @@ from haptic_sim.engine.lti import DiscreteLTI
 from haptic_sim.signals import AXES
 
 from .closed_loop import sampled_plant
+from .controller_words import ControllerMap
+from .controller_words import controller_map as over_words
 from .linearize import Plant
 from .operating_point import OperatingPoint
 
@@ -61,22 +63,6 @@ from .operating_point import OperatingPoint
 H_X, H_V = 1e-7, 1e-6
 #: frequencies of the margins' grid
 MARGIN_GRID = 4000
-
-
-@dataclass(frozen=True)
-class ControllerMap:
-    """The controller's sample linearised: rows (x_v+, x_p+, i_ref, P, v), columns (x_v, x_p,
-    theta_mot, F_m, F_d); the operating point's F_d0, P0, v0."""
-
-    M: np.ndarray
-    n_v: int  #: velocity-filter states
-    n_p: int  #: PID states
-    n_mot: int
-    F_d0: np.ndarray
-    P0: np.ndarray
-    v0: np.ndarray
-    n_e: int = 0  #: the other blocks' states (after x_p)
-    state_names: tuple[str, ...] = ()  #: the state words' names (controller_words.word_names)
 
 
 def _check(op: OperatingPoint):
@@ -92,8 +78,6 @@ def controller_map(op: OperatingPoint) -> ControllerMap:
     """The controller's sample at the operating point, differentiated over its state words
     (:mod:`.controller_words`)."""
     _check(op)
-    from .controller_words import controller_map as over_words
-
     return over_words(op)
 
 
@@ -229,9 +213,29 @@ def _crossings(x, wrap=False):
     return i
 
 
+#: a pole of the loop at the softest wall this close to the unit circle, or outside it, is
+#: the wall's neutral mode when it stays within this distance of itself at the wall asked:
+#: the self-motion that tau_n, with its s_0 saturated, damps but does not hold (a real pole
+#: at z = 1 for every wall, gravity's gradient along the null space moving it by ~1e-5)
+NEUTRAL_TOL = 1e-4
+
+
+def without_neutral(poles: np.ndarray, neutral: np.ndarray) -> np.ndarray:
+    """``poles`` less, for each of the ``neutral`` poles, the closest one within NEUTRAL_TOL."""
+    rest = list(poles)
+    for z in neutral:
+        if rest:
+            i = int(np.argmin(np.abs(np.asarray(rest) - z)))
+            if abs(rest[i] - z) < NEUTRAL_TOL:
+                rest.pop(i)
+    return np.asarray(rest)
+
+
 class WallLoop:
     """The sampled plant with the hand and the controller's map at the operating point,
-    closed through a wall of any (K, B)."""
+    closed through a wall of any (K, B). ``neutral``: the loop's poles on or outside the unit
+    circle at the softest wall (1e-6 of the 1 MN/m scale) that the wall does not move
+    (NEUTRAL_TOL): the stability of the wall is that of the other poles."""
 
     def __init__(self, op: OperatingPoint, plant: Plant):
         self.op = op
@@ -239,6 +243,8 @@ class WallLoop:
         self.Gd = sampled_plant(hand_plant(op, plant), op.delay_s, len(op.plant.motors))
         if np.any(self.Gd.D):
             raise ValueError("the sampled plant has a direct feedthrough")
+        soft = np.linalg.eigvals(self.closed(1.0, 0.0).A)
+        self.neutral = soft[np.abs(soft) > 1.0 - NEUTRAL_TOL]
 
     def controller(self, K: float, B: float) -> control.StateSpace:
         return controller_ss(self.op, self.cm, *wall_gains(self.op, K, B))
@@ -247,7 +253,9 @@ class WallLoop:
         return wire(self.Gd, self.controller(K, B))
 
     def radius(self, K: float, B: float) -> float:
-        return float(np.max(np.abs(np.linalg.eigvals(self.closed(K, B).A))))
+        """The spectral radius of the loop's poles but the neutral ones (0 if none is left)."""
+        rest = without_neutral(np.linalg.eigvals(self.closed(K, B).A), self.neutral)
+        return float(np.max(np.abs(rest))) if rest.size else 0.0
 
     def loop(self, K: float, B: float) -> ImpedanceLoop:
         Cd = self.controller(K, B)
@@ -279,6 +287,10 @@ def report(op: OperatingPoint, plant: Plant) -> dict:
                         for k, (g, p, u) in enumerate(zip(loop.gain_margins, loop.phase_margins_deg,
                                                           loop.open_loop_unstable))],
             "margins_note": "loop at a time: motor k's reference broken, the other motors' loops closed",
+            "neutral_poles": [[float(z.real), float(z.imag)] for z in wl.neutral],
+            "spectral_radius_without_neutral": wl.radius(K, B),
+            "neutral_note": "poles on or outside the unit circle that the wall does not move (the self-motion "
+                            "tau_n damps but does not hold); K_max is the stability of the other poles",
             "K_max_N_per_m": wl.boundary(B, rel_tol=1e-6),
             "left_out": "the resolver quantisation, the current clamps"}
 
@@ -299,6 +311,8 @@ def write_report(op: OperatingPoint, plant: Plant, out) -> tuple[str, object] | 
     m = ", ".join(f"{d['gain_margin']:.4g} / {d['phase_margin_deg']:.4g} deg" if d["gain_margin"] and
                   d["phase_margin_deg"] else "-" for d in doc["margins"])
     line = (f"closed loop (impedance controller, wall K = {doc['K_N_per_m']:.6g} N/m, B = {doc['B_Ns_per_m']:.6g} "
-            f"N s/m): {'stable' if doc['stable'] else 'unstable'}, spectral radius {doc['spectral_radius']:.6f}; "
+            f"N s/m): {'stable' if doc['stable'] else 'unstable'}, spectral radius {doc['spectral_radius']:.6f}"
+            + (f" ({len(doc['neutral_poles'])} neutral pole(s) the wall does not move; the others' radius "
+               f"{doc['spectral_radius_without_neutral']:.6f})" if doc["neutral_poles"] else "") + "; "
             f"gain / phase margins per motor input {m}; K_max = {doc['K_max_N_per_m']:.6g} N/m at this B")
     return line, out / "closed_loop.json"

@@ -140,7 +140,7 @@ def run_sweeps(sweeps, *, workers: int | None = None, scheduler: str | None = No
         try:
             if tasks:
                 _execute(tasks, opened, wanted, workers, scheduler, local_cluster, backend, task_fn, progress,
-                         snapshot_every_s, retry_failed, log)
+                         snapshot_every_s, retry_failed, rrd, log)
         finally:
             for o in opened:
                 o.outcome.table = write_table(o.out_dir, o.rows, o.plan_doc)
@@ -150,7 +150,7 @@ def run_sweeps(sweeps, *, workers: int | None = None, scheduler: str | None = No
 
 
 def _execute(tasks, opened, wanted, workers, scheduler, local_cluster, backend, task_fn, progress,
-             snapshot_every_s, retry_failed, log) -> None:
+             snapshot_every_s, retry_failed, rrd, log) -> None:
     """The batch's tasks on the executor (run_sweep's), each row stored in every sweep that
     wants it; Ctrl-C stops the workers and marks every outcome interrupted."""
     own_backend = backend is None
