@@ -204,6 +204,7 @@ def bench_scenario(scenario_path: str | Path, repeats: int = 5, overrides=()) ->
         "bare_mj_step_s": bare_s, "bare_realtime_factor": scn.duration / bare_s,
         "loop_over_bare_physics": wall / bare_s,
         "replay_mj_step_s": min(replay) if replay else None,
+        "replay_mj_step_median_s": statistics.median(replay) if replay else None,
         "loop_over_replay": wall / min(replay) if replay else None,
         STEP: {"p50": min(p50), "p99": min(p99)},
         "median": {"realtime_factor": scn.duration / statistics.median(walls),

@@ -29,6 +29,15 @@ DEVICE_MODELS = {
 }
 
 
+#: the scenarios the page runs on both plants (device.backend): name, file, with the full
+#: controller (haptic_sim.config.scenario.full_controller_overrides)
+BACKEND_CASES = (
+    ("haptic interface, baseline", SCENARIOS_DIR / "default.yaml", False),
+    ("haptic interface, full controller", SCENARIOS_DIR / "default.yaml", True),
+    ("S.L.O.T.H., pick and place", SCENARIOS_DIR / "sloth" / "pick_place.yaml", False),
+)
+
+
 def machine() -> str:
     """Cores, CPU model, Python and OS of this machine, in one line."""
     model = platform.processor() or "unknown CPU"
@@ -70,6 +79,9 @@ def measure(repeats: int = 5, suites: bool = False) -> dict:
             "full controller": bench.bench_scenario(default, repeats=repeats, overrides=full_controller_overrides()),
         },
         "end_to_end": bench_e2e(default, repeats=repeats),
+        "backends": {f"{case}, {backend}": bench.bench_scenario(
+            path, repeats=repeats, overrides=[*(full_controller_overrides() if full else ()), f"device.backend={backend}"])
+            for case, path, full in BACKEND_CASES for backend in ("mujoco", "analytic")},
     }
     if suites:
         res["suites"] = suite_durations()
@@ -113,6 +125,29 @@ def page(res: dict, command: str, when: str, where: str) -> str:
         lines.append(f"| {name} | ×{r['realtime_factor']:.1f} ({med['realtime_factor']:.1f}) | "
                      f"{r['loop_over_bare_physics']:.2f} ({med['loop_over_bare_physics']:.2f}) | {replay} | "
                      f"{c['p50']:.1f} µs ({mc['p50']:.1f}) | {c['p99']:.1f} µs ({mc['p99']:.1f}) |")
+    lines += [
+        "",
+        "## The two plants: MuJoCo and analytic",
+        "",
+        "µs of wall time per simulated ms, the loop and its plant's own steps alone (bare: "
+        "MuJoCo's mj_step replaying the run's inputs, or the analytic plant's step), for "
+        "`device.backend: mujoco` and `analytic` on the same scenario (docs/validation.md holds "
+        "their agreement). The last column is MuJoCo's bare cost over the analytic one.",
+        "",
+        "| case | plant | loop µs / sim. ms | bare µs / sim. ms | loop / bare | realtime factor | "
+        "bare MuJoCo / bare analytic |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for case, _, _ in BACKEND_CASES:
+        rows = {b: res["backends"][f"{case}, {b}"] for b in ("mujoco", "analytic")}
+        bare = {b: _bare_us(r) for b, r in rows.items()}
+        for b, r in rows.items():
+            u, m = r["us_per_sim_ms"], r["median"]
+            ratio = (f"{bare['mujoco'][0] / bare['analytic'][0]:.1f} ({bare['mujoco'][1] / bare['analytic'][1]:.1f})"
+                     if b == "analytic" else "")
+            lines.append(f"| {case} | {b} | {u['loop']:.1f} ({u['loop_median']:.1f}) | {bare[b][0]:.1f} "
+                         f"({bare[b][1]:.1f}) | {u['loop'] / bare[b][0]:.2f} ({u['loop_median'] / bare[b][1]:.2f}) | "
+                         f"×{r['realtime_factor']:.1f} ({m['realtime_factor']:.1f}) | {ratio} |")
     e2e = res["end_to_end"]["commands"]["this"]
     lines += [
         "",
@@ -138,6 +173,16 @@ def page(res: dict, command: str, when: str, where: str) -> str:
             f"- `python -m pytest -m slow`: {s['slow']['wall_s']:.0f} s (exit {s['slow']['exit']})",
         ]
     return "\n".join(lines) + "\n"
+
+
+def _bare_us(r: dict) -> tuple[float, float]:
+    """(best, median) µs of the plant's own steps per simulated ms: MuJoCo's replay of the
+    run's inputs where there is one, else the bare step (the analytic plant's)."""
+    u = r["us_per_sim_ms"]
+    if r.get("replay_mj_step_s") is None:
+        return u["bare"], u["bare_median"]
+    per_ms = 1e3 / r["sim_time_s"]
+    return r["replay_mj_step_s"] * per_ms, r["replay_mj_step_median_s"] * per_ms
 
 
 def write_page(path: Path, repeats: int = 5, suites: bool = False) -> Path:
