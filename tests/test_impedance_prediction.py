@@ -33,8 +33,8 @@ def test_prediction_meets_the_measurement_extrapolated_in_dt(extra):
 
 
 def test_no_prediction_is_a_note_not_a_failure():
-    """A controller with no linearisation (the S.L.O.T.H.'s Cartesian impedance controller)
-    gets no prediction, and the note names it."""
-    scn = load_scenario("scenarios/sloth/pick_place_cartesian_impedance.yaml", ["controller.reference={type: hold}"])
+    """A controller with no linearisation (the S.L.O.T.H.'s computed-torque controller) gets no
+    prediction, and the note names it."""
+    scn = load_scenario("scenarios/sloth/pick_place.yaml", ["controller.reference={type: hold}"])
     Z, note = prediction(scn, [10.0], "z")
-    assert Z is None and "cartesian_impedance" in note
+    assert Z is None and "computed_torque" in note

@@ -149,23 +149,12 @@ class WordJacobian:
     rough: tuple[int, ...] = ()  #: columns whose differences did not agree (refused if a state's or a reading's)
 
 
-def jacobian(op) -> WordJacobian:
-    """The sample's map differentiated by central differences, column by column (the words of
-    DISCRETE_FIELDS and DISCRETE_PARTS left out: their columns are zero). A column's step
-    starts at H max(1, |x|) and shrinks until the differences at h and h/2 agree: a state
-    whose word is small but whose output gain is large (a filter's canonical states) would
-    otherwise drive the sample through its saturations. A column that never agrees is kept as
-    ``rough`` (refused by :func:`check_smooth` where it is a state's or a reading's). The
-    current clamp is switched off: it is checked off its corner at the point
-    (:func:`check_clamp`), where its derivative is the identity."""
-    sample, w0, theta0, F_m0, F_d0 = sampler(op, clamped=False)
-    n_w, n_mot = w0.size, theta0.size
-    u0 = np.concatenate([theta0, F_m0, F_d0])
-    x0 = np.concatenate([w0, u0])
-    skip = set(_discrete_words(w0).tolist())
-
-    def f(x):
-        return sample(x[:n_w], x[n_w:n_w + n_mot], x[n_w + n_mot:n_w + n_mot + 3], x[n_w + n_mot + 3:])
+def central_differences(f, x0: np.ndarray, skip=()) -> tuple[sp.csc_matrix, tuple[int, ...]]:
+    """d f / d x at x0 by central differences, column by column (the columns in ``skip`` left
+    zero), and the columns whose differences did not agree. A column's step starts at
+    H max(1, |x_j|) and shrinks by SHRINK until the differences at h and h/2 agree (RTOL per
+    entry, COLUMN_TOL of the column's largest, the round-off floor ROUND max(1, |f|) / h)."""
+    skip = set(skip)
 
     def diff(j, h):
         plus, minus = x0.copy(), x0.copy()
@@ -173,8 +162,9 @@ def jacobian(op) -> WordJacobian:
         minus[j] -= h
         return (f(plus) - f(minus)) / (2 * h)
 
-    floor = ROUND * np.maximum(1.0, np.abs(f(x0)))
-    rows, cols, vals, rough = [], [], [], []
+    f0 = f(x0)
+    floor = ROUND * np.maximum(1.0, np.abs(f0))
+    rows, cols, vals, rough = [np.zeros(0, int)], [np.zeros(0, int)], [np.zeros(0)], []
     for j in range(x0.size):
         if j in skip:
             continue
@@ -193,7 +183,29 @@ def jacobian(op) -> WordJacobian:
         cols.append(np.full(nz.size, j))
         vals.append(fine[nz])
     J = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(n_w, x0.size))
+                      shape=(f0.size, x0.size))
+    return J, tuple(rough)
+
+
+def jacobian(op) -> WordJacobian:
+    """The sample's map differentiated by central differences, column by column (the words of
+    DISCRETE_FIELDS and DISCRETE_PARTS left out: their columns are zero). A column's step
+    starts at H max(1, |x|) and shrinks until the differences at h and h/2 agree: a state
+    whose word is small but whose output gain is large (a filter's canonical states) would
+    otherwise drive the sample through its saturations. A column that never agrees is kept as
+    ``rough`` (refused by :func:`check_smooth` where it is a state's or a reading's). The
+    current clamp is switched off: it is checked off its corner at the point
+    (:func:`check_clamp`), where its derivative is the identity."""
+    sample, w0, theta0, F_m0, F_d0 = sampler(op, clamped=False)
+    n_w, n_mot = w0.size, theta0.size
+    u0 = np.concatenate([theta0, F_m0, F_d0])
+    x0 = np.concatenate([w0, u0])
+    skip = set(_discrete_words(w0).tolist())
+
+    def f(x):
+        return sample(x[:n_w], x[n_w:n_w + n_mot], x[n_w + n_mot:n_w + n_mot + 3], x[n_w + n_mot + 3:])
+
+    J, rough = central_differences(f, x0, skip)
     return WordJacobian(J, w0, f(x0), n_mot, tuple(rough))
 
 

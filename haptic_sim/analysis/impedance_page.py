@@ -20,9 +20,9 @@ times:
   residual m, b, k fit) and its plot use the linear frequencies only; the table lists every
   frequency and flags the others.
 
-The linear prediction (impedance_report.prediction: for the haptic interface the plant and
-the controller, every block of eq. 8.2 the case switches on, linearised at the held hand's
-point) is given per frequency, from the operating points at dt and at dt/2 (its halving
+The linear prediction (impedance_report.prediction: the plant and the controller, for the
+haptic interface every block of eq. 8.2 the case switches on, for the S.L.O.T.H. its
+Cartesian impedance controller, linearised at the held hand's point) is given per frequency, from the operating points at dt and at dt/2 (its halving
 check), and compared with the measurement extrapolated to dt -> 0, 2 Z(dt/2) - Z(dt): the
 semi-implicit Euler integrator's error in Z is first order in dt (each halving halves the
 change), and the linear model's plant is continuous.
@@ -314,6 +314,7 @@ def page_text(results: list[CaseResult], dt: float, exc: Excitation, figures: di
         "Passive: Re Z ≥ 0 over the linear frequencies.",
         "- **Prediction**: the linear sampled-data loop's Z (haptic_sim/analysis/impedance_prediction.py): the "
         "plant and the controller, every block of eq. 8.2 the case switches on (analysis/controller_words.py), "
+        "or the S.L.O.T.H.'s Cartesian impedance controller with its velocity filter (analysis/slave_loop.py), "
         "linearised with the hand held at the start point after the excitation's start-up, at dt and again at "
         "dt/2. It is compared with the measurement extrapolated to dt → 0, 2 Z(dt/2) − Z(dt) (the integrator's "
         "error in Z is first order in dt; the linear plant is continuous). Over the linear frequencies of every "

@@ -13,8 +13,9 @@ DIR/impedance.json and DIR/impedance.png (``haptic-sim impedance``).
 
   the fundamental of the sampled-data loop; its aliases (at k/T ± f) feed back through the
   mass' admittance, O(K / (m (2π/T)²)) of the spring's term. The haptic interface's
-  impedance controller, every block of eq. 8.2 switched on or off: the same loop in three
-  axes with the hand (:mod:`.impedance_prediction`). Other controllers, or a point whose
+  impedance controller, every block of eq. 8.2 switched on or off, and the S.L.O.T.H.'s
+  Cartesian impedance controller: the same loop in three axes with the hand
+  (:mod:`.impedance_prediction`). Other controllers, or a point whose
   linearisation is refused: no prediction (null, and ``predicted_note`` says why).
 - transparency_bandwidth_Hz: the lowest frequency where |Z/Z_d| leaves ±3 dB or the phase of
   Z/Z_d leaves ±30° (null: it stays within over the band, or there is no Z_d ≠ 0).
@@ -28,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from haptic_sim import signals as S
-from haptic_sim.config.controller import ImpedanceControllerSpec, VirtualWallSpec
+from haptic_sim.config.controller import CartesianImpedanceSpec, ImpedanceControllerSpec, VirtualWallSpec
 from haptic_sim.config.scenario import ScenarioError
 
 from .impedance import Linearity, Point
@@ -54,8 +55,8 @@ def desired(environment, freqs) -> np.ndarray | None:
 
 def predicted(scn, freqs, axis: str) -> np.ndarray | None:
     """The linear sampled-data loop's Z along axis at freqs [Hz] (module docstring), or None for a
-    controller other than virtual_wall and impedance; a refused linearisation is a ScenarioError."""
-    if isinstance(scn.controller, ImpedanceControllerSpec):
+    controller other than virtual_wall, impedance and cartesian_impedance; a refused linearisation is a ScenarioError."""
+    if isinstance(scn.controller, (ImpedanceControllerSpec, CartesianImpedanceSpec)):
         from .impedance_prediction import predicted_impedance
 
         return predicted_impedance(scn, freqs, axis)
