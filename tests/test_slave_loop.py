@@ -10,8 +10,9 @@ import pytest
 from haptic_sim.analysis.impedance import SETTLE_S, Excitation, measure_at
 from haptic_sim.analysis.impedance_prediction import held, predicted_impedance
 from haptic_sim.analysis.operating_point import operating_point
-from haptic_sim.analysis.slave_loop import controller_ss
-from haptic_sim.config.scenario import load_scenario
+from haptic_sim.analysis.controller_words import CORNER_MARGIN
+from haptic_sim.analysis.slave_loop import CLAMP_FIELD, Sampler, controller_ss
+from haptic_sim.config.scenario import ScenarioError, load_scenario
 
 SCENARIO = "scenarios/sloth/pick_place_cartesian_impedance.yaml"
 HOLD = "controller.reference={type: hold}"
@@ -27,10 +28,14 @@ RESOLVER = "sensors.resolver_bits=24"
 TOL_MAG, TOL_DEG = 0.005, 0.2
 
 
-def test_state_is_the_velocity_filter():
+@pytest.fixture(scope="module")
+def op():
+    return operating_point(held(load_scenario(SCENARIO, [HOLD])), SETTLE_S)
+
+
+def test_state_is_the_velocity_filter(op):
     """6 states, the Tustin velocity filter's 2 per carriage; their rows are kron(Ad, I3) and
     kron(Bd, I3) / (2 pi / p) of the DiscreteLTI (the screw maps theta to q): exact."""
-    op = operating_point(held(load_scenario(SCENARIO, [HOLD])), SETTLE_S)
     Cd = controller_ss(op)
     f = op.controller.deriv
     assert Cd.nstates == 6 and all(s.startswith("deriv[") for s in Cd.state_labels)
@@ -38,6 +43,22 @@ def test_state_is_the_velocity_filter():
     np.testing.assert_allclose(Cd.A, np.kron(f.Ad, I3), rtol=1e-8, atol=1e-8 * np.abs(f.Ad).max())
     Bq = np.kron(f.Bd, I3) / op.controller.ratio
     np.testing.assert_allclose(Cd.B, Bq, rtol=1e-8, atol=1e-8 * np.abs(Bq).max())
+
+
+def test_a_point_at_the_clamp_is_refused(op):
+    """With the clamp just above the holding currents the point lies within CORNER_MARGIN of
+    it: refused, naming the field; the run's controller keeps its state."""
+    sample = Sampler(op)
+    i_hold = np.abs(sample(sample.x0, sample.theta0)[-3:]).max()
+    z0 = op.controller.deriv.arrays[1].copy()
+    i_max = op.controller.i_max
+    op.controller.i_max = i_hold * (1.0 + 0.5 * CORNER_MARGIN)
+    try:
+        with pytest.raises(ScenarioError, match=CLAMP_FIELD):
+            controller_ss(op)
+    finally:
+        op.controller.i_max = i_max
+    assert np.array_equal(op.controller.deriv.arrays[1], z0)
 
 
 @pytest.mark.parametrize("axis", ["x", "z"])
