@@ -8,7 +8,9 @@ docstring): MuJoCo's soft equality constraints, about 1e-5 rad over 0.2 s with R
 that the thesis' lumping leaves out (1e-5 of H). The analytic plant's own integration
 error at the loop's dt is far below that (the convergence test: RK4, fourth order).
 """
+import json
 import mujoco
+
 import numpy as np
 import pytest
 
@@ -171,10 +173,20 @@ def test_what_the_analytic_plant_cannot_carry_is_refused(tmp_path, sets, field):
     assert field in text and "device.backend" in text
 
 
-def test_teleoperation_refuses_the_analytic_backend(tmp_path):
-    ans = call(["run", str(SCENARIOS_DIR / "teleop" / "contact.yaml"), "--set", "device.backend=analytic",
-                "--no-rrd", "--out", str(tmp_path / "out")], tmp_path)
-    assert ans.rc == 2 and "device.backend" in ans.out + ans.err
+def test_teleoperation_runs_its_master_on_the_analytic_plant(tmp_path):
+    """device.backend is the master's (the scenario's device): free motion on the analytic
+    master follows the same slave as on MuJoCo's, the master-slave error within 1 % (no
+    contact: the probe's contact with the block is the slave's, in MuJoCo either way)."""
+    out = {}
+    for backend in ("mujoco", "analytic"):
+        ans = call(["run", str(SCENARIOS_DIR / "teleop" / "free_motion.yaml"), "--set", f"device.backend={backend}",
+                    "--set", "duration=1.0", "--no-rrd", "--no-report", "--out", str(tmp_path / backend)], tmp_path)
+        assert ans.rc == 0, ans.out + ans.err
+        out[backend] = json.loads((tmp_path / backend / "metrics.json").read_text())
+    assert out["analytic"]["constraint_violation_max_m"]["master"] == 0.0
+    for k in ("max", "rms"):
+        a, m = out["analytic"]["position_error_free_m"][k], out["mujoco"]["position_error_free_m"][k]
+        assert a == pytest.approx(m, rel=0.01)
 
 
 def test_logged_poses_come_from_the_initialisers_configuration():

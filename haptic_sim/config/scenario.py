@@ -100,9 +100,6 @@ class Scenario(StrictModel):
                                  f"{path}: {want}")
         if self.operator is None:
             raise ValueError("teleop: the master needs the operator's hand on its knob; set operator")
-        if self.device.backend != "mujoco":
-            raise ValueError("teleop: the teleoperation loop steps both plants in MuJoCo; device.backend is "
-                             f"{self.device.backend!r}, set device.backend: mujoco")
         return self
 
     @model_validator(mode="before")

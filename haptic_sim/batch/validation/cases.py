@@ -60,7 +60,12 @@ _ONE_DOF = (
     _torque("motor_torque_max_Nm", "torque max"),
     Metric("motor_speed_max_rpm", "speed max", "rpm", 0.1, "0.1 rpm"),
 )
-METRICS = {"haptic_interface": _HI, "sloth": _SLOTH, "one_dof": _ONE_DOF}
+_TELEOP = (
+    Metric("position_error_free_m.max", "master-slave error max", "m", 1e-5, "a hundredth of a millimetre"),
+    Metric("position_error_free_m.rms", "master-slave error RMS", "m", 1e-5, "a hundredth of a millimetre"),
+    _force("felt_force_free_max_N", "force felt max"),
+)
+METRICS = {"haptic_interface": _HI, "sloth": _SLOTH, "one_dof": _ONE_DOF, "teleop": _TELEOP}
 
 
 @dataclass(frozen=True)
@@ -134,6 +139,8 @@ CASES: tuple[Case, ...] = (
     Case("sloth_pick_place_cartesian_impedance", "sloth/pick_place_cartesian_impedance.yaml", "sloth",
          "the duty under Cartesian impedance"),
     Case("one_dof_wall", "one_dof/wall.yaml", "one_dof", "sampled virtual wall, 3000 N/m"),
+    Case("teleop_free_motion", "teleop/free_motion.yaml", "teleop",
+         "teleoperation in free motion: the master on either plant, the slave in MuJoCo"),
 )
 
 #: the two plants compared: (label, the overrides that select it; none: the default, device.backend: mujoco)
