@@ -2,7 +2,7 @@
 local pool of 2 workers, and the per-run overhead a sweep worker pays beyond the
 simulation loop. Prints the figures; asserts nothing.
 
-    PYTHONPATH=$PWD python benchmarks/sweep_throughput.py [--workers 2] [--repeats 3] [--json]
+    PYTHONPATH=$PWD python benchmarks/sweep_throughput.py [--workers 2] [--repeats 3] [--set PATH=VALUE ...] [--json]
 
 Each repeat runs the six scenarios of scenarios/thesis/ (their own durations) twice on a
 started, warmed pool: without artifacts (a row per run, as a sweep) and with --artifacts
@@ -58,6 +58,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                    help="override applied to every run, e.g. device.backend=analytic")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 
@@ -69,17 +71,18 @@ def main(argv=None) -> int:
     try:
         with tempfile.TemporaryDirectory(prefix="sweep-throughput-") as tmp:
             for i in range(args.repeats):
-                samples["thesis"].append(batch(backend, tasks_of(thesis, None)))
-                samples["thesis --artifacts"].append(batch(backend, tasks_of(thesis, Path(tmp) / f"a{i}")))
+                samples["thesis"].append(batch(backend, tasks_of(thesis, None, args.set)))
+                samples["thesis --artifacts"].append(batch(backend, tasks_of(thesis, Path(tmp) / f"a{i}", args.set)))
                 samples["default 2 s"].append(batch(backend, tasks_of([SCENARIOS_DIR / "default.yaml"] * args.workers,
-                                                                      None, ["duration=2.0"])))
+                                                                      None, ["duration=2.0", *args.set])))
     finally:
         backend.close()
 
     def med_best(xs):
         return {"median": statistics.median(xs), "best": min(xs)}
 
-    res = {"workers": args.workers, "repeats": args.repeats, "scenarios": [p.name for p in thesis], "figures": {}}
+    res = {"workers": args.workers, "repeats": args.repeats, "overrides": args.set,
+           "scenarios": [p.name for p in thesis], "figures": {}}
     for label, reps in samples.items():
         runs = [r for rep in reps for r in rep["runs"]]
         res["figures"][label] = {
@@ -94,7 +97,8 @@ def main(argv=None) -> int:
     if args.json:
         print(json.dumps(res, indent=2))
         return 0
-    print(f"{len(thesis)} thesis scenarios on {args.workers} workers, {args.repeats} repeats (median, best)")
+    print(f"{len(thesis)} thesis scenarios on {args.workers} workers, {args.repeats} repeats (median, best)"
+          + (f", with {' '.join(args.set)}" if args.set else ""))
     print(f"{'batch':<22}{'runs/min':>19}{'task s':>19}{'loop s':>19}{'overhead s':>19}{'overhead/loop':>19}")
     for label, f in res["figures"].items():
         print(f"{label:<22}" + "".join(f"{f[k]['median']:>10.3f}{f[k]['best']:>9.3f}" for k in
