@@ -116,6 +116,34 @@ def test_analytic_outputs_are_the_transmission_and_kinematics(analytic_hi):
         p.refresh()
 
 
+def test_the_memo_changes_no_step_and_serves_only_its_own_state(analytic_hi):
+    """The step's first stage reads the terms the previous step's outputs kept (the device's
+    memo): a run with the memo emptied before every step gives the same q to the bit; after
+    the state is set from outside (a reset), the step is that of a fresh plant from it."""
+    taus = torque_sequence()[:100]
+    r = analytic_hi.record
+    x0 = np.concatenate([reference(0.0)[0], reference(0.0)[1]])
+
+    def run(forget_each_step):
+        p = ap.AnalyticPlant(r.device, x0, DT, 1, ap.MIDPOINT, np.stack([r.lo, r.hi], axis=1), N_QPOS, N_QPOS)
+        p.F_knob[:] = F_KNOB
+        for tau in taus:
+            if forget_each_step:
+                p.memo[:] = np.nan
+            p.ctrl[:] = tau
+            p.step()
+        return p
+
+    kept, forgotten = run(False), run(True)
+    assert np.array_equal(kept.x, forgotten.x) and np.array_equal(kept.qvel, forgotten.qvel)
+    kept.x[:] = x0  # set from outside: the memo is of the last step's end state, not of x0
+    kept.step()
+    fresh = ap.AnalyticPlant(r.device, x0, DT, 1, ap.MIDPOINT, np.stack([r.lo, r.hi], axis=1), N_QPOS, N_QPOS)
+    fresh.ctrl[:], fresh.F_knob[:] = kept.ctrl, kept.F_knob
+    fresh.step()
+    assert np.array_equal(kept.x, fresh.x)
+
+
 @pytest.mark.parametrize("method, order", [(ap.EULER, 1), (ap.MIDPOINT, 2), (ap.RK4, 4)])
 def test_integrator_order_of_convergence(analytic_hi, method, order):
     """Halving the integration step (1, 2, 4 steps per 0.5 ms physics step, the torques held

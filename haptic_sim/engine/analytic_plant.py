@@ -188,14 +188,15 @@ class AnalyticPlant:
     haptic_sim.mujoco_plant.MujocoPlant is MuJoCo's): its ``record`` (:class:`Analytic`) and
     buffers, one step (:meth:`step`, compiled), its time and gap, and the joint limits
     the loop's stability monitor checks (``limits``: qpos addresses, lower and upper bounds
-    [rad or m], names), and ``memo``: the array, if any, in which the device's kernels keep
-    what they carry from one step to the next (part of the plant's state, as x: the bare
-    steps restore it with x). A device builds it (its ``analytic`` module)."""
+    [rad or m], names), and ``memo``: the device record's ``memo`` field, if it has one, the
+    array in which its kernels keep what they carry from one step to the next (part of the
+    plant's state, as x: the bare steps restore it with x). A device builds it (its
+    ``analytic`` module)."""
 
     pre_step = None  #: nothing runs between steps
 
     def __init__(self, device, x0, dt: float, n_int: int, method: int, ctrl_range, n_qpos: int, n_qvel: int,
-                 limits: tuple | None = None, memo: np.ndarray | None = None):
+                 limits: tuple | None = None):
         x0 = np.ascontiguousarray(x0, dtype=float)
         if x0.size > MAX_STATE or len(ctrl_range) > MAX_STATE:
             raise ValueError(f"an analytic plant takes at most {MAX_STATE} states and torques, not {x0.size} and "
@@ -208,7 +209,7 @@ class AnalyticPlant:
         self.qpos, self.qvel, self.ctrl, self.actuator_force, self.F_knob = r.qpos, r.qvel, r.ctrl, r.actuator_force, \
             r.F_knob
         self.limits = limits
-        self.memo = np.zeros(0) if memo is None else memo
+        self.memo = getattr(device, "memo", np.zeros(0))
         self.refresh()
         sig = (numba.typeof(self.record),)  # the Python-side kernels load (or compile) now, not inside a run
         self._step, self._gap = _step.compile(sig), _gap.compile(sig)

@@ -257,7 +257,7 @@ def plant(scn, model, data, idx) -> ap.AnalyticPlant:
     on = [i for i, j in enumerate(jids) if model.jnt_limited[j]]
     limits = (np.array(on, dtype=np.int64), model.jnt_range[[jids[i] for i in on], 0],
               model.jnt_range[[jids[i] for i in on], 1], [names[i] for i in on])
-    return ap.AnalyticPlant(dev, x0, scn.rates.dt, N_INT, METHOD, ctrl_range, N_QPOS, N_QPOS, limits, dev.memo)
+    return ap.AnalyticPlant(dev, x0, scn.rates.dt, N_INT, METHOD, ctrl_range, N_QPOS, N_QPOS, limits)
 
 
 def fill_poses(log, model, data, columns) -> None:
