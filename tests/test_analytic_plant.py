@@ -163,6 +163,7 @@ def _metrics_and_columns(sets):
     return res, tuple(res.log.columns)
 
 
+@pytest.mark.slow
 def test_analytic_run_logs_the_mujoco_runs_columns_and_moves_the_bodies():
     """The same log schema on either backend, and the logged body poses follow the analytic
     plant's q (the knob's body at the logged P, not at its start)."""
@@ -201,6 +202,7 @@ def test_what_the_analytic_plant_cannot_carry_is_refused(tmp_path, sets, field):
     assert field in text and "device.backend" in text
 
 
+@pytest.mark.slow
 def test_teleoperation_runs_its_master_on_the_analytic_plant(tmp_path):
     """device.backend is the master's (the scenario's device): free motion on the analytic
     master follows the same slave as on MuJoCo's, the master-slave error within 1 % (no
@@ -227,6 +229,7 @@ def test_logged_poses_come_from_the_initialisers_configuration():
     assert np.abs(qpos_along(m, Q) - np.array([qpos_for(m, q) for q in Q])).max() < 1e-12
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["mujoco", "analytic"])
 def test_bench_prints_the_physics_cost_for_either_backend(backend):
     """haptic-sim bench: us per simulated ms of the loop and of the bare plant, their ratio and
@@ -241,6 +244,7 @@ def test_bench_prints_the_physics_cost_for_either_backend(backend):
     assert "us per sim. ms" in text and "loop / bare" in text and "realtime x" in text
 
 
+@pytest.mark.slow
 def test_one_dof_analytic_plant_is_mujocos_slide():
     """The 1-DOF rig's wall on both backends: the same linear equation (m x'' + b x' = F, RK4 at
     dt, the MJCF's numbers), so the same knob path to round-off, and the same columns."""
@@ -253,6 +257,7 @@ def test_one_dof_analytic_plant_is_mujocos_slide():
     assert np.abs(z_an - z_mj).max() < 1e-12
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("override", ["device.overrides.payload_mass_kg=0.3", "device.overrides.gravity=false"])
 def test_payload_and_gravity_off_are_carried(override):
     """The default scenario with a payload at P, or without gravity: the analytic plant's

@@ -71,7 +71,8 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("case", list(CASES))
+@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) if c.startswith("analytic") else c
+                                  for c in CASES])
 def test_compiled_samples_are_the_interpreted_loop_bit_for_bit(case, monkeypatch):
     sets, status, stops = CASES[case]
     scn = load_scenario(DEFAULT, sets)
