@@ -1,4 +1,4 @@
-"""What each command loads (issue 14, time to result): a command imports only what it needs,
+"""What each command loads (time to result): a command imports only what it needs,
 when it needs it. Checked in a fresh interpreter through sys.modules (no timing here: the
 times are printed by ``haptic-sim bench e2e``)."""
 import subprocess

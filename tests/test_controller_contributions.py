@@ -1,5 +1,5 @@
 """The terms of eq. 8.2, tau_m = tau_f + tau_d + tau_oss + tau_n, each switchable from the
-scenario and each logged per motor (issue 4, item 6)."""
+scenario and each logged per motor."""
 import numpy as np
 import pytest
 

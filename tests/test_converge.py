@@ -1,4 +1,4 @@
-"""haptic-sim converge (issue 9, item 1): results of the continuous system, not of the step."""
+"""haptic-sim converge: results of the continuous system, not of the step."""
 import os
 import subprocess
 import sys

@@ -1,4 +1,4 @@
-"""The co-simulation loop (issue: multirate loop, contact, sampling, ZOH, divergence)."""
+"""The co-simulation loop: multirate loop, contact, sampling, ZOH, divergence."""
 import json
 
 import mujoco

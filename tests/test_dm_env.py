@@ -1,4 +1,4 @@
-"""The dm_env environment of a scenario (issue 13, item 1): dm_env's own conformance
+"""The dm_env environment of a scenario: dm_env's own conformance
 mixin on each device and action mode, and the same run as ``haptic-sim run`` when it is
 stepped by the scenario's controller."""
 import math

@@ -1,4 +1,4 @@
-"""The FMU of the plant (issue 13, item 2): built by haptic-sim export-fmu, checked by
+"""The FMU of the plant: built by haptic-sim export-fmu, checked by
 fmpy's validation, and driven by the scenario's controller at Tc through fmpy's FMI 2.0
 co-simulation API: the same run as haptic-sim run.
 
@@ -28,14 +28,17 @@ OVERRIDES = ["duration=0.25", "sensors.force.noise_std_N=0.05"]  # noise: the se
 TOL = 1e-12
 
 
-@pytest.fixture(scope="module")
-def fmu_file(tmp_path_factory):
-    out = tmp_path_factory.mktemp("fmu") / "plant.fmu"
+def export(out, overrides):
     cmd = [sys.executable, "-m", "haptic_sim.cli", "export-fmu", str(SCENARIO), "--out", str(out),
-           *(a for o in OVERRIDES for a in ("--set", o))]
+           *(a for o in overrides for a in ("--set", o))]
     res = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     return out
+
+
+@pytest.fixture(scope="module")
+def fmu_file(tmp_path_factory):
+    return export(tmp_path_factory.mktemp("fmu") / "plant.fmu", OVERRIDES)
 
 
 def test_fmu_passes_fmpys_validation(fmu_file):
@@ -109,7 +112,20 @@ def test_closed_loop_through_the_fmu_is_haptic_sim_run(fmu_file):
     """The controller closing the loop on the FMU at Tc gives haptic-sim run's samples and
     metrics: force error (max, rms), measured force, motor torques (rms, max), speeds,
     theta_m range, constraint gap, to TOL."""
-    scn = load_scenario(SCENARIO, OVERRIDES)
+    same_run_through_the_fmu(fmu_file, OVERRIDES)
+
+
+@pytest.mark.slow
+def test_the_fmu_of_the_analytic_plant_is_haptic_sim_run(tmp_path):
+    """The FMU takes device.backend from its scenario: the analytic plant's FMU, driven by the
+    controller at Tc, gives that plant's haptic-sim run to TOL."""
+    overrides = [*OVERRIDES, "device.backend=analytic"]
+    same_run_through_the_fmu(export(tmp_path / "analytic.fmu", overrides), overrides)
+
+
+def same_run_through_the_fmu(fmu_file, overrides):
+    """The checks of test_closed_loop_through_the_fmu_is_haptic_sim_run on ``fmu_file``."""
+    scn = load_scenario(SCENARIO, overrides)
     ref = simulate(scn)
     want = metrics.compute(ref, scn)
     out, F_d = closed_loop(fmu_file, scn)

@@ -1,4 +1,4 @@
-"""Friction of the haptic interface (issue 9 item 5; models/haptic_interface/README.md, "Friction").
+"""Friction of the haptic interface (models/haptic_interface/README.md, "Friction").
 
 Physical facts checked: MuJoCo's soft friction constraint creeps at the rate its equations
 give (a lone hinge), so the device's constraints are made tight; the Stribeck-limited

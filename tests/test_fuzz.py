@@ -1,4 +1,4 @@
-"""The project's fuzz suite (issue 12; the contract is docs/robustness.md).
+"""The project's fuzz suite (the contract is docs/robustness.md).
 
 Generated scenario files, sweep files, ``--set`` overrides and options are fed to the
 ``haptic-sim`` entry point in-process (tests/cli_harness.py), each case in a fresh folder

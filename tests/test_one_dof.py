@@ -1,4 +1,4 @@
-"""The 1-DOF reference rig (issue 5, item 7): its model, its loop, and its Z-width against
+"""The 1-DOF reference rig: its model, its loop, and its Z-width against
 the sampled-wall theory (haptic_sim/batch/zwidth/theory.py)."""
 import numpy as np
 import pytest

@@ -55,7 +55,7 @@ def test_default_ratings_are_fig_2_10():
 
 
 def test_terms_of_the_control_law_have_a_panel_per_motor():
-    """Item 6 of issue 4: tau_f, tau_d, tau_oss, tau_n per motor, one panel per motor, one line
+    """The report's contributions panel: tau_f, tau_d, tau_oss, tau_n per motor, one panel per motor, one line
     per logged term; a term the run did not log leaves no line."""
     cols = ["t_s"] + [f"{c}_{k}_Nm" for c in ("tau_f", "tau_d", "tau_n") for k in range(1, 5)]
     log = RunLog(cols, 50, n_bodies=0)

@@ -1,4 +1,4 @@
-"""haptic_sim.engine.stability: instabilities are detected and named (issue 9, item 4)."""
+"""haptic_sim.engine.stability: instabilities are detected and named."""
 import json
 import math
 

@@ -1,4 +1,4 @@
-"""Master-slave teleoperation (issue 11): the two plants in lockstep, the couplings, the
+"""Master-slave teleoperation: the two plants in lockstep, the couplings, the
 contact, the delay-stability finding, the composed scene and the recording.
 
 The runs are the shipped scenarios (scenarios/teleop/), each simulated once per module."""

@@ -32,7 +32,7 @@ def test_thesis_scenario_runs_ok_within_ratings(path):
 @pytest.mark.parametrize("path", THESIS, ids=lambda p: p.stem)
 def test_thesis_scenario_with_internal_motion_control_meets_the_floors(path):
     """tau_n of method 9 (controller.internal_motion, default parameters) in place of the theta_m
-    PD keeps the floors of issue 4 on every §8.3 scenario: max |F_d - F_m| <= 2 N, and
+    PD keeps the project's floors on every §8.3 scenario: max |F_d - F_m| <= 2 N, and
     max |F_m| <= 2 N in transparency (measured 0.96, 1.63, 1.45, 0.92, 1.90 and 1.40 N)."""
     scn = load_scenario(path, ["controller.internal_motion=true"])
     m = metrics.compute(simulate(scn), scn)

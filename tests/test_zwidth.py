@@ -1,4 +1,4 @@
-"""``haptic-sim zwidth`` (issue 5, item 6): the stability criterion, the output files, bad
+"""``haptic-sim zwidth``: the stability criterion, the output files, bad
 input, determinism. The agreement with theory is in test_one_dof.py."""
 import json
 
