@@ -49,3 +49,13 @@ def test_thesis_scenarios_with_the_full_controller_are_converged_at_the_default_
     assert len(rows) >= 4
     bad = [(r.name, r.values) for r in rows if not r.meets()]
     assert not bad, bad
+
+
+def test_a_teleoperation_run_is_converged_on_its_own_metrics():
+    """converge runs a teleoperation scenario by its own loop and reads its own metrics: the
+    master-slave tracking in free motion (0.3 s) moves by less than the 2 % floor on halving dt."""
+    dts, runs, rows = run_converge(load_scenario(SCENARIOS_DIR / "teleop" / "free_motion.yaml", ["duration=0.3"]))
+    names = {r.name for r in rows}
+    assert {"max master–slave error, free [m]", "rms master–slave error, free [m]"} <= names
+    assert all(m["status"] == "ok" for m in runs)
+    assert all(r.meets() for r in rows if "master–slave" in r.name)

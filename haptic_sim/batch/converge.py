@@ -24,6 +24,15 @@ METRICS = (
     ("max ‖F_m‖ [N]", ("force_measured_max_N", "norm"), 5e-3),
     ("max |τ_m| [N·m]", ("motor_torque_max_Nm", max), 1e-3),
 )
+#: the same for a teleoperation run (haptic_sim.teleop.metrics); a metric a run has not (no
+#: contact in free motion) is left out of the table
+TELEOP_METRICS = (
+    ("max master–slave error, free [m]", ("position_error_free_m", "max"), 1e-5),
+    ("rms master–slave error, free [m]", ("position_error_free_m", "rms"), 1e-5),
+    ("max force felt, free [N]", ("felt_force_free_max_N", float), 5e-3),
+    ("max contact force [N]", ("contact_force_max_N", float), 5e-3),
+    ("rms force error in contact [N]", ("force_error_contact_N", "rms"), 5e-3),
+)
 REL_FLOOR = 0.02
 
 
@@ -59,15 +68,14 @@ class Row:
 def _metric(m: dict, path) -> float:
     key, sub = path
     v = m.get(key)
-    if v is None:
-        return math.nan
-    return float(sub(v)) if callable(sub) else float(v[sub])
+    if v is not None:
+        v = sub(v) if callable(sub) else v.get(sub)
+    return math.nan if v is None else float(v)
 
 
 def run_converge(scn: Scenario, progress=None) -> tuple[list[float], list[dict], list[Row]]:
     """Run scn at dt, dt/2, dt/4; returns (the steps, their metrics, the table rows)."""
-    from haptic_sim.cosim import simulate
-    from haptic_sim.outputs import metrics as metrics_mod
+    from haptic_sim.batch.worker import metrics_of
 
     dt0 = scn.rates.dt
     dts = [dt0, dt0 / 2, dt0 / 4]
@@ -76,10 +84,11 @@ def run_converge(scn: Scenario, progress=None) -> tuple[list[float], list[dict],
     for dt in dts:
         d = dict(base, rates=dict(base["rates"], dt=dt))
         s = validate_scenario(d, f"{scn.name} at dt = {dt:g} s")
-        runs.append(metrics_mod.compute(simulate(s), s))
+        runs.append(metrics_of(s))
         if progress is not None:
             progress(dt, runs[-1])
-    rows = [Row(name, tuple(_metric(m, path) for m in runs), tol) for name, path, tol in METRICS]
+    table = TELEOP_METRICS if scn.teleop is not None else METRICS
+    rows = [Row(name, tuple(_metric(m, path) for m in runs), tol) for name, path, tol in table]
     rows = [r for r in rows if all(math.isfinite(v) for v in r.values)]
     return dts, runs, rows
 

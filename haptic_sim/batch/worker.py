@@ -104,6 +104,20 @@ def failure_reason(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
 
 
+def metrics_of(scn) -> dict:
+    """The metrics of one run of ``scn``, no files: a teleoperation run (two plants) by its own
+    loop and metrics, any other by the co-simulation's."""
+    if scn.teleop is not None:
+        from haptic_sim.teleop.loop import simulate_teleop
+        from haptic_sim.teleop.metrics import compute
+
+        return compute(simulate_teleop(scn), scn)
+    from haptic_sim.cosim import simulate
+    from haptic_sim.outputs import metrics as metrics_mod
+
+    return metrics_mod.compute(simulate(scn), scn)
+
+
 def run_task(task: dict) -> dict:
     """Run one sweep task and return its row; never raises for a failing run.
 
@@ -118,8 +132,6 @@ def run_task(task: dict) -> dict:
     try:
         from pathlib import Path
 
-        from haptic_sim.outputs import metrics as metrics_mod
-        from haptic_sim.cosim import simulate
         from haptic_sim.config.scenario import validate_scenario
 
         scn = validate_scenario(task["scenario"], f"run {task['run_id']}")
@@ -127,13 +139,8 @@ def run_task(task: dict) -> dict:
             from haptic_sim.run import run_scenario
 
             m = run_scenario(scn, Path(task["artifacts"]), rrd=bool(task.get("rrd")))
-        elif scn.teleop is not None:  # two plants, their own loop and metrics
-            from haptic_sim.teleop.loop import simulate_teleop
-            from haptic_sim.teleop.metrics import compute
-
-            m = compute(simulate_teleop(scn), scn)
         else:
-            m = metrics_mod.compute(simulate(scn), scn)
+            m = metrics_of(scn)
         row.update(status=m["status"], reason=m["reason"] or "",
                    metrics=flatten({k: v for k, v in m.items() if k not in _NOT_METRICS}))
     except Exception as exc:  # a failed run is a row, never the end of the sweep
